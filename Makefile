@@ -1,0 +1,37 @@
+# Two commands for a fresh machine: `make demo` and `make test`. Both build .venv first.
+PYTHON ?= $(shell command -v python3.11 || command -v python3)
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+PACKAGES := $(sort $(wildcard src/vs_*))
+DEMO_OUT ?= demo_out
+# DDS stays on this host unless the user says otherwise.
+export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
+
+.PHONY: all setup demo test lint bench clean
+
+all: demo
+
+setup: $(STAMP)
+
+$(STAMP): requirements.txt $(addsuffix /setup.py,$(PACKAGES))
+	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "Python 3.11 is required (the ROS 2 Jazzy wheels are built for it); set PYTHON=/path/to/python3.11")'
+	$(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
+	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(addprefix -e ,$(PACKAGES))
+	@touch $(STAMP)
+
+demo: $(STAMP)
+	$(BIN)/vs demo --out $(DEMO_OUT)
+
+lint: $(STAMP)
+	$(BIN)/ruff check src test
+
+test: $(STAMP) lint
+	$(BIN)/python -m pytest -q src test
+
+bench: $(STAMP)
+	$(BIN)/python -m vs_bringup.bench
+
+clean:
+	rm -rf $(VENV) $(DEMO_OUT) build install log .pytest_cache

@@ -1,0 +1,1 @@
+"""The hardware boundary: limits, watchdog, drivers; actuator node."""

@@ -1,0 +1,1 @@
+"""The vs command, graph launcher, recorder node, parameter files."""

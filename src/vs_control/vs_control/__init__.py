@@ -1,0 +1,1 @@
+"""Controller synthesis (P, deadbeat, RST, thresholded integrator), loop simulation, controller and identification nodes."""

@@ -1,0 +1,1 @@
+"""Centroid extraction (pure) and the tracker node."""
