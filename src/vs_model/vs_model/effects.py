@@ -1,0 +1,355 @@
+"""The catalogue of physical effects (names as in DESIGN.md), each defined in one place.
+
+An effect contributes to the linear loop model (motor dynamics, command lag, exposure window,
+frame lag) and, where it is nonlinear, provides the static map the simulator applies. The
+model, the simulator and the diagnosis all build on these classes, so an effect switched on in
+the simulator is the same object the analysis later fits.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import ClassVar
+
+import numpy as np
+
+from .discretize import ContinuousMotion
+from .errors import ModelError
+
+
+@dataclass(frozen=True)
+class Param:
+    """One parameter of an effect: SI unit, default and admissible range."""
+
+    name: str
+    unit: str
+    default: float
+    low: float = 0.0
+    high: float = math.inf
+    low_inclusive: bool = False
+    integer: bool = False
+    doc: str = ""
+
+    def check(self, effect: str, value: object) -> float:
+        """The value as a float, or a ModelError naming the problem."""
+        try:
+            v = float(value)  # type: ignore[arg-type]
+        except (TypeError, ValueError):
+            raise ModelError(f"{effect}.{self.name} must be a number, got {value!r}") from None
+        if not math.isfinite(v):
+            raise ModelError(f"{effect}.{self.name} must be finite, got {value!r}")
+        if self.integer and v != round(v):
+            raise ModelError(f"{effect}.{self.name} must be a whole number, got {value!r}")
+        if v < self.low or (v == self.low and not self.low_inclusive):
+            rel = ">=" if self.low_inclusive else ">"
+            raise ModelError(f"{effect}.{self.name} must be {rel} {self.low:g} {self.unit}, got {v:g}")
+        if v > self.high:
+            raise ModelError(f"{effect}.{self.name} must be <= {self.high:g} {self.unit}, got {v:g}")
+        return v
+
+
+@dataclass(frozen=True)
+class MotorParameters:
+    """Continuous actuator: velocity gain K_M (rad/s per unit command) and a first-order lag."""
+
+    velocity_gain: float
+    lag_time_constant: float = 0.0
+
+    def motion(self) -> ContinuousMotion:
+        """State-space K_M / s, or K_M / (s (1 + tau s)) with states (position, velocity)."""
+        k, tau = self.velocity_gain, self.lag_time_constant
+        if tau == 0.0:
+            return ContinuousMotion(np.zeros((1, 1)), np.array([[k]]), np.array([1.0]))
+        a = np.array([[0.0, 1.0], [0.0, -1.0 / tau]])
+        return ContinuousMotion(a, np.array([[0.0], [k / tau]]), np.array([1.0, 0.0]))
+
+
+@dataclass(frozen=True)
+class ExposureWindow:
+    """The camera integrates over [t_s - end_lag - duration, t_s - end_lag], t_s the sample instant.
+
+    duration = 0 is an ideal instantaneous sampler.
+    """
+
+    end_lag: float = 0.0
+    duration: float = 0.0
+
+
+class Effect:
+    """Base of all effects. Subclasses set the class attributes and override contributions."""
+
+    name: ClassVar[str]
+    path: ClassVar[str]  # "camera" or "motor"
+    linear: ClassVar[bool] = True
+    params: ClassVar[tuple[Param, ...]] = ()
+    summary: ClassVar[str] = ""
+
+    def __init__(self, **values: object) -> None:
+        known = {p.name: p for p in self.params}
+        for key in values:
+            if key not in known:
+                names = ", ".join(known) or "none"
+                raise ModelError(f"effect '{self.name}' has no parameter '{key}' (it has: {names})")
+        self.values = {p.name: p.check(self.name, values.get(p.name, p.default)) for p in self.params}
+
+    def __getitem__(self, key: str) -> float:
+        return self.values[key]
+
+    def __repr__(self) -> str:
+        args = ", ".join(f"{k}={v:g}" for k, v in self.values.items())
+        return f"{type(self).__name__}({args})"
+
+    def __eq__(self, other: object) -> bool:
+        return type(other) is type(self) and other.values == self.values  # type: ignore[attr-defined]
+
+    def __hash__(self) -> int:
+        return hash((self.name, tuple(self.values.items())))
+
+    def to_dict(self) -> dict[str, object]:
+        """The effect as a model-file entry."""
+        return {"effect": self.name, **self.values}
+
+    def with_values(self, **values: float) -> Effect:
+        """A copy with some parameters changed."""
+        return type(self)(**{**self.values, **values})
+
+    # Contributions to the linear model; the default is none.
+    def shape_motor(self, motor: MotorParameters) -> MotorParameters:
+        """Change the continuous actuator."""
+        return motor
+
+    def command_lag(self) -> float:
+        """Seconds added between the sample instant and the command taking effect."""
+        return 0.0
+
+    def shape_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
+        """Change the camera's exposure window."""
+        return window
+
+    def frame_lag(self) -> int:
+        """Whole frames added before the centroid is available."""
+        return 0
+
+    def small_signal_interaction(self, interaction_gain: float) -> float:
+        """Pixels per rad for small motions."""
+        return interaction_gain
+
+    # Static maps for the simulator (identity unless the effect is nonlinear).
+    def map_command(self, u: np.ndarray) -> np.ndarray:
+        """Effective drive from the command (dead zone, asymmetry, saturation)."""
+        return u
+
+    def map_encoder(self, position: np.ndarray) -> np.ndarray:
+        """Encoder reading from the true position."""
+        return position
+
+    def map_image(self, position: np.ndarray, interaction_gain: float) -> np.ndarray:
+        """Image position (pixels, relative to the centre) from the arm position."""
+        return interaction_gain * position
+
+
+class ExposureAveraging(Effect):
+    """The centroid is the mean of the motion during an exposure of `fraction` frame periods."""
+
+    name = "exposure"
+    path = "camera"
+    params = (Param("fraction", "of the frame period", 1.0, 0.0, 1.0),)
+    summary = "exposure lasting a fraction of the frame period (1 = the paper's eq. 1)"
+
+    def shape_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
+        return replace(window, duration=self["fraction"] * period)
+
+
+class TransportDelay(Effect):
+    """The exposure ends `seconds` before the encoder is sampled."""
+
+    name = "delay"
+    path = "camera"
+    params = (Param("seconds", "s", 1e-3, 0.0, 1.0),)
+    summary = "time between the end of the exposure and the encoder sample"
+
+    def shape_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
+        return replace(window, end_lag=window.end_lag + self["seconds"])
+
+
+class FrameDelay(Effect):
+    """The centroid of a frame reaches the loop `frames` frames late."""
+
+    name = "frame_delay"
+    path = "camera"
+    params = (Param("frames", "frames", 1.0, 0.0, 100.0, integer=True),)
+    summary = "whole frames of latency in image transfer or processing"
+
+    def frame_lag(self) -> int:
+        return int(self["frames"])
+
+
+class RollingShutter(Effect):
+    """Rows expose one after another; the last row ends at the sample instant."""
+
+    name = "rolling_shutter"
+    path = "camera"
+    params = (
+        Param("line_time", "s", 1e-5, 0.0, 1e-2),
+        Param("row", "pixel row of the marker", 128.0, 0.0, 1e5, low_inclusive=True, integer=True),
+        Param("rows", "rows in the image", 256.0, 1.0, 1e5, low_inclusive=True, integer=True),
+    )
+    summary = "row-by-row exposure: a delay that depends on the marker's row"
+
+    def __init__(self, **values: object) -> None:
+        super().__init__(**values)
+        if self["row"] >= self["rows"]:
+            raise ModelError(f"rolling_shutter.row must be < rows ({self['rows']:g})")
+
+    def shape_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
+        extra = (self["rows"] - 1.0 - self["row"]) * self["line_time"]
+        return replace(window, end_lag=window.end_lag + extra)
+
+
+class MotorGain(Effect):
+    """The actuator's velocity gain is `factor` times the nominal K_M."""
+
+    name = "motor_gain"
+    path = "motor"
+    params = (Param("factor", "", 1.0, 0.0, 1e3),)
+    summary = "velocity gain different from the nominal K_M"
+
+    def shape_motor(self, motor: MotorParameters) -> MotorParameters:
+        return replace(motor, velocity_gain=motor.velocity_gain * self["factor"])
+
+
+class MotorLag(Effect):
+    """First-order velocity response: K_M / (s (1 + tau s))."""
+
+    name = "motor_lag"
+    path = "motor"
+    params = (Param("tau", "s", 1e-3, 0.0, 10.0),)
+    summary = "first-order lag of the actuator's velocity"
+
+    def shape_motor(self, motor: MotorParameters) -> MotorParameters:
+        return replace(motor, lag_time_constant=self["tau"])
+
+
+class ComputeDelay(Effect):
+    """The command computed from the sample at kT is applied at kT + seconds."""
+
+    name = "compute_delay"
+    path = "motor"
+    params = (Param("seconds", "s", 1e-3, 0.0, 1.0),)
+    summary = "time from the sample to the command being applied"
+
+    def command_lag(self) -> float:
+        return self["seconds"]
+
+
+class DeadZone(Effect):
+    """No motion for |u| < width; beyond it the drive is u - width sign(u)."""
+
+    name = "dead_zone"
+    path = "motor"
+    linear = False
+    params = (Param("width", "command units", 0.05, 0.0, 1e6),)
+    summary = "minimum command below which the motor does not move"
+
+    def map_command(self, u: np.ndarray) -> np.ndarray:
+        w = self["width"]
+        return np.sign(u) * np.maximum(np.abs(u) - w, 0.0)
+
+
+class AsymmetricGain(Effect):
+    """Negative commands drive `ratio` times as hard as positive ones."""
+
+    name = "asymmetric_gain"
+    path = "motor"
+    linear = False
+    params = (Param("ratio", "", 1.2, 0.0, 100.0),)
+    summary = "direction-dependent velocity gain"
+
+    def map_command(self, u: np.ndarray) -> np.ndarray:
+        return np.where(u < 0.0, self["ratio"] * u, u)
+
+
+class Saturation(Effect):
+    """The drive is clipped to +/- limit."""
+
+    name = "saturation"
+    path = "motor"
+    linear = False
+    params = (Param("limit", "command units", 1.0, 0.0, 1e9),)
+    summary = "the amplifier cannot drive harder than a limit"
+
+    def map_command(self, u: np.ndarray) -> np.ndarray:
+        return np.clip(u, -self["limit"], self["limit"])
+
+
+class EncoderQuantization(Effect):
+    """The encoder reads whole counts: `counts` per revolution (500 pulses x4 = 2000)."""
+
+    name = "encoder_quantization"
+    path = "motor"
+    linear = False
+    params = (Param("counts", "counts per revolution", 2000.0, 0.0, 1e9, integer=True),)
+    summary = "encoder resolution"
+
+    def map_encoder(self, position: np.ndarray) -> np.ndarray:
+        q = 2.0 * math.pi / self["counts"]
+        return np.floor(np.asarray(position) / q + 0.5) * q
+
+
+class Projection(Effect):
+    """The marker sits on an arm of `radius` pixels: image position = radius sin(angle)."""
+
+    name = "projection"
+    path = "camera"
+    linear = False
+    params = (Param("radius", "pixels", 100.0, 0.0, 1e6),)
+    summary = "marker on a rotating arm seen in the image plane (sine, not angle)"
+
+    def small_signal_interaction(self, interaction_gain: float) -> float:
+        return self["radius"]
+
+    def map_image(self, position: np.ndarray, interaction_gain: float) -> np.ndarray:
+        return self["radius"] * np.sin(position)
+
+
+EFFECTS: dict[str, type[Effect]] = {
+    cls.name: cls
+    for cls in (
+        ExposureAveraging,
+        TransportDelay,
+        FrameDelay,
+        MotorGain,
+        MotorLag,
+        DeadZone,
+        AsymmetricGain,
+        Saturation,
+        EncoderQuantization,
+        RollingShutter,
+        Projection,
+        ComputeDelay,
+    )
+}
+
+
+def make_effect(name: str, **values: object) -> Effect:
+    """An effect from its catalogue name, or a ModelError listing the known names."""
+    cls = EFFECTS.get(name)
+    if cls is None:
+        raise ModelError(f"unknown effect '{name}' (known: {', '.join(EFFECTS)})")
+    return cls(**values)
+
+
+def parse_effect(spec: str) -> Effect:
+    """An effect from 'NAME' or 'NAME:PARAM=VALUE,...' (the `--add` syntax)."""
+    name, _, rest = spec.partition(":")
+    values: dict[str, object] = {}
+    for item in filter(None, (s.strip() for s in rest.split(","))):
+        key, eq, value = item.partition("=")
+        if not eq:
+            cls = EFFECTS.get(name.strip())
+            if cls is None or len(cls.params) == 0:
+                raise ModelError(f"bad effect parameter '{item}' in '{spec}' (use NAME=VALUE)")
+            key, value = cls.params[0].name, item
+        values[key.strip()] = value.strip()
+    return make_effect(name.strip(), **values)
