@@ -19,6 +19,8 @@ $(STAMP): requirements.txt $(addsuffix /setup.py,$(PACKAGES))
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(addprefix -e ,$(PACKAGES))
+	@# setup.cfg puts console scripts in lib/<package>/ (the layout `ros2 run` uses); put them on PATH too.
+	@for exe in $(VENV)/lib/vs_*/*; do ln -sf "$$(realpath $$exe)" $(BIN)/; done
 	@touch $(STAMP)
 
 demo: $(STAMP)

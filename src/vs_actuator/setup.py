@@ -15,8 +15,6 @@ setup(
     description="The hardware boundary: limits, watchdog, drivers; actuator node.",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [
-
-        ],
+        "console_scripts": [],
     },
 )

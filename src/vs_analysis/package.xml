@@ -3,7 +3,7 @@
 <package format="3">
   <name>vs_analysis</name>
   <version>0.1.0</version>
-  <description>Bags to frequency responses, comparison with a model, diagnosis of the missing effect, reports.</description>
+  <description>Bags to frequency responses, model comparison, diagnosis of the missing effect.</description>
   <maintainer email="maintainers@visual-servoing.invalid">Visual-servoing toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 

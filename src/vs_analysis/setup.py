@@ -12,11 +12,9 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Bags to frequency responses, comparison with a model, diagnosis of the missing effect, reports.",
+    description="Bags to frequency responses, model comparison, diagnosis of the missing effect.",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [
-
-        ],
+        "console_scripts": [],
     },
 )

@@ -3,7 +3,7 @@
 <package format="3">
   <name>vs_control</name>
   <version>0.1.0</version>
-  <description>Controller synthesis (P, deadbeat, RST, thresholded integrator), loop simulation, controller and identification nodes.</description>
+  <description>Controller synthesis (P, deadbeat, RST), loop simulation, controller and ident nodes.</description>
   <maintainer email="maintainers@visual-servoing.invalid">Visual-servoing toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 

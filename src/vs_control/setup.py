@@ -12,11 +12,11 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Controller synthesis (P, deadbeat, RST, thresholded integrator), loop simulation, controller and identification nodes.",
+    description=(
+        "Controller synthesis (P, deadbeat, RST), loop simulation, controller and ident nodes."
+    ),
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [
-
-        ],
+        "console_scripts": [],
     },
 )

@@ -3,7 +3,7 @@
 <package format="3">
   <name>vs_model</name>
   <version>0.1.0</version>
-  <description>Pure discrete-time loop models: polynomials in z^-1, camera and motor effects, composition, frequency response, model files.</description>
+  <description>Pure discrete-time loop models: camera and motor effects, frequency responses, model files.</description>
   <maintainer email="maintainers@visual-servoing.invalid">Visual-servoing toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -12,11 +12,11 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Pure discrete-time loop models: polynomials in z^-1, camera and motor effects, composition, frequency response, model files.",
+    description=(
+        "Discrete-time loop models: camera and motor effects, frequency responses, model files."
+    ),
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [
-
-        ],
+        "console_scripts": [],
     },
 )

@@ -3,7 +3,7 @@
 <package format="3">
   <name>vs_sim</name>
   <version>0.1.0</version>
-  <description>Simulated camera-and-motor rig: continuous-time motion, exposure-integrated rendering, encoder, switchable effects.</description>
+  <description>Simulated camera-and-motor rig with exposure-integrated rendering and switchable effects.</description>
   <maintainer email="maintainers@visual-servoing.invalid">Visual-servoing toolkit maintainers</maintainer>
   <license>Apache-2.0</license>
 

@@ -12,11 +12,11 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Simulated camera-and-motor rig: continuous-time motion, exposure-integrated rendering, encoder, switchable effects.",
+    description=(
+        "Simulated camera-and-motor rig with exposure-integrated rendering and switchable effects."
+    ),
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [
-
-        ],
+        "console_scripts": [],
     },
 )

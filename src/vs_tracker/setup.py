@@ -15,8 +15,6 @@ setup(
     description="Centroid extraction (pure) and the tracker node.",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [
-
-        ],
+        "console_scripts": [],
     },
 )

@@ -1,1 +1,1 @@
-"""Bags to frequency responses, comparison with a model, diagnosis of the missing effect, reports."""
+"""Bags to frequency responses, model comparison, diagnosis of the missing effect."""

@@ -1,1 +1,1 @@
-"""Controller synthesis (P, deadbeat, RST, thresholded integrator), loop simulation, controller and identification nodes."""
+"""Controller synthesis (P, deadbeat, RST), loop simulation, controller and ident nodes."""

@@ -30,7 +30,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-
 from vs_model.errors import ModelError
 from vs_model.transfer import DiscreteTransfer, from_z_roots, padd, pmul, shift, trim
 
@@ -145,7 +144,8 @@ class Controller:
         return n
 
     def difference_equation(self, gain: float | None = None) -> str:
-        """The control law written like the paper's eq. (3); with `gain` K, R and T are shown times K."""
+        """The law written like the paper's eq. (3); with `gain` K, R and T are shown times K."""
+
         def past(coefs: np.ndarray, sym: str, start: int, sign: float) -> list[str]:
             out = []
             for i, c in enumerate(coefs[start:], start):
@@ -184,8 +184,14 @@ def _fmt(x: float) -> str:
     return f"{x:.6g}"
 
 
-def _assemble(kind: str, plant: DiscreteTransfer, f: PlantFactors, l_extra: int, c: np.ndarray,
-              error_feedback: bool) -> Controller:
+def _assemble(
+    kind: str,
+    plant: DiscreteTransfer,
+    f: PlantFactors,
+    l_extra: int,
+    c: np.ndarray,
+    error_feedback: bool,
+) -> Controller:
     integ = np.ones(1)
     for _ in range(l_extra):
         integ = pmul(integ, [1.0, -1.0])
@@ -199,11 +205,14 @@ def _assemble(kind: str, plant: DiscreteTransfer, f: PlantFactors, l_extra: int,
     if abs(s[0]) < 1e-12:
         raise ModelError(f"{kind} controller would be non-causal (S[0] = 0)")
     s0 = s[0]
-    return Controller(kind, trim(s / s0, 1e-13), trim(r / s0, 1e-13), trim(t / s0, 1e-13),
-                      plant.dt, plant)
+    return Controller(
+        kind, trim(s / s0, 1e-13), trim(r / s0, 1e-13), trim(t / s0, 1e-13), plant.dt, plant
+    )
 
 
-def deadbeat(plant: DiscreteTransfer, reference: str = "step", cancel_radius: float = 0.9) -> Controller:
+def deadbeat(
+    plant: DiscreteTransfer, reference: str = "step", cancel_radius: float = 0.9
+) -> Controller:
     """Deadbeat controller tracking a step or a ramp with zero error after finitely many samples."""
     need = {"step": 1, "ramp": 2}.get(reference)
     if need is None:

@@ -20,7 +20,8 @@ Encoder (point sample at kT - tau):  with m = max(1, ceil(tau / T)) and s = mT -
 Camera (exposure averaging over the window [kT - tau - W, kT - tau], W = a T): split the
 window at the sample instants; the piece inside interval m covers s in [s1, s2] and gives
 
-    (1/W) \int_{s1}^{s2} p dt = (1/W) z^{-m} [ C (F1(s2) - F1(s1)) X(z) + C (F2(s2) - F2(s1)) B U(z) ],
+    (1/W) \int_{s1}^{s2} p dt
+        = (1/W) z^{-m} [ C (F1(s2) - F1(s1)) X(z) + C (F2(s2) - F2(s1)) B U(z) ],
     F2(s) = \int_0^s F1(r) dr.
 
 F1 and F2 come from one matrix exponential (Van Loan):
@@ -31,7 +32,8 @@ transfer (encoder to centroid) is their ratio, whatever the motor dynamics.
 
 Special case, the paper's integrator (A = 0, B = K_M, C = 1): the motion is piecewise linear
 between samples, p(t) = sum_n p[n] Lambda(t/T - n) with the hat function Lambda, and the
-centroid is the FIR filter  y[k] = sum_n c_n p[k-n],  c_n = (1/a) \int_{-d/T-a}^{-d/T} Lambda(v + n) dv.
+centroid is the FIR filter  y[k] = sum_n c_n p[k-n],
+c_n = (1/a) \int_{-d/T-a}^{-d/T} Lambda(v + n) dv.
 With a = 1, d = 0 this is c_0 = c_1 = 1/2: eq. (1), S(z) = (1 + z^-1)/2. With a shorter
 exposure a < 1 and d = 0: c_0 = 1 - a/2, c_1 = a/2 (less averaging, less lag).
 """

@@ -43,9 +43,13 @@ class Param:
             raise ModelError(f"{effect}.{self.name} must be a whole number, got {value!r}")
         if v < self.low or (v == self.low and not self.low_inclusive):
             rel = ">=" if self.low_inclusive else ">"
-            raise ModelError(f"{effect}.{self.name} must be {rel} {self.low:g} {self.unit}, got {v:g}")
+            raise ModelError(
+                f"{effect}.{self.name} must be {rel} {self.low:g} {self.unit}, got {v:g}"
+            )
         if v > self.high:
-            raise ModelError(f"{effect}.{self.name} must be <= {self.high:g} {self.unit}, got {v:g}")
+            raise ModelError(
+                f"{effect}.{self.name} must be <= {self.high:g} {self.unit}, got {v:g}"
+            )
         return v
 
 
@@ -91,7 +95,9 @@ class Effect:
             if key not in known:
                 names = ", ".join(known) or "none"
                 raise ModelError(f"effect '{self.name}' has no parameter '{key}' (it has: {names})")
-        self.values = {p.name: p.check(self.name, values.get(p.name, p.default)) for p in self.params}
+        self.values = {
+            p.name: p.check(self.name, values.get(p.name, p.default)) for p in self.params
+        }
 
     def __getitem__(self, key: str) -> float:
         return self.values[key]

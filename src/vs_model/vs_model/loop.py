@@ -118,11 +118,17 @@ class LoopModel:
         lag = self.command_lag() + w.end_lag
         motion = self.motor_parameters().motion()
         h = exposure_averaged(motion, self.period, lag, w.duration)
-        return h * DiscreteTransfer.delay(self.frame_lag(), self.period) * self.small_signal_interaction()
+        return (
+            h
+            * DiscreteTransfer.delay(self.frame_lag(), self.period)
+            * self.small_signal_interaction()
+        )
 
     def camera(self) -> DiscreteTransfer:
         """Encoder position (rad) -> centroid (pixels), divided by K_I: eq. (1) when nominal."""
-        return ((self.centroid() / self.motor()) * (1.0 / self.small_signal_interaction())).minreal()
+        return (
+            (self.centroid() / self.motor()) * (1.0 / self.small_signal_interaction())
+        ).minreal()
 
     def plant(self) -> DiscreteTransfer:
         """The plant the visual controller is designed for: command -> centroid."""

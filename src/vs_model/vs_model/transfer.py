@@ -7,6 +7,7 @@ normalised so that a0 = 1.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -199,7 +200,9 @@ class DiscreteTransfer:
         num, den = np.zeros(n), np.zeros(n)
         num[: self.num.size] = self.num
         den[: self.den.size] = self.den
-        return signal.dlti(num, den, dt=self.dt)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", signal.BadCoefficients)  # leading zeros are delays
+            return signal.dlti(num, den, dt=self.dt)
 
     def filter(self, x: ArrayLike) -> np.ndarray:
         """Response to the input sequence x from rest."""

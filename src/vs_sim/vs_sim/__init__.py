@@ -1,1 +1,1 @@
-"""Simulated camera-and-motor rig: continuous-time motion, exposure-integrated rendering, encoder, switchable effects."""
+"""Simulated camera-and-motor rig with exposure-integrated rendering and switchable effects."""

@@ -1,0 +1,211 @@
+"""The `vs` command. Errors are one line on stderr and exit status 2, never a traceback."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from vs_model.effects import parse_effect
+from vs_model.errors import ModelError
+from vs_model.loop import LoopModel
+from vs_model.modelfile import load
+
+
+class UsageError(Exception):
+    """Bad command-line input (exit status 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(message)
+
+
+def positive(text: str) -> float:
+    """argparse type: a finite number > 0."""
+    try:
+        v = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not a number") from None
+    if not (np.isfinite(v) and v > 0):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return v
+
+
+def add_model_args(p: argparse.ArgumentParser) -> None:
+    """--model, --fs, --gain, --add."""
+    p.add_argument(
+        "--model", default="paper", help="model file or built-in (paper, paper-no-camera)"
+    )
+    p.add_argument("--fs", type=positive, help="frame rate, Hz (overrides the model file)")
+    p.add_argument(
+        "--gain", type=positive, help="loop gain K = T K_M K_I, pixels per unit command per frame"
+    )
+    p.add_argument(
+        "--add",
+        action="append",
+        default=[],
+        metavar="EFFECT[:NAME=VALUE,...]",
+        help="add an effect to the model (repeatable)",
+    )
+
+
+def model_from_args(args: argparse.Namespace, model: str | None = None) -> LoopModel:
+    """The model the arguments describe."""
+    m = load(model or args.model, args.fs)
+    for spec in args.add:
+        m = m.with_effect(parse_effect(spec))
+    return m.with_loop_gain(args.gain) if args.gain else m
+
+
+def write_json(data: object, dest: str | None) -> None:
+    """Write JSON to a file, or to stdout for '-'."""
+    if dest is None:
+        return
+    text = json.dumps(data, indent=2)
+    if dest == "-":
+        print(text)
+    else:
+        Path(dest).write_text(text + "\n")
+
+
+def cmd_design(args: argparse.Namespace) -> int:
+    from vs_control.design import DesignRequest, design, design_json
+
+    model = model_from_args(args)
+    request = DesignRequest(
+        kind=args.kind,
+        reference=args.reference,
+        natural_period=args.natural_period,
+        natural_frequency=args.natural_frequency,
+        damping=args.damping,
+        integrator=args.integrator,
+        cancel_radius=args.cancel_radius,
+    )
+    controller = design(model, request)
+    other = None
+    if args.evaluate_on:
+        other = model_from_args(args, args.evaluate_on)
+        if args.gain is None:
+            other = other.with_loop_gain(model.loop_gain)
+    data = design_json(controller, model, request, other)
+    if args.json != "-":
+        print(f"{args.kind} for {model.describe()}, K = {model.loop_gain:g}")
+        print(f"  S = {np.round(controller.s, 6).tolist()}")
+        print(f"  R = {np.round(controller.r, 6).tolist()}")
+        print(f"  T = {np.round(controller.t, 6).tolist()}")
+        print(f"  {data['difference_equation']}")
+        radii = ", ".join(f"{p['abs']:.4g}" for p in data["poles"])  # type: ignore[union-attr]
+        print(f"  closed-loop pole radii: {radii or 'none'}  stable: {data['stable']}")
+        if data["settling_samples"] is not None:
+            n = int(data["settling_samples"])  # type: ignore[arg-type]
+            print(f"  step settles in {n} samples ({n / model.frame_rate * 1e3:.1f} ms)")
+        if other is not None:
+            ev = data["evaluated_on"]
+            radii = ", ".join(f"{p['abs']:.4g}" for p in ev["poles"])  # type: ignore[index]
+            print(f"  on {other.describe()}: pole radii {radii}  stable: {ev['stable']}")  # type: ignore[index]
+    write_json(data, args.json)
+    return 0
+
+
+def cmd_bode(args: argparse.Namespace) -> int:
+    model = model_from_args(args)
+    f = np.array(args.freq) if args.freq else np.linspace(0.01, 0.2, 20) * model.frame_rate
+    cam_g, cam_p = model.camera().bode(f)
+    mot_g, mot_p = model.motor().bode(f)
+    data = {
+        "model": model.describe(),
+        "fs": model.frame_rate,
+        "camera": [
+            {"f_hz": float(a), "gain_db": float(b), "phase_deg": float(c)}
+            for a, b, c in zip(f, cam_g, cam_p)
+        ],
+        "motor": [
+            {"f_hz": float(a), "gain_db": float(b), "phase_deg": float(c)}
+            for a, b, c in zip(f, mot_g, mot_p)
+        ],
+    }
+    if args.json != "-":
+        print(f"camera (encoder -> centroid / K_I) of {model.describe()}")
+        print("   f_hz   gain_db  phase_deg")
+        for a, b, c in zip(f, cam_g, cam_p):
+            print(f"{a:7.2f} {b:9.3f} {c:10.2f}")
+    write_json(data, args.json)
+    return 0
+
+
+def cmd_demo(args: argparse.Namespace) -> int:
+    from .demo import run_demo
+
+    run_demo(Path(args.out))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of `vs`."""
+    p = _Parser(prog="vs", description="High-speed visual servoing toolkit.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    d = sub.add_parser("design", help="design a deadbeat or RST controller from a model")
+    d.add_argument("kind", choices=["deadbeat", "rst"])
+    add_model_args(d)
+    d.add_argument(
+        "--reference",
+        choices=["step", "ramp"],
+        default="step",
+        help="deadbeat: reference to track with zero error",
+    )
+    d.add_argument(
+        "--natural-period",
+        type=positive,
+        default=10.0,
+        help="rst: N = 1/(omega_n T), samples (the paper's 'omega_n T = 10')",
+    )
+    d.add_argument("--natural-frequency", type=positive, help="rst: omega_n, rad/s (overrides N)")
+    d.add_argument("--damping", type=positive, default=2**-0.5, help="rst: damping ratio")
+    d.add_argument("--integrator", action="store_true", help="rst: add an integrator")
+    d.add_argument(
+        "--cancel-radius",
+        type=positive,
+        default=0.9,
+        help="compensate plant poles and zeros with |z| below this",
+    )
+    d.add_argument(
+        "--evaluate-on",
+        metavar="MODEL",
+        help="also report the closed-loop poles on another model's plant",
+    )
+    d.add_argument("--json", metavar="FILE", help="write the design as JSON ('-' for stdout)")
+    d.set_defaults(func=cmd_design)
+
+    b = sub.add_parser("bode", help="frequency responses of a model's camera and motor")
+    add_model_args(b)
+    b.add_argument("--freq", type=positive, nargs="+", help="frequencies, Hz")
+    b.add_argument("--json", metavar="FILE", help="write JSON ('-' for stdout)")
+    b.set_defaults(func=cmd_bode)
+
+    m = sub.add_parser("demo", help="the model and controller-design demo (figures and tables)")
+    m.add_argument("--out", default="demo_out", help="output directory")
+    m.set_defaults(func=cmd_demo)
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of `vs`."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+        return int(args.func(args))
+    except (UsageError, ModelError, OSError) as exc:
+        print(f"vs: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("vs: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

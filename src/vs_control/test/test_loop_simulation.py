@@ -1,0 +1,77 @@
+"""Loop simulation and the thresholded integrator."""
+
+import numpy as np
+import pytest
+from vs_control.loop_simulation import (
+    ControlLaw,
+    closed_loop_response,
+    simulate,
+    step_metrics,
+    steps,
+)
+from vs_control.paper import printed_eq4
+from vs_control.synthesis import deadbeat, proportional, rst
+from vs_model.errors import ModelError
+from vs_model.modelfile import builtin
+
+CAM = builtin("paper", 100.0).with_loop_gain(1.0).plant()
+
+
+def test_simulation_equals_the_linear_closed_loop():
+    c = deadbeat(CAM, "ramp")
+    run = simulate(CAM, ControlLaw(c), np.ones(30))
+    assert np.allclose(run.output, closed_loop_response(c, CAM, 30))
+
+
+def test_deadbeat_two_steps_settle_in_30_ms():
+    ref = steps(120, [(10, 20.0), (60, -10.0)])
+    m = step_metrics(simulate(CAM, ControlLaw(deadbeat(CAM, "ramp")), ref))
+    assert [s.settling_samples for s in m] == [3, 3]
+
+
+def test_eq4_diverges_on_the_camera_plant_and_saturation_bounds_the_command():
+    ref = steps(200, [(10, 20.0)])
+    run = simulate(CAM, ControlLaw(printed_eq4(1.0, 0.01)), ref, saturation=5.0)
+    assert np.nanmax(np.abs(run.command)) <= 5.0
+    assert step_metrics(run)[0].settling_samples is None
+    free = simulate(CAM, ControlLaw(printed_eq4(1.0, 0.01)), ref, divergence=1e6)
+    assert np.isnan(free.output[-1])  # stopped once |y| passed the divergence bound
+
+
+def test_zero_threshold_is_the_linear_law_and_large_errors_integrate_normally():
+    c = rst(builtin("paper", 500.0).with_loop_gain(1.0).plant(), integrator=True)
+    rng = np.random.default_rng(3)
+    r, y = rng.normal(size=50) * 10, rng.normal(size=50)
+    a, b, d = ControlLaw(c), ControlLaw(c, 1e-12), ControlLaw(c, 0.01)
+    ua = [a.update(ri, yi) for ri, yi in zip(r, y)]
+    ub = [b.update(ri, yi) for ri, yi in zip(r, y)]
+    ud = [d.update(ri, yi) for ri, yi in zip(r, y)]
+    assert np.allclose(ua, ub) and np.allclose(ua, ud)  # |e| > 0.01 throughout
+
+
+def test_threshold_freezes_the_integrator_for_small_errors():
+    c = deadbeat(CAM, "ramp")
+    law = ControlLaw(c, threshold=0.5)
+    law.update(10.0, 0.0)
+    frozen = law._x
+    for _ in range(5):
+        law.update(0.2, 0.0)  # |e| below the threshold
+    assert law._x == frozen
+    law.update(1.0, 0.0)
+    assert law._x > frozen
+
+
+def test_threshold_needs_an_integrator():
+    with pytest.raises(ModelError, match="needs a controller with an integrator"):
+        ControlLaw(proportional(2.0, 0.01), threshold=0.1)
+    with pytest.raises(ModelError, match=">= 0"):
+        ControlLaw(proportional(2.0, 0.01), threshold=-1.0)
+
+
+def test_plant_without_delay_is_refused():
+    from vs_model.transfer import DiscreteTransfer
+
+    with pytest.raises(ModelError, match="at least one sample of delay"):
+        simulate(
+            DiscreteTransfer([1.0], [1.0], 0.01), ControlLaw(proportional(1, 0.01)), np.ones(3)
+        )

@@ -1,0 +1,68 @@
+"""The effect catalogue: names of DESIGN.md, parameter checks, static maps."""
+
+import math
+
+import numpy as np
+import pytest
+from vs_model.effects import EFFECTS, make_effect, parse_effect
+from vs_model.errors import ModelError
+
+DESIGN_NAMES = {
+    "exposure",
+    "delay",
+    "frame_delay",
+    "motor_gain",
+    "motor_lag",
+    "dead_zone",
+    "asymmetric_gain",
+    "saturation",
+    "encoder_quantization",
+    "rolling_shutter",
+    "projection",
+    "compute_delay",
+}
+
+
+def test_catalogue_has_exactly_the_design_names():
+    assert set(EFFECTS) == DESIGN_NAMES
+
+
+@pytest.mark.parametrize(
+    "name, params, message",
+    [
+        ("shutter_jitter", {}, "unknown effect 'shutter_jitter'"),
+        ("delay", {"seconds": -0.001}, "delay.seconds must be > 0 s"),
+        ("delay", {"seconds": 0}, "delay.seconds must be > 0 s"),
+        ("motor_lag", {"tau": 0.0}, "motor_lag.tau must be > 0 s"),
+        ("exposure", {"fraction": 1.5}, "exposure.fraction must be <= 1"),
+        ("exposure", {"fraction": "wide"}, "must be a number"),
+        ("frame_delay", {"frames": 1.5}, "whole number"),
+        ("delay", {"secs": 0.001}, "has no parameter 'secs'"),
+        ("saturation", {"limit": math.inf}, "must be finite"),
+        ("rolling_shutter", {"row": 300}, "row must be < rows"),
+    ],
+)
+def test_bad_parameters_name_the_problem(name, params, message):
+    with pytest.raises(ModelError, match=message):
+        make_effect(name, **params)
+
+
+def test_parse_effect_syntax():
+    assert parse_effect("delay:seconds=0.0013")["seconds"] == 0.0013
+    assert parse_effect("delay:0.002")["seconds"] == 0.002
+    assert parse_effect("exposure")["fraction"] == 1.0
+    with pytest.raises(ModelError, match="unknown effect"):
+        parse_effect("nope:x=1")
+
+
+def test_static_maps():
+    u = np.array([-1.0, -0.02, 0.0, 0.03, 0.5])
+    assert np.allclose(make_effect("dead_zone", width=0.05).map_command(u), [-0.95, 0, 0, 0, 0.45])
+    assert np.allclose(make_effect("asymmetric_gain", ratio=2.0).map_command(u)[0], -2.0)
+    assert np.allclose(make_effect("saturation", limit=0.25).map_command(u)[[0, 4]], [-0.25, 0.25])
+    q = 2 * math.pi / 2000
+    enc = make_effect("encoder_quantization", counts=2000).map_encoder(np.array([0.4 * q, 0.6 * q]))
+    assert np.allclose(enc, [0.0, q])
+    assert make_effect("projection", radius=80).map_image(
+        np.array([math.pi / 2]), 1.0
+    ) == pytest.approx(80)

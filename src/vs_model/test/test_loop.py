@@ -1,0 +1,65 @@
+"""LoopModel: the paper's camera (Fig. 6), consistency of the two paths, effects moving the Bode."""
+
+import numpy as np
+import pytest
+from vs_model.effects import make_effect
+from vs_model.modelfile import builtin
+
+FIG6 = {100.0: np.arange(1, 21, dtype=float), 200.0: np.arange(2, 41, 2, dtype=float)}
+
+
+@pytest.mark.parametrize("fs", [100.0, 200.0])
+def test_fig6_camera_bode_is_the_averaging_filter(fs):
+    g, p = builtin("paper", fs).camera().bode(FIG6[fs])
+    assert np.allclose(g, 20 * np.log10(np.cos(np.pi * FIG6[fs] / fs)), atol=1e-9)
+    assert np.allclose(p, -180 * FIG6[fs] / fs, atol=1e-9)
+
+
+def test_attenuation_at_20hz_and_100fps_is_1_84_db_not_25():
+    """Paper: 'a 20 Hz frequency would at least undertake a 25dB attenuation'. Eq. (1): 1.84 dB."""
+    g, p = builtin("paper", 100.0).camera().bode([20.0])
+    assert g[0] == pytest.approx(-1.8408, abs=1e-4)
+    assert p[0] == pytest.approx(-36.0)
+    # 25 dB is reached only at 48.2 Hz, near the Nyquist frequency.
+    g48, _ = builtin("paper", 100.0).camera().bode([48.22])
+    assert g48[0] == pytest.approx(-25.0, abs=0.1)
+
+
+def test_no_camera_model_is_a_unit_gain():
+    cam = builtin("paper-no-camera").camera()
+    assert np.allclose(cam.num, [1.0]) and np.allclose(cam.den, [1.0])
+
+
+@pytest.mark.parametrize(
+    "extra", [[], ["motor_lag"], ["delay", "compute_delay"], ["motor_lag", "frame_delay"]]
+)
+def test_camera_times_motor_is_the_centroid_path(extra):
+    m = builtin("paper", 200.0).with_loop_gain(0.7)
+    for name in extra:
+        m = m.with_effect(make_effect(name))
+    f = np.linspace(1, 99, 40)
+    lhs = m.camera().frequency_response(f) * m.motor().frequency_response(f) * m.interaction_gain
+    assert np.allclose(lhs, m.centroid().frequency_response(f), rtol=1e-7)
+
+
+def test_effects_move_the_camera_bode_the_physical_way():
+    base = builtin("paper", 100.0)
+    f = np.array([5.0, 10.0, 20.0])
+    g0, p0 = base.camera().bode(f)
+    # a transport delay of d adds about -360 f d of phase at low frequency
+    _, pd = base.with_effect(make_effect("delay", seconds=0.002)).camera().bode(f)
+    assert pd[0] - p0[0] == pytest.approx(-360 * 5 * 0.002, rel=0.01)
+    # a shorter exposure averages less: less attenuation and less lag
+    gs, ps = base.with_effect(make_effect("exposure", fraction=0.5)).camera().bode(f)
+    assert np.all(gs > g0) and np.all(ps > p0)
+    # a frame of latency is exactly -360 f T more phase, same gain
+    gf, pf = base.with_effect(make_effect("frame_delay", frames=1)).camera().bode(f)
+    assert np.allclose(gf, g0) and np.allclose(pf - p0, -360 * f / 100)
+
+
+def test_loop_gain_is_t_km_ki():
+    m = builtin("paper", 500.0).with_loop_gain(2.5)
+    assert m.loop_gain == pytest.approx(2.5)
+    assert np.allclose(m.plant().num, [0.0, 1.25, 1.25])
+    m2 = m.with_effect(make_effect("motor_gain", factor=2.0))
+    assert m2.loop_gain == pytest.approx(5.0)

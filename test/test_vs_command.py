@@ -1,0 +1,53 @@
+"""The installed `vs` console script as a user runs it (subprocess, exit codes, files)."""
+
+import json
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+_BESIDE = Path(sys.executable).with_name("vs")
+VS = str(_BESIDE) if _BESIDE.exists() else (shutil.which("vs") or "vs")
+
+
+def vs(*argv: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([VS, *argv], capture_output=True, text=True, timeout=120, cwd=cwd)
+
+
+def test_design_prints_the_contract():
+    p = vs(
+        "design",
+        "deadbeat",
+        "--model",
+        "paper",
+        "--fs",
+        "100",
+        "--gain",
+        "1",
+        "--reference",
+        "ramp",
+        "--json",
+        "-",
+    )
+    assert p.returncode == 0, p.stderr
+    assert json.loads(p.stdout)["S"] == pytest.approx([1.0, -0.25, -0.75])
+
+
+def test_non_causal_request_fails_cleanly():
+    p = vs("design", "deadbeat", "--add", "compute_delay:seconds=-0.002")
+    assert p.returncode == 2 and "Traceback" not in p.stderr
+    assert p.stderr.strip().count("\n") == 0 and "compute_delay.seconds" in p.stderr
+
+
+def test_demo_writes_figures_and_summary(tmp_path):
+    p = vs("demo", "--out", str(tmp_path / "out"))
+    assert p.returncode == 0, p.stderr
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    loops = {row["case"]: row for row in summary["loops"]}
+    with_cam = loops["deadbeat with camera model (eq. 3 derived), 100 Hz"]
+    assert with_cam["stable"] and all(s < 0.1 for s in with_cam["settling_s"])
+    assert not loops["deadbeat without camera model (eq. 4), 100 Hz"]["stable"]
+    for name in summary["files"]:
+        assert (tmp_path / "out" / name).stat().st_size > 10_000
