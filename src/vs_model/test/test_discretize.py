@@ -108,3 +108,24 @@ def test_non_causal_requests_are_refused():
         sampled(motion, T, -0.001)
     with pytest.raises(ModelError, match="period must be positive"):
         exposure_averaged(motion, 0.0, 0.0, T)
+
+
+@pytest.mark.parametrize("tau, frames_late", [(0.0, 0), (0.004, 0), (0.02, 2)])
+def test_full_frame_average_matches_scipy_zoh_of_the_integrated_motion(tau, frames_late):
+    """With W = T the mean is (q[k] - q[k-1]) / T, q = integral of p: (1 - z^-1)/T ZOH{G(s)/s}."""
+    motion = MotorParameters(2.0, tau).motion()
+    n = motion.order
+    a = np.zeros((n + 1, n + 1))
+    a[:n, :n] = motion.a
+    a[n, :n] = motion.c  # q' = p
+    b = np.vstack([motion.b, [[0.0]]])
+    c = np.zeros((1, n + 1))
+    c[0, n] = 1.0
+    sysd = signal.cont2discrete((a, b, c, np.zeros((1, 1))), T, "zoh")
+    num, den = signal.ss2tf(*sysd[:4])
+    f = np.linspace(1, 49, 25)
+    w = 2 * np.pi * f * T
+    _, q = signal.freqz(num[0], den, worN=w)
+    expected = q * (1 - np.exp(-1j * w)) / T * np.exp(-1j * w * frames_late)
+    h = exposure_averaged(motion, T, frames_late * T, T).frequency_response(f)
+    assert np.allclose(h, expected, rtol=1e-8)

@@ -63,3 +63,20 @@ def test_loop_gain_is_t_km_ki():
     assert np.allclose(m.plant().num, [0.0, 1.25, 1.25])
     m2 = m.with_effect(make_effect("motor_gain", factor=2.0))
     assert m2.loop_gain == pytest.approx(5.0)
+
+
+def test_eq1_needs_piecewise_linear_motion_a_true_sinusoid_gives_sinc():
+    """Averaging a continuous sinusoid over the frame gives sinc(pi f / fs), not cos(pi f / fs).
+
+    Eq. (1) is exact for the paper's experiment because a ZOH-driven integrator moves linearly
+    between samples; a target moving on its own (a heart) is seen through sinc instead.
+    """
+    fs, f = 100.0, 20.0
+    t = np.linspace(0.0, 1.0 / fs, 20001)
+    # mean of sin(2 pi f t) over the frame, relative to its value at the end of the frame
+    window = np.exp(2j * np.pi * f * (t - t[-1]))
+    h = np.trapezoid(window, t) * fs
+    assert 20 * np.log10(abs(h)) == pytest.approx(20 * np.log10(np.sinc(f / fs)), abs=1e-6)
+    assert 20 * np.log10(abs(h)) == pytest.approx(-0.58, abs=0.01)
+    g, _ = builtin("paper", fs).camera().bode([f])
+    assert g[0] == pytest.approx(-1.84, abs=0.01)
