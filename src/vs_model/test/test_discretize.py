@@ -129,3 +129,23 @@ def test_full_frame_average_matches_scipy_zoh_of_the_integrated_motion(tau, fram
     expected = q * (1 - np.exp(-1j * w)) / T * np.exp(-1j * w * frames_late)
     h = exposure_averaged(motion, T, frames_late * T, T).frequency_response(f)
     assert np.allclose(h, expected, rtol=1e-8)
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.004])
+def test_propagate_matches_matrix_exponential(tau):
+    motion = MotorParameters(2.5, tau).motion()
+    x0 = np.arange(1.0, motion.order + 1.0)
+    taus = np.array([0.0, 1e-4, 0.003, 0.02])
+    xs, ps = motion.propagate(x0, 0.7, taus)
+    for s, x in zip(taus, xs):
+        e, f1, _ = motion.integrals(s)
+        assert np.allclose(x, e @ x0 + (f1 @ motion.b).ravel() * 0.7, atol=1e-12)
+    assert np.allclose(ps, xs @ motion.c)
+
+
+def test_propagate_without_eigenbasis_falls_back_to_expm():
+    double = ContinuousMotion(
+        np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]), np.array([1.0, 0.0])
+    )
+    _, ps = double.propagate(np.zeros(2), 2.0, np.array([0.5, 1.0]))
+    assert np.allclose(ps, [0.25, 1.0])  # p = u t^2 / 2

@@ -73,6 +73,38 @@ class ContinuousMotion:
         e = linalg.expm(m * s)
         return e[:n, :n], e[:n, n : 2 * n], e[:n, 2 * n :]
 
+    def propagate(
+        self, x0: np.ndarray, u: float, taus: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """States x(tau) = e^{A tau} x0 + F1(tau) B u for each tau >= 0 (shape (len(taus), n)).
+
+        Also returns the positions C x(tau). Exact: eigen-decomposition when A is
+        diagonalisable, batched matrix exponentials otherwise.
+        """
+        taus = np.atleast_1d(np.asarray(taus, dtype=float))
+        n = self.order
+        if not hasattr(self, "_eig"):
+            lam, v = np.linalg.eig(self.a)
+            ok = np.linalg.cond(v) < 1e8
+            object.__setattr__(self, "_eig", (lam, v, np.linalg.inv(v)) if ok else None)
+        eig = self._eig  # type: ignore[attr-defined]
+        bu = (self.b * u).ravel()
+        if eig is not None:
+            lam, v, vi = eig
+            lt = np.outer(taus, lam)
+            e = np.exp(lt)
+            small = np.abs(lam) < 1e-12
+            with np.errstate(divide="ignore", invalid="ignore"):
+                f1 = np.where(small, taus[:, None], np.expm1(lt) / np.where(small, 1.0, lam))
+            xs = np.real((e * (vi @ x0)) @ v.T + (f1 * (vi @ bu)) @ v.T)
+        else:
+            m = np.zeros((n + 1, n + 1))
+            m[:n, :n] = self.a
+            m[:n, n] = bu
+            ex = linalg.expm(m[None, :, :] * taus[:, None, None])
+            xs = ex[:, :n, :n] @ x0 + ex[:, :n, n]
+        return xs, xs @ self.c
+
 
 def _term(
     motion: ContinuousMotion, phi: np.ndarray, gamma: np.ndarray, cx: np.ndarray, du: float

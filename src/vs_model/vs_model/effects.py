@@ -154,6 +154,10 @@ class Effect:
         """Image position (pixels, relative to the centre) from the arm position."""
         return interaction_gain * position
 
+    def map_image_row(self, position: np.ndarray) -> np.ndarray:
+        """Image row offset (pixels) of the marker from the arm position."""
+        return np.zeros_like(np.asarray(position, dtype=float))
+
 
 class ExposureAveraging(Effect):
     """The centroid is the mean of the motion during an exposure of `fraction` frame periods."""
@@ -208,9 +212,12 @@ class RollingShutter(Effect):
         if self["row"] >= self["rows"]:
             raise ModelError(f"rolling_shutter.row must be < rows ({self['rows']:g})")
 
+    def row_lag(self, row: np.ndarray | float) -> np.ndarray | float:
+        """Seconds by which image row `row` ends its exposure before the sample instant."""
+        return (self["rows"] - 1.0 - np.asarray(row, dtype=float)) * self["line_time"]
+
     def shape_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
-        extra = (self["rows"] - 1.0 - self["row"]) * self["line_time"]
-        return replace(window, end_lag=window.end_lag + extra)
+        return replace(window, end_lag=window.end_lag + float(self.row_lag(self["row"])))
 
 
 class MotorGain(Effect):
@@ -317,6 +324,9 @@ class Projection(Effect):
 
     def map_image(self, position: np.ndarray, interaction_gain: float) -> np.ndarray:
         return self["radius"] * np.sin(position)
+
+    def map_image_row(self, position: np.ndarray) -> np.ndarray:
+        return self["radius"] * (1.0 - np.cos(position))
 
 
 EFFECTS: dict[str, type[Effect]] = {
