@@ -5,6 +5,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+
 from vs_analysis.sine import phasor, ratio_db_deg
 from vs_control.identification import SteppedSine, encoder_loop_gain
 from vs_model.effects import make_effect

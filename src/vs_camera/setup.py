@@ -15,6 +15,8 @@ setup(
     description="Camera node for a real device, a video file or an image folder (OpenCV).",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "camera_node = vs_camera.camera_node:main",
+        ],
     },
 )

@@ -17,6 +17,8 @@ setup(
     ),
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "sim_node = vs_sim.sim_node:main",
+        ],
     },
 )

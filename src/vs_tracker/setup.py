@@ -15,6 +15,8 @@ setup(
     description="Centroid extraction (pure) and the tracker node.",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "tracker_node = vs_tracker.tracker_node:main",
+        ],
     },
 )

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from vs_analysis.sine import phasor, ratio_db_deg
 
 

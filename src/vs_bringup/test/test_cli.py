@@ -3,6 +3,7 @@
 import json
 
 import pytest
+
 from vs_bringup.cli import main
 
 

@@ -9,6 +9,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+
 from vs_model.effects import parse_effect
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel

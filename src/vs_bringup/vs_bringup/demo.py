@@ -9,6 +9,7 @@ import json
 from pathlib import Path
 
 import numpy as np
+
 from vs_control.design import DesignRequest, design, poles_json
 from vs_control.loop_simulation import ControlLaw, simulate, step_metrics, steps
 from vs_control.paper import printed_eq3

@@ -1,6 +1,7 @@
 """The `vs design` contract as a pure function."""
 
 import pytest
+
 from vs_control.design import DesignRequest, design, design_json
 from vs_model.errors import ModelError
 from vs_model.modelfile import builtin

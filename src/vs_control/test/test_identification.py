@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from vs_control.identification import SteppedSine, encoder_loop_gain
 from vs_model.errors import ModelError
 

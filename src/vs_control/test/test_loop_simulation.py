@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from vs_control.loop_simulation import (
     ControlLaw,
     closed_loop_response,

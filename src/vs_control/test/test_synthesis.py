@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from vs_control.paper import printed_eq3, printed_eq4
 from vs_control.synthesis import deadbeat, factor, proportional, rst, solve_diophantine
 from vs_model.effects import make_effect

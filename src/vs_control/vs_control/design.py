@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
 

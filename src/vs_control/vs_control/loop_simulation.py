@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+
 from vs_model.errors import ModelError
 from vs_model.transfer import DiscreteTransfer, padd, pmul, trim
 

@@ -30,6 +30,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+
 from vs_model.errors import ModelError
 from vs_model.transfer import DiscreteTransfer, from_z_roots, padd, pmul, shift, trim
 

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from scipy import signal
+
 from vs_model.discretize import ContinuousMotion, exposure_averaged, hat_fir, sampled
 from vs_model.effects import MotorParameters
 from vs_model.errors import ModelError

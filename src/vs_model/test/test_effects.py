@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+
 from vs_model.effects import EFFECTS, make_effect, parse_effect
 from vs_model.errors import ModelError
 

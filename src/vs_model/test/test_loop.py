@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from vs_model.effects import make_effect
 from vs_model.modelfile import builtin
 

@@ -1,6 +1,7 @@
 """Model files: round trip, built-ins, and bad files."""
 
 import pytest
+
 from vs_model.effects import make_effect
 from vs_model.errors import ModelError
 from vs_model.modelfile import builtin, load, save

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from scipy import signal
+
 from vs_model.errors import ModelError
 from vs_model.transfer import DiscreteTransfer, z_roots
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from vs_sim.render import Sensor, SensorConfig, pixel_profile
 
 QUIET = SensorConfig(background=0.0, read_noise=0.0, spot_peak=100.0)

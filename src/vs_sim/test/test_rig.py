@@ -4,6 +4,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
+
 from vs_model.effects import make_effect
 from vs_model.modelfile import builtin
 from vs_sim.rig import SimRig

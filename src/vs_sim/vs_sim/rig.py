@@ -19,6 +19,7 @@ from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
+
 from vs_model.effects import RollingShutter
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+
 from vs_sim.render import Sensor, SensorConfig
 from vs_tracker.centroid import CentroidTracker, ImageError, TrackerConfig
 

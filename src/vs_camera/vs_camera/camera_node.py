@@ -1,0 +1,100 @@
+"""`camera_node`: /camera/image_raw (mono8) from a device, a video file or an image folder.
+
+Stamps are the capture instants (see :mod:`vs_camera.source`), not the publish time. Files and
+folders are paced at their frame rate; a device is read as fast as it delivers, on its own
+thread so a slow subscriber never stalls the capture. A source that cannot be opened is a
+one-line error and exit status 2.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from sensor_msgs.msg import Image
+
+from vs_common.node import StartupError, VsNode, declare, declare_qos, run, to_stamp
+
+from .source import Capture, SourceError, open_source
+
+
+class CameraNode(VsNode):
+    """Publishes what the source captures."""
+
+    def __init__(self) -> None:
+        super().__init__("camera")
+        spec = str(declare(self, "source", "", "device index, /dev/videoN, video file or folder"))
+        rate = float(declare(self, "frame_rate", 0.0, "Hz (0: the source's own)", 0.0, 10000.0))
+        exposure = float(declare(self, "exposure", 0.0, "exposure, s (0: leave as is)", 0.0, 1.0))
+        self.loop = bool(declare(self, "loop", False, "replay a file or folder forever"))
+        self.frame_id = str(declare(self, "frame_id", "camera", "frame_id of the images"))
+        self.duration = float(declare(self, "duration", 0.0, "stop after s (0: never)", 0.0, 1e7))
+        try:
+            self.source = open_source(spec, rate, exposure)
+        except SourceError as exc:
+            raise StartupError(str(exc)) from None
+        if self.source.report is not None:
+            for line in self.source.report.lines():
+                self.get_logger().info(line)
+        self.pub = self.create_publisher(
+            Image, "/camera/image_raw", declare_qos(self, "image", "reliable")
+        )
+        self.published = 0
+        self.started = time.monotonic()
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self.capture_loop, daemon=True)
+        self.thread.start()
+        self.create_timer(0.05, self.check_done)
+
+    def capture_loop(self) -> None:
+        try:
+            while not self.stop.is_set():
+                t_start = time.monotonic()
+                for cap in self.source:
+                    if self.stop.is_set():
+                        return
+                    if not self.source.live:  # pace files at their frame rate
+                        delay = t_start + cap.index / self.source.frame_rate - time.monotonic()
+                        if delay > 0:
+                            time.sleep(delay)
+                    self.publish(cap)
+                if not self.loop or self.source.live:
+                    break
+        except SourceError as exc:
+            self.get_logger().error(str(exc))
+        finally:
+            self.stop.set()
+
+    def publish(self, cap: Capture) -> None:
+        msg = Image()
+        msg.header.stamp = to_stamp(cap.stamp)
+        msg.header.frame_id = self.frame_id
+        msg.height, msg.width = cap.image.shape
+        msg.encoding = "mono8"
+        msg.step = msg.width
+        msg.data = cap.image.tobytes()
+        self.pub.publish(msg)
+        self.published += 1
+
+    def check_done(self) -> None:
+        over = self.duration > 0 and time.monotonic() - self.started > self.duration
+        if over or self.stop.is_set():
+            self.stop.set()
+            self.get_logger().info(f"camera done: {self.published} frames published")
+            self.finish(0)
+
+    def destroy_node(self) -> None:
+        self.stop.set()
+        if self.thread.is_alive():
+            self.thread.join(timeout=2.0)
+        self.source.close()
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script `camera_node`."""
+    return run(CameraNode, args, name="camera_node")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,20 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "vs_common"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    description="rclpy helpers shared by the nodes: QoS, ranged parameters, stamps, main.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [],
+    },
+)

@@ -1,0 +1,144 @@
+"""Node plumbing: ranged parameters, per-topic QoS parameters, stamps, and a clean `main`."""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Callable, Sequence
+
+import rclpy
+from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    SetParametersResult,
+)
+from rclpy.node import Node
+
+from .qos import PROFILES, profile
+
+
+class StartupError(Exception):
+    """A node cannot start (bad parameter, missing device); main() prints it and exits 2."""
+
+
+def declare(
+    node: Node,
+    name: str,
+    default: object,
+    description: str,
+    lo: float | None = None,
+    hi: float | None = None,
+    choices: Sequence[str] | None = None,
+    read_only: bool = False,
+) -> object:
+    """Declare a parameter with a descriptor (range or choices) and return its value.
+
+    Out-of-range or unknown values given at start-up raise StartupError with one line.
+    """
+    desc = ParameterDescriptor(description=description, read_only=read_only)
+    if choices:
+        desc.additional_constraints = "one of: " + ", ".join(choices)
+    if lo is not None and hi is not None:
+        if isinstance(default, bool):
+            pass
+        elif isinstance(default, int):
+            desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
+        elif isinstance(default, float):
+            desc.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
+    try:
+        value = node.declare_parameter(name, default, desc).value
+    except Exception as exc:  # rclpy raises several exception types here
+        raise StartupError(f"parameter '{name}': {str(exc).splitlines()[0]}") from None
+    if choices and value not in choices:
+        raise StartupError(f"parameter '{name}' must be one of {', '.join(choices)}, got '{value}'")
+    return value
+
+
+def declare_qos(node: Node, key: str, default: str) -> object:
+    """A `qos.<key>` parameter naming a profile; returns the QoSProfile."""
+    name = declare(
+        node,
+        f"qos.{key}",
+        default,
+        f"QoS profile of the {key} topic",
+        choices=PROFILES,
+        read_only=True,
+    )
+    return profile(str(name))
+
+
+def reject_choices(
+    params: Sequence[rclpy.parameter.Parameter], allowed: dict[str, Sequence[str]]
+) -> SetParametersResult:
+    """Runtime check of choice parameters (ranges are checked by rclpy itself)."""
+    for p in params:
+        if p.name in allowed and p.value not in allowed[p.name]:
+            return SetParametersResult(
+                successful=False,
+                reason=f"{p.name} must be one of {', '.join(allowed[p.name])}",
+            )
+    return SetParametersResult(successful=True)
+
+
+def to_stamp(seconds: float) -> Time:
+    """builtin_interfaces/Time from seconds."""
+    sec = math.floor(seconds)
+    return Time(sec=int(sec), nanosec=int(round((seconds - sec) * 1e9)) % 1_000_000_000)
+
+
+def from_stamp(stamp: Time) -> float:
+    """Seconds from builtin_interfaces/Time."""
+    return stamp.sec + stamp.nanosec * 1e-9
+
+
+class VsNode(Node):
+    """A node that can end its own run: call `finish(code)` from any callback."""
+
+    finished: bool = False
+    exit_code: int = 0
+
+    def finish(self, code: int = 0) -> None:
+        """Stop spinning after this callback; `run` returns `code`."""
+        self.exit_code = code
+        self.finished = True
+
+
+def run(
+    make: Callable[[], Node],
+    args: Sequence[str] | None = None,
+    events: bool = True,
+    name: str = "node",
+) -> int:
+    """rclpy.init, build the node, spin until it finishes, Ctrl-C or SIGTERM; clean up.
+
+    Spins with rclpy.experimental.EventsExecutor (lower latency) unless events is False. The
+    loop uses spin_once: EventsExecutor's spin() and spin_until_future_complete() (rclpy 7.1)
+    do not return when a callback raises SystemExit or completes the future.
+    """
+    rclpy.init(args=list(args) if args is not None else sys.argv)
+    node = None
+    code = 0
+    try:
+        node = make()
+        if events:
+            from rclpy.experimental import EventsExecutor
+
+            executor: rclpy.executors.Executor = EventsExecutor()
+        else:
+            executor = rclpy.executors.SingleThreadedExecutor()
+        executor.add_node(node)
+        while rclpy.ok() and not getattr(node, "finished", False):
+            executor.spin_once(timeout_sec=0.05)
+        code = int(getattr(node, "exit_code", 0))
+    except StartupError as exc:
+        print(f"{name}: error: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    return code

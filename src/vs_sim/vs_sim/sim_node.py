@@ -1,0 +1,213 @@
+"""`sim_node`: the simulated camera-and-motor rig as a ROS node (thin wrapper over SimRig).
+
+Publishes /camera/image_raw (mono8), /actuator/encoder, ground truth (/sim/true_position,
+/sim/true_pixel, /sim/exposure_mean) and, in lockstep, /clock. Drives the motor from
+/sim/drive (sensor_msgs/JointState, velocity[0]), held until the next command.
+
+Clock modes:
+- realtime: a wall-clock timer at the frame rate; a command takes effect when it arrives (plus
+  any `compute_delay` effect), so the graph's real latency is part of the physics;
+- lockstep: sim time, published on /clock; frame k+1 is produced as soon as the command stamped
+  with frame k's stamp arrives, or after `lockstep_timeout` s of wall time without it.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+from geometry_msgs.msg import PointStamped
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Image, JointState
+
+from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run, to_stamp
+from vs_model.effects import ExposureAveraging, parse_effect
+from vs_model.errors import ModelError
+from vs_model.modelfile import load
+
+from .render import SensorConfig
+from .rig import Frame, SimRig
+
+
+class SimNode(VsNode):
+    """The rig on the ROS graph."""
+
+    def __init__(self) -> None:
+        super().__init__("sim")
+        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        fs = float(p("frame_rate", 100.0, "frame rate, Hz", 1.0, 5000.0))
+        model_name = str(p("model", "paper", "physics: model file or built-in name"))
+        effects = list(p("effects", [""], "extra effects, NAME:PARAM=VALUE strings"))
+        k_m = float(p("motor_velocity_gain", 1.0, "K_M, rad/s per unit command", 1e-9, 1e9))
+        k_i = float(p("interaction_gain", 100.0, "K_I, pixels per rad", 1e-9, 1e9))
+        exposure = float(p("exposure_time", 0.0, "exposure, s (0: the whole frame)", 0.0, 1.0))
+        self.clock_mode = str(
+            p("clock", "realtime", "realtime or lockstep", choices=("realtime", "lockstep"))
+        )
+        self.timeout = float(p("lockstep_timeout", 0.5, "lockstep: wall s to wait", 1e-3, 60.0))
+        self.duration = float(
+            p("duration", 0.0, "stop after this sim time, s (0: never)", 0.0, 1e7)
+        )
+        sensor = SensorConfig(
+            width=int(p("width", 256, "image width, px", 8, 4096)),
+            height=int(p("height", 256, "image height, px", 8, 4096)),
+            spot_sigma=float(p("spot_sigma", 2.0, "marker blur radius, px", 0.3, 50.0)),
+            spot_peak=float(p("spot_peak", 200.0, "still-marker peak, DN", 1.0, 1e5)),
+            read_noise=float(p("read_noise", 1.5, "read noise, DN", 0.0, 100.0)),
+        )
+        initial = float(p("initial_position", 0.0, "arm position at start, rad", -1e3, 1e3))
+        seed = int(p("seed", 0, "noise seed", 0, 2**31 - 1))
+        self.frame_id = str(p("frame_id", "camera", "frame_id of the images"))
+        try:
+            model = load(model_name, fs)
+            model = replace(model, motor_velocity_gain=k_m, interaction_gain=k_i)
+            for spec in filter(None, (e.strip() for e in effects)):
+                model = model.with_effect(parse_effect(spec))
+            if exposure > 0.0:
+                model = model.with_effect(ExposureAveraging(fraction=exposure * fs))
+        except ModelError as exc:
+            raise StartupError(str(exc)) from None
+        self.model = model
+        self.rig = SimRig(model, sensor, initial_position=initial, seed=seed)
+        self.get_logger().info(f"simulating {model.describe()}, clock {self.clock_mode}")
+
+        self.pub_image = self.create_publisher(
+            Image, "/camera/image_raw", declare_qos(self, "image", "reliable")
+        )
+        self.pub_encoder = self.create_publisher(
+            JointState, "/actuator/encoder", declare_qos(self, "encoder", "best_effort")
+        )
+        truth_qos = declare_qos(self, "truth", "reliable")
+        self.pub_true = self.create_publisher(JointState, "/sim/true_position", truth_qos)
+        self.pub_true_px = self.create_publisher(PointStamped, "/sim/true_pixel", truth_qos)
+        self.pub_mean_px = self.create_publisher(PointStamped, "/sim/exposure_mean", truth_qos)
+        self.sub_drive = self.create_subscription(
+            JointState, "/sim/drive", self.on_drive, declare_qos(self, "drive", "best_effort")
+        )
+        self.start_timeout = float(
+            p("start_timeout", 10.0, "lockstep: wall s to wait for the loop to connect", 0.0, 600.0)
+        )
+        self.wait_images = int(p("lockstep_wait_image_subscribers", 1,
+                                 "lockstep: image subscribers to wait for before frame 0", 0, 100))
+        self.frames = 0
+        self.late_frames = 0
+        if self.clock_mode == "lockstep":
+            self.pub_clock = self.create_publisher(Clock, "/clock", 10)
+            self.created = time.monotonic()
+            self.connected_at: float | None = None
+            self.waiting_since = math.inf
+            self.create_timer(min(self.timeout / 4, 0.05), self.on_lockstep_timer)
+        else:
+            self.start = time.time()
+            self.next_k = 0
+            self.create_timer(self.model.period, self.on_realtime_timer)
+
+    # Realtime: frame k's instant is start + k T; commands take effect on arrival.
+    def on_realtime_timer(self) -> None:
+        now = time.time()
+        while (self.next_k * self.model.period) <= now - self.start:
+            k_instant = self.start + self.next_k * self.model.period
+            if now - k_instant > self.model.period:
+                self.late_frames += 1
+            self.publish(self.rig.advance(), self.start)
+            self.next_k += 1
+        self._check_duration()
+
+    def on_drive(self, msg: JointState) -> None:
+        if not msg.velocity or not math.isfinite(msg.velocity[0]):
+            self.get_logger().warn(
+                "drive message without a finite velocity[0]: ignored", throttle_duration_sec=1.0
+            )
+            return
+        u = float(msg.velocity[0])
+        if self.clock_mode == "realtime":
+            at = time.time() - self.start + self.model.command_lag()
+            self.rig.command(u, at)
+            return
+        stamp = from_stamp(msg.header.stamp)
+        t_k = self.rig.k * self.model.period
+        if abs(stamp - t_k) > 1e-6:
+            self.get_logger().warn(
+                f"lockstep: command stamped {stamp:.6f} s while waiting for frame at {t_k:.6f} s:"
+                " ignored",
+                throttle_duration_sec=1.0,
+            )
+            return
+        self.rig.respond(u)
+        self.step()
+
+    # Lockstep.
+    def loop_connected(self) -> bool:
+        """A command source and the awaited image subscribers are on the graph."""
+        drivers = self.count_publishers(self.sub_drive.topic_name)
+        return drivers > 0 and self.pub_image.get_subscription_count() >= self.wait_images
+
+    def on_lockstep_timer(self) -> None:
+        now = time.monotonic()
+        if self.frames == 0:
+            if self.connected_at is None and self.loop_connected():
+                self.connected_at = now  # give the other side a moment to match us too
+            ready = self.connected_at is not None and now - self.connected_at > 0.3
+            if ready or now - self.created > self.start_timeout:
+                self.step()
+            return
+        if now - self.waiting_since > self.timeout:
+            self.late_frames += 1
+            self.step()
+
+    def step(self) -> None:
+        frame = self.rig.advance()
+        self.pub_clock.publish(Clock(clock=to_stamp(frame.stamp)))
+        self.publish(frame, 0.0)
+        self.waiting_since = time.monotonic()
+        self._check_duration()
+
+    def publish(self, frame: Frame, origin: float) -> None:
+        """Send the frame's image, encoder and ground truth, all stamped at its instant."""
+        stamp = to_stamp(origin + frame.stamp)
+        img = Image()
+        img.header.stamp = stamp
+        img.header.frame_id = self.frame_id
+        img.height, img.width = frame.image.shape
+        img.encoding = "mono8"
+        img.is_bigendian = 0
+        img.step = img.width
+        img.data = frame.image.tobytes()
+        self.pub_image.publish(img)
+        enc = JointState()
+        enc.header.stamp = stamp
+        enc.name = ["arm"]
+        enc.position = [frame.encoder]
+        self.pub_encoder.publish(enc)
+        true = JointState()
+        true.header.stamp = stamp
+        true.name = ["arm"]
+        true.position = [frame.true_position]
+        self.pub_true.publish(true)
+        for pub, (x, y) in (
+            (self.pub_true_px, frame.true_pixel),
+            (self.pub_mean_px, frame.exposure_mean_pixel),
+        ):
+            pt = PointStamped()
+            pt.header.stamp = stamp
+            pt.header.frame_id = self.frame_id
+            pt.point.x, pt.point.y = float(x), float(y)
+            pub.publish(pt)
+        self.frames += 1
+
+    def _check_duration(self) -> None:
+        if self.duration > 0.0 and self.rig.k * self.model.period >= self.duration - 1e-12:
+            self.get_logger().info(
+                f"duration reached: {self.frames} frames, {self.late_frames} late"
+            )
+            self.finish(0)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script `sim_node`."""
+    return run(SimNode, args, name="sim_node")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

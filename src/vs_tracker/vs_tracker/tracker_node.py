@@ -1,0 +1,131 @@
+"""`tracker_node`: /camera/image_raw -> /tracker/centroid (thin wrapper over CentroidTracker).
+
+The centroid is stamped with the image's stamp; x and y are NaN when the marker is lost and z is
+the number of pixels above threshold. Images that cannot be tracked (unsupported encoding, a
+buffer shorter or longer than height x step) give a NaN centroid and a throttled log line; the
+node keeps running. rgb8/bgr8/rgba8/bgra8 and mono16 images are converted to mono8.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import cv2
+import numpy as np
+from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import SetParametersResult
+from sensor_msgs.msg import Image
+
+from vs_common.node import StartupError, VsNode, declare, declare_qos, run
+
+from .centroid import WEIGHTINGS, CentroidTracker, ImageError, TrackerConfig
+
+_COLOUR = {
+    "rgb8": (3, cv2.COLOR_RGB2GRAY),
+    "bgr8": (3, cv2.COLOR_BGR2GRAY),
+    "rgba8": (4, cv2.COLOR_RGBA2GRAY),
+    "bgra8": (4, cv2.COLOR_BGRA2GRAY),
+}
+
+
+def image_to_mono8(msg: Image) -> np.ndarray:
+    """The message's pixels as a 2-D uint8 array, or ImageError saying what is wrong."""
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
+    if h == 0 or w == 0:
+        raise ImageError(f"empty image ({w}x{h})")
+    enc = msg.encoding.lower()
+    channels, bytes_per = {"mono8": (1, 1), "8uc1": (1, 1), "mono16": (1, 2), "16uc1": (1, 2)}.get(
+        enc, (_COLOUR[enc][0], 1) if enc in _COLOUR else (0, 0)
+    )
+    if channels == 0:
+        raise ImageError(f"unsupported encoding '{msg.encoding}' (use mono8)")
+    if step < w * channels * bytes_per:
+        raise ImageError(f"step {step} is shorter than a row of {w} {enc} pixels")
+    data = msg.data
+    if len(data) != h * step:
+        raise ImageError(f"buffer of {len(data)} bytes, expected height x step = {h * step}")
+    buf = np.frombuffer(
+        bytes(data) if not isinstance(data, bytes | memoryview) else data, dtype=np.uint8
+    ).reshape(h, step)
+    if bytes_per == 2:
+        dt = ">u2" if msg.is_bigendian else "<u2"
+        rows = buf[:, : w * 2].copy().view(dt)
+        return (rows >> 8).astype(np.uint8)
+    img = buf[:, : w * channels]
+    if channels == 1:
+        return np.ascontiguousarray(img)
+    return cv2.cvtColor(np.ascontiguousarray(img).reshape(h, w, channels), _COLOUR[enc][1])
+
+
+class TrackerNode(VsNode):
+    """Centroid of the marker in each image."""
+
+    def __init__(self) -> None:
+        super().__init__("tracker")
+        try:
+            self.config = TrackerConfig(
+                threshold=int(declare(self, "threshold", 20, "illuminated above, DN", 0, 254)),
+                weighting=str(
+                    declare(
+                        self, "weighting", "intensity", "centre-of-mass weights", choices=WEIGHTINGS
+                    )
+                ),
+                roi_half_size=int(
+                    declare(self, "roi_half_size", 32, "area of interest, px", 2, 4096)
+                ),
+                min_pixels=int(declare(self, "min_pixels", 3, "fewest lit pixels", 1, 100000)),
+            )
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
+        self.tracker = CentroidTracker(self.config)
+        self.add_on_set_parameters_callback(self.on_parameters)
+        self.pub = self.create_publisher(
+            PointStamped, "/tracker/centroid", declare_qos(self, "centroid", "best_effort")
+        )
+        self.create_subscription(
+            Image, "/camera/image_raw", self.on_image, declare_qos(self, "image", "sensor_data")
+        )
+        self.was_lost = False
+        self.warned: set[str] = set()
+
+    def on_parameters(self, params: list) -> SetParametersResult:
+        fields = {"threshold", "weighting", "roi_half_size", "min_pixels"}
+        try:
+            changes = {p.name: p.value for p in params if p.name in fields}
+            config = replace(self.config, **changes)
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.config = config
+        self.tracker.config = config
+        return SetParametersResult(successful=True)
+
+    def on_image(self, msg: Image) -> None:
+        out = PointStamped()
+        out.header = msg.header
+        try:
+            image = image_to_mono8(msg)
+            if msg.encoding.lower() not in ("mono8", "8uc1") and msg.encoding not in self.warned:
+                self.warned.add(msg.encoding)
+                self.get_logger().warn(f"converting {msg.encoding} images to mono8")
+            c = self.tracker.update(image)
+            out.point.x, out.point.y, out.point.z = c.x, c.y, float(c.pixels)
+            if c.lost and not self.was_lost:
+                self.get_logger().warn("marker lost: publishing NaN until it returns")
+            elif not c.lost and self.was_lost:
+                self.get_logger().info(f"marker found again at ({c.x:.1f}, {c.y:.1f})")
+            self.was_lost = c.lost
+        except ImageError as exc:
+            self.get_logger().error(f"image not tracked: {exc}", throttle_duration_sec=1.0)
+            out.point.x = out.point.y = math.nan
+            out.point.z = 0.0
+        self.pub.publish(out)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script `tracker_node`."""
+    return run(TrackerNode, args, name="tracker_node")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,113 @@
+"""sim_node and tracker_node as separate processes: lockstep repeatability, stamps carried from
+the image to the centroid, the sim's bad parameters."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from geometry_msgs.msg import PointStamped
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import JointState
+
+BIN = Path(sys.executable).parent
+
+FS = 200.0
+FRAMES = 80
+
+
+def closed_encoder_loop(processes, peer, tmp_path, tag):
+    """Lockstep sim + tracker; the test peer closes a P loop on the encoder (a 10 Hz sine)."""
+    processes.start(
+        "sim_node",
+        "-p",
+        "clock:=lockstep",
+        "-p",
+        f"frame_rate:={FS}",
+        "-p",
+        f"duration:={FRAMES / FS}",
+        "-p",
+        "seed:=4",
+        "-p",
+        "lockstep_timeout:=2.0",
+        log=tmp_path / f"sim_{tag}.log",
+    )
+    processes.start("tracker_node", log=tmp_path / f"tracker_{tag}.log")
+    node = peer.node
+    centroids: list[tuple[int, int, float, float]] = []
+    encoders: list[tuple[int, int, float]] = []
+    made = []
+    drive = None
+
+    def on_encoder(msg: JointState) -> None:
+        k = round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) * FS)
+        encoders.append((msg.header.stamp.sec, msg.header.stamp.nanosec, msg.position[0]))
+        ref = 0.2 * math.sin(2 * math.pi * 10.0 * k / FS)
+        cmd = JointState()
+        cmd.header.stamp = msg.header.stamp
+        cmd.velocity = [0.5 * FS * (ref - msg.position[0])]
+        if drive is not None:
+            drive.publish(cmd)
+
+    made.append(
+        node.create_subscription(
+            JointState, "/actuator/encoder", on_encoder, qos_profile_sensor_data
+        )
+    )
+    made.append(
+        node.create_subscription(
+            PointStamped,
+            "/tracker/centroid",
+            lambda m: centroids.append(
+                (m.header.stamp.sec, m.header.stamp.nanosec, m.point.x, m.point.y)
+            ),
+            qos_profile_sensor_data,
+        )
+    )
+    # the sim starts once a drive publisher exists: create it when our subscriptions are matched
+    assert peer.spin_until(lambda: all(sub.get_publisher_count() > 0 for sub in made), 30.0)
+    drive = node.create_publisher(JointState, "/sim/drive", 10)
+    t0 = time.monotonic()
+    peer.spin_until(lambda: len(encoders) >= FRAMES and len(centroids) >= FRAMES, 60.0)
+    print(
+        f"run {tag}: {len(encoders)} encoder, {len(centroids)} centroid messages in "
+        f"{time.monotonic() - t0:.1f} s"
+    )
+    peer.spin_until(lambda: False, 0.5)  # the last messages
+    node.destroy_publisher(drive)
+    for sub in made:
+        node.destroy_subscription(sub)
+    return encoders, centroids
+
+
+def test_lockstep_runs_are_bit_for_bit_repeatable(processes, peer, tmp_path):
+    enc_a, cen_a = closed_encoder_loop(processes, peer, tmp_path, "a")
+    processes.stop_all()
+    processes.procs.clear()
+    enc_b, cen_b = closed_encoder_loop(processes, peer, tmp_path, "b")
+    assert len(enc_a) >= FRAMES and enc_a == enc_b
+    assert len(cen_a) >= FRAMES and cen_a == cen_b
+    # the arm moved: the loop was closed through the graph
+    assert np.ptp([e[2] for e in enc_a]) > 0.2
+    # stamps go from the image to the centroid: every centroid has an encoder of the same instant
+    enc_stamps = {(s, n) for s, n, _ in enc_a}
+    assert all((s, n) in enc_stamps for s, n, _, _ in cen_a)
+
+
+def test_sim_node_bad_parameters_exit_2_with_one_line(ros_domain):
+    for arg, message in [
+        ("frame_rate:=0.0", "out of range"),
+        ("effects:=['warp']", "unknown effect"),
+        ("clock:=sundial", "must be one of"),
+    ]:
+        p = subprocess.run(
+            [str(BIN / "sim_node"), "--ros-args", "-p", arg],
+            capture_output=True,
+            text=True,
+            timeout=30,
+        )
+        assert p.returncode == 2 and message in p.stderr and "Traceback" not in p.stderr
