@@ -29,6 +29,11 @@ class CameraNode(VsNode):
         self.loop = bool(declare(self, "loop", False, "replay a file or folder forever"))
         self.frame_id = str(declare(self, "frame_id", "camera", "frame_id of the images"))
         self.duration = float(declare(self, "duration", 0.0, "stop after s (0: never)", 0.0, 1e7))
+        self.wait_subscribers = int(
+            declare(
+                self, "wait_for_subscribers", 0, "files: start once this many subscribers", 0, 100
+            )
+        )
         try:
             self.source = open_source(spec, rate, exposure)
         except SourceError as exc:
@@ -47,6 +52,14 @@ class CameraNode(VsNode):
         self.create_timer(0.05, self.check_done)
 
     def capture_loop(self) -> None:
+        deadline = time.monotonic() + 10.0
+        while (
+            not self.source.live
+            and self.pub.get_subscription_count() < self.wait_subscribers
+            and time.monotonic() < deadline
+            and not self.stop.is_set()
+        ):
+            time.sleep(0.01)
         try:
             while not self.stop.is_set():
                 t_start = time.monotonic()

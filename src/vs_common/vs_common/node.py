@@ -99,6 +99,16 @@ class VsNode(Node):
     finished: bool = False
     exit_code: int = 0
 
+    def report(self, level: str, text: str, period: float = 1.0) -> None:
+        """Log `text` at most once per `period` s for each distinct text (others still appear)."""
+        import time
+
+        last = self.__dict__.setdefault("_reported", {})
+        now = time.monotonic()
+        if now - last.get(text, -math.inf) >= period:
+            last[text] = now
+            getattr(self.get_logger(), level)(text)
+
     def finish(self, code: int = 0) -> None:
         """Stop spinning after this callback; `run` returns `code`."""
         self.exit_code = code

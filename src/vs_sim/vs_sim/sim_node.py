@@ -88,8 +88,15 @@ class SimNode(VsNode):
         self.start_timeout = float(
             p("start_timeout", 10.0, "lockstep: wall s to wait for the loop to connect", 0.0, 600.0)
         )
-        self.wait_images = int(p("lockstep_wait_image_subscribers", 1,
-                                 "lockstep: image subscribers to wait for before frame 0", 0, 100))
+        self.wait_images = int(
+            p(
+                "lockstep_wait_image_subscribers",
+                1,
+                "lockstep: image subscribers to wait for before frame 0",
+                0,
+                100,
+            )
+        )
         self.frames = 0
         self.late_frames = 0
         if self.clock_mode == "lockstep":
@@ -116,9 +123,7 @@ class SimNode(VsNode):
 
     def on_drive(self, msg: JointState) -> None:
         if not msg.velocity or not math.isfinite(msg.velocity[0]):
-            self.get_logger().warn(
-                "drive message without a finite velocity[0]: ignored", throttle_duration_sec=1.0
-            )
+            self.report("warn", "drive message without a finite velocity[0]: ignored")
             return
         u = float(msg.velocity[0])
         if self.clock_mode == "realtime":
@@ -128,10 +133,11 @@ class SimNode(VsNode):
         stamp = from_stamp(msg.header.stamp)
         t_k = self.rig.k * self.model.period
         if abs(stamp - t_k) > 1e-6:
-            self.get_logger().warn(
-                f"lockstep: command stamped {stamp:.6f} s while waiting for frame at {t_k:.6f} s:"
-                " ignored",
-                throttle_duration_sec=1.0,
+            self.report(
+                "warn",
+                "lockstep: ignoring a command whose stamp is not the current"
+                f" frame's ({stamp:.6f} s, waiting for {t_k:.6f} s)",
+                period=5.0,
             )
             return
         self.rig.respond(u)

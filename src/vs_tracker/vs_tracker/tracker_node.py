@@ -2,8 +2,9 @@
 
 The centroid is stamped with the image's stamp; x and y are NaN when the marker is lost and z is
 the number of pixels above threshold. Images that cannot be tracked (unsupported encoding, a
-buffer shorter or longer than height x step) give a NaN centroid and a throttled log line; the
-node keeps running. rgb8/bgr8/rgba8/bgra8 and mono16 images are converted to mono8.
+buffer shorter or longer than height x step) give a NaN centroid and a log line (each text at
+most once a second); the node keeps running. rgb8/bgr8/rgba8/bgra8 and mono16 images are
+converted to mono8.
 """
 
 from __future__ import annotations
@@ -116,7 +117,7 @@ class TrackerNode(VsNode):
                 self.get_logger().info(f"marker found again at ({c.x:.1f}, {c.y:.1f})")
             self.was_lost = c.lost
         except ImageError as exc:
-            self.get_logger().error(f"image not tracked: {exc}", throttle_duration_sec=1.0)
+            self.report("error", f"image not tracked: {exc}")
             out.point.x = out.point.y = math.nan
             out.point.z = 0.0
         self.pub.publish(out)
