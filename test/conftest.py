@@ -5,16 +5,14 @@ from __future__ import annotations
 
 import itertools
 import os
-import signal
-import subprocess
-import sys
 import time
 from collections.abc import Callable, Iterator
-from pathlib import Path
 
 import pytest
 
-BIN = Path(sys.executable).parent
+from vs_bringup.processes import BIN, Processes
+
+__all__ = ["BIN", "Processes"]
 _domains = itertools.count(int(os.environ.get("ROS_DOMAIN_ID", "1")) % 50 + 110)
 
 
@@ -25,32 +23,6 @@ def ros_domain(monkeypatch) -> int:
     monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     return domain
-
-
-class Processes:
-    """Started node processes; every one is stopped (SIGINT, then SIGKILL) at teardown."""
-
-    def __init__(self) -> None:
-        self.procs: list[subprocess.Popen] = []
-
-    def start(self, exe: str, *ros_args: str, log: Path | None = None) -> subprocess.Popen:
-        cmd = [str(BIN / exe), "--ros-args", *ros_args]
-        out = open(log, "w") if log else subprocess.DEVNULL  # noqa: SIM115
-        p = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, text=True)
-        self.procs.append(p)
-        return p
-
-    def stop_all(self) -> None:
-        for p in self.procs:
-            if p.poll() is None:
-                p.send_signal(signal.SIGINT)
-        deadline = time.monotonic() + 5.0
-        for p in self.procs:
-            try:
-                p.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                p.kill()
-                p.wait(timeout=5.0)
 
 
 @pytest.fixture

@@ -87,7 +87,6 @@ def closed_encoder_loop(processes, peer, tmp_path, tag):
 def test_lockstep_runs_are_bit_for_bit_repeatable(processes, peer, tmp_path):
     enc_a, cen_a = closed_encoder_loop(processes, peer, tmp_path, "a")
     processes.stop_all()
-    processes.procs.clear()
     enc_b, cen_b = closed_encoder_loop(processes, peer, tmp_path, "b")
     assert len(enc_a) >= FRAMES and enc_a == enc_b
     assert len(cen_a) >= FRAMES and cen_a == cen_b

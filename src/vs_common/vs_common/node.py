@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 import sys
 from collections.abc import Callable, Sequence
 
@@ -123,7 +124,8 @@ def run(
 ) -> int:
     """rclpy.init, build the node, spin until it finishes, Ctrl-C or SIGTERM; clean up.
 
-    Spins with rclpy.experimental.EventsExecutor (lower latency) unless events is False. The
+    Spins with rclpy.experimental.EventsExecutor (lower latency) unless events is False or the
+    environment sets VS_EXECUTOR=single (for comparisons in the benchmarks). The
     loop uses spin_once: EventsExecutor's spin() and spin_until_future_complete() (rclpy 7.1)
     do not return when a callback raises SystemExit or completes the future.
     """
@@ -132,7 +134,7 @@ def run(
     code = 0
     try:
         node = make()
-        if events:
+        if events and os.environ.get("VS_EXECUTOR", "events") != "single":
             from rclpy.experimental import EventsExecutor
 
             executor: rclpy.executors.Executor = EventsExecutor()

@@ -45,17 +45,17 @@ class Sensor:
         self.config = config
         self.rng = np.random.default_rng(seed)
         bank = config.background + config.read_noise * self.rng.standard_normal(
-            (4, config.height, config.width)
+            (8, config.height, config.width)
         )
         self._bank = np.clip(np.rint(bank), 0, 255).astype(np.uint8)
         self._next = 0
 
     def blank(self) -> np.ndarray:
         """A dark frame with read noise."""
-        self._next = (self._next + 1) % self._bank.shape[0]
-        frame = self._bank[self._next].copy()
-        # shift rows so consecutive frames don't repeat the same noise
-        return np.roll(frame, int(self.rng.integers(self.config.height)), axis=0)
+        self._next = (self._next + 1 + int(self.rng.integers(self._bank.shape[0] - 1))) % (
+            self._bank.shape[0]
+        )  # a different bank frame each time, in random order
+        return self._bank[self._next].copy()
 
     def render(
         self, xs: np.ndarray, ys: np.ndarray, weights: np.ndarray | None = None

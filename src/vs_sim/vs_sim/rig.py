@@ -65,6 +65,10 @@ class SimRig:
         self.end_lag, self.duration = base.end_lag, base.duration
         self.frame_lag = model.frame_lag()
         self.samples_per_sigma = samples_per_sigma
+        radius = model.effect("projection")
+        self._px_per_drive = model.motor_parameters().velocity_gain * (
+            radius["radius"] if radius is not None else abs(self.k_i)
+        )
         x0 = np.zeros(self.motion.order)
         x0[0] = initial_position  # position is the first state
         self._seg_t: list[float] = [-math.inf]
@@ -113,15 +117,21 @@ class SimRig:
         """True positions at the given times (s), all before the next pending event."""
         times = np.asarray(times, dtype=float)
         flat = times.ravel()
+        seg = np.searchsorted(self._seg_t, flat, side="right") - 1
+        lo, hi = int(seg.min()), int(seg.max())
+        if lo == hi:
+            return self._propagate(lo, flat).reshape(times.shape)
         out = np.empty(flat.size)
-        seg = np.searchsorted(np.array(self._seg_t), flat, side="right") - 1
-        for i in np.unique(seg):
+        for i in range(lo, hi + 1):
             sel = seg == i
-            t0 = self._seg_t[i]
-            taus = flat[sel] - (t0 if t0 != -math.inf else flat[sel])
-            _, p = self.motion.propagate(self._seg_x[i], self._seg_u[i], taus)
-            out[sel] = p
+            if sel.any():
+                out[sel] = self._propagate(i, flat[sel])
         return out.reshape(times.shape)
+
+    def _propagate(self, i: int, times: np.ndarray) -> np.ndarray:
+        t0 = self._seg_t[i]
+        taus = times - t0 if t0 != -math.inf else np.zeros_like(times)
+        return self.motion.propagate(self._seg_x[i], self._seg_u[i], taus)[1]
 
     # Geometry.
     def to_pixels(self, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -162,12 +172,18 @@ class SimRig:
         return times[None, :] - np.asarray(self.rolling.row_lag(rows))[:, None], weights
 
     def _instants(self, t_k: float) -> int:
-        """How many instants keep the spot's step below sigma / samples_per_sigma."""
+        """How many instants keep the spot's step below sigma / samples_per_sigma.
+
+        The path is bounded by the fastest drive acting during the exposure (the velocity never
+        exceeds K_M |u|, with or without a lag) times the pixels per rad.
+        """
         if self.duration == 0.0:
             return 1
-        times, _ = self._exposure_instants(t_k, 16)
-        xs, ys = self.to_pixels(self.positions(times))
-        path = float(np.sum(np.hypot(np.diff(xs, axis=-1), np.diff(ys, axis=-1)), axis=-1).max())
+        b = t_k - self.end_lag
+        a = b - self.duration - (float(self.rolling.row_lag(0.0)) if self.rolling else 0.0)
+        i0 = max(int(np.searchsorted(self._seg_t, a, side="right")) - 1, 0)
+        u_max = max(abs(u) for u in self._seg_u[i0:])
+        path = u_max * self._px_per_drive * self.duration
         step = self.sensor.config.spot_sigma / self.samples_per_sigma
         return int(min(max(16, math.ceil(path / step)), 2048))
 
@@ -177,9 +193,10 @@ class SimRig:
         t_k = self.k * self.period
         self._apply_pending(t_k)
         times, weights = self._exposure_instants(t_k, self._instants(t_k))
-        xs, ys = self.to_pixels(self.positions(times))
+        both = self.positions(np.append(times.ravel(), t_k))
+        xs, ys = self.to_pixels(both[:-1].reshape(times.shape))
         image = self.sensor.render(xs, ys, weights)
-        p_k = float(self.positions(np.array([t_k]))[0])
+        p_k = float(both[-1])
         enc = np.asarray(p_k)
         for e in self.model.effects:
             enc = e.map_encoder(enc)

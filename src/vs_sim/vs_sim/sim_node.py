@@ -5,8 +5,9 @@ Publishes /camera/image_raw (mono8), /actuator/encoder, ground truth (/sim/true_
 /sim/drive (sensor_msgs/JointState, velocity[0]), held until the next command.
 
 Clock modes:
-- realtime: a wall-clock timer at the frame rate; a command takes effect when it arrives (plus
-  any `compute_delay` effect), so the graph's real latency is part of the physics;
+- realtime: a frame-clock thread sleeps to absolute wall-clock deadlines k T (an rclpy timer
+  drifts: each period counts from the previous callback); a command takes effect when it
+  arrives (plus any `compute_delay` effect), so the graph's real latency is part of the physics;
 - lockstep: sim time, published on /clock; frame k+1 is produced as soon as the command stamped
   with frame k's stamp arrives, or after `lockstep_timeout` s of wall time without it.
 """
@@ -14,6 +15,7 @@ Clock modes:
 from __future__ import annotations
 
 import math
+import threading
 import time
 from dataclasses import replace
 
@@ -99,6 +101,7 @@ class SimNode(VsNode):
         )
         self.frames = 0
         self.late_frames = 0
+        self.lock = threading.Lock()
         if self.clock_mode == "lockstep":
             self.pub_clock = self.create_publisher(Clock, "/clock", 10)
             self.created = time.monotonic()
@@ -107,19 +110,27 @@ class SimNode(VsNode):
             self.create_timer(min(self.timeout / 4, 0.05), self.on_lockstep_timer)
         else:
             self.start = time.time()
-            self.next_k = 0
-            self.create_timer(self.model.period, self.on_realtime_timer)
+            self.stop = threading.Event()
+            self.clock_thread = threading.Thread(target=self.frame_clock, daemon=True)
+            self.clock_thread.start()
+            self.create_timer(0.05, self._check_duration)
 
     # Realtime: frame k's instant is start + k T; commands take effect on arrival.
-    def on_realtime_timer(self) -> None:
-        now = time.time()
-        while (self.next_k * self.model.period) <= now - self.start:
-            k_instant = self.start + self.next_k * self.model.period
-            if now - k_instant > self.model.period:
+    def frame_clock(self) -> None:
+        k = 0
+        while not self.stop.is_set():
+            t_k = self.start + k * self.model.period
+            delay = t_k - time.time()
+            if delay > 0:
+                time.sleep(delay)
+            elif -delay > self.model.period:
                 self.late_frames += 1
-            self.publish(self.rig.advance(), self.start)
-            self.next_k += 1
-        self._check_duration()
+            with self.lock:
+                frame = self.rig.advance()
+            self.publish(frame, self.start)
+            k += 1
+            if self.duration > 0.0 and k * self.model.period > self.duration + 1e-9:
+                return
 
     def on_drive(self, msg: JointState) -> None:
         if not msg.velocity or not math.isfinite(msg.velocity[0]):
@@ -128,7 +139,8 @@ class SimNode(VsNode):
         u = float(msg.velocity[0])
         if self.clock_mode == "realtime":
             at = time.time() - self.start + self.model.command_lag()
-            self.rig.command(u, at)
+            with self.lock:
+                self.rig.command(u, at)
             return
         stamp = from_stamp(msg.header.stamp)
         t_k = self.rig.k * self.model.period
@@ -201,6 +213,12 @@ class SimNode(VsNode):
             pt.point.x, pt.point.y = float(x), float(y)
             pub.publish(pt)
         self.frames += 1
+
+    def destroy_node(self) -> None:
+        if self.clock_mode == "realtime":
+            self.stop.set()
+            self.clock_thread.join(timeout=2.0)
+        super().destroy_node()
 
     def _check_duration(self) -> None:
         if self.duration > 0.0 and self.rig.k * self.model.period >= self.duration - 1e-12:

@@ -85,10 +85,14 @@ class TrackerNode(VsNode):
             PointStamped, "/tracker/centroid", declare_qos(self, "centroid", "best_effort")
         )
         self.create_subscription(
-            Image, "/camera/image_raw", self.on_image, declare_qos(self, "image", "sensor_data")
+            Image, "/camera/image_raw", self.on_image, declare_qos(self, "image", "reliable")
         )
         self.was_lost = False
         self.warned: set[str] = set()
+        self.images = 0
+        self.last_stamp = -1.0
+        self.gaps = 0  # images missing between consecutive stamps (regular frame rates only)
+        self.period = 0.0
 
     def on_parameters(self, params: list) -> SetParametersResult:
         fields = {"threshold", "weighting", "roi_half_size", "min_pixels"}
@@ -102,6 +106,15 @@ class TrackerNode(VsNode):
         return SetParametersResult(successful=True)
 
     def on_image(self, msg: Image) -> None:
+        self.images += 1
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        if self.last_stamp >= 0.0:
+            dt = t - self.last_stamp
+            if self.period == 0.0 or dt < self.period:
+                self.period = dt if dt > 0 else self.period
+            elif self.period > 0 and dt > 1.5 * self.period:
+                self.gaps += round(dt / self.period) - 1
+        self.last_stamp = t
         out = PointStamped()
         out.header = msg.header
         try:
@@ -121,6 +134,10 @@ class TrackerNode(VsNode):
             out.point.x = out.point.y = math.nan
             out.point.z = 0.0
         self.pub.publish(out)
+
+    def destroy_node(self) -> None:
+        self.get_logger().info(f"tracked {self.images} images; {self.gaps} missing between stamps")
+        super().destroy_node()
 
 
 def main(args: list[str] | None = None) -> int:

@@ -1,0 +1,202 @@
+"""`make bench`: speed figures, each next to a baseline measured in the same run.
+
+1. Tracker: CentroidTracker on a 256x256 blurred-marker frame vs a plain NumPy centre of mass of
+   the whole frame; budget: the 1 ms frame period at 1000 frames/s.
+2. Sim: SimRig.advance (motion, exposure integration, rendering) vs copying a blank frame.
+3. Graph at 500 frames/s, realtime: sim_node -> tracker_node -> a counting peer, for each
+   executor (EventsExecutor, SingleThreadedExecutor) and image QoS of the sim's publisher and
+   of the tracker's subscription (reliable, best_effort / sensor_data):
+   frames lost, image-stamp-to-centroid latency p50/p99.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from vs_model.modelfile import builtin
+from vs_sim.render import Sensor, SensorConfig
+from vs_sim.rig import SimRig
+from vs_tracker.centroid import CentroidTracker
+
+
+def _per_call(fn: Callable[[], object], n: int) -> float:
+    """Median seconds per call over 5 batches of n calls."""
+    times = []
+    for _ in range(5):
+        t = time.perf_counter()
+        for _ in range(n):
+            fn()
+        times.append((time.perf_counter() - t) / n)
+    return float(np.median(times))
+
+
+def bench_tracker() -> dict[str, float]:
+    xs = np.linspace(100.0, 130.0, 64)
+    img = Sensor(SensorConfig(), seed=1).render(xs, np.full_like(xs, 120.0))
+    tracker = CentroidTracker()
+    tracker.update(img)
+    follow = _per_call(lambda: tracker.update(img), 2000)
+    full = CentroidTracker()
+    whole = _per_call(lambda: (full.reset(), full.update(img)), 1000)
+    ys, xg = np.indices(img.shape)
+
+    def numpy_com() -> tuple[float, float]:
+        w = np.where(img > 20, img, 0).astype(float)
+        s = w.sum()
+        return float((w * xg).sum() / s), float((w * ys).sum() / s)
+
+    base = _per_call(numpy_com, 500)
+    return {
+        "tracker_aoi_us": follow * 1e6,
+        "tracker_full_image_us": whole * 1e6,
+        "numpy_baseline_us": base * 1e6,
+        "aoi_vs_baseline": follow / base,
+        "aoi_fraction_of_1ms_frame": follow / 1e-3,
+    }
+
+
+def bench_sim() -> dict[str, float]:
+    out = {}
+    for fs in (500.0, 1000.0):
+        rig = SimRig(builtin("paper", fs).with_loop_gain(1.0), seed=2)
+
+        def step(rig: SimRig = rig) -> None:
+            rig.advance()
+            rig.respond(30.0 * math.sin(2 * math.pi * 0.05 * rig.k))
+
+        out[f"sim_frame_us_{fs:g}fps"] = _per_call(step, 500) * 1e6
+    blank = Sensor(SensorConfig(), seed=3)
+    out["blank_frame_copy_us"] = _per_call(blank.blank, 2000) * 1e6
+    out["sim_1000fps_fraction_of_frame"] = out["sim_frame_us_1000fps"] * 1e-6 / 1e-3
+    return out
+
+
+def bench_graph(
+    seconds: float, executor: str, image_qos: str, tracker_qos: str, domain: int
+) -> dict[str, float]:
+    """One realtime run at 500 frames/s; counts come from the stamps."""
+    import os
+
+    import rclpy
+    from geometry_msgs.msg import PointStamped
+    from rclpy.qos import qos_profile_sensor_data
+
+    from .processes import Processes
+
+    fs = 500.0
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    os.environ["VS_EXECUTOR"] = executor
+    ctx = rclpy.Context()
+    rclpy.init(context=ctx)
+    node = rclpy.create_node("bench_peer", context=ctx)
+    from rclpy.experimental import EventsExecutor
+
+    ex = EventsExecutor(context=ctx)
+    ex.add_node(node)
+    arrivals: dict[int, float] = {}
+
+    def on_centroid(m: PointStamped) -> None:
+        t = m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+        arrivals.setdefault(round(t * fs), time.time() - t)
+
+    sub = node.create_subscription(
+        PointStamped, "/tracker/centroid", on_centroid, qos_profile_sensor_data
+    )
+    import re
+    import tempfile
+
+    procs = Processes()
+    log = Path(tempfile.mkdtemp(prefix="vs-bench-")) / "tracker.log"
+    try:
+        procs.start("tracker_node", "-p", f"qos.image:={tracker_qos}", log=log)
+        deadline = time.monotonic() + 20
+        while sub.get_publisher_count() == 0 and time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        procs.start("sim_node", "-p", f"frame_rate:={fs}", "-p", f"qos.image:={image_qos}")
+        t_end = time.monotonic() + seconds + 8.0
+        while time.monotonic() < t_end:
+            ex.spin_once(timeout_sec=0.01)
+    finally:
+        procs.stop_all()
+        node.destroy_node()
+        rclpy.try_shutdown(context=ctx)
+        os.environ.pop("VS_EXECUTOR", None)
+    m = re.search(r"tracked (\d+) images; (\d+) missing", log.read_text())
+    at_tracker = (100.0 * int(m[2]) / (int(m[1]) + int(m[2]))) if m else math.nan
+    if len(arrivals) < 10:
+        return {"frames": 0.0}
+    ks = np.array(sorted(arrivals))
+    # skip the first and last second (start-up, discovery, shutdown)
+    lo, hi = ks[0] + int(fs), ks[-1] - int(fs)
+    inner = ks[(ks >= lo) & (ks <= hi)]
+    expected = hi - lo + 1
+    lat = np.array([arrivals[k] for k in inner])
+    return {
+        "frames": float(expected),
+        "lost_percent": 100.0 * (1 - inner.size / expected),
+        "lost_at_tracker_percent": at_tracker,
+        "latency_p50_ms": float(np.percentile(lat, 50) * 1e3),
+        "latency_p99_ms": float(np.percentile(lat, 99) * 1e3),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmarks and print their figures; `--json FILE` keeps them."""
+    ap = argparse.ArgumentParser(prog="vs-bench")
+    ap.add_argument("--seconds", type=float, default=10.0, help="length of each graph run")
+    ap.add_argument("--json", help="write the figures to this file")
+    ap.add_argument("--no-graph", action="store_true", help="skip the ROS graph runs")
+    args = ap.parse_args(argv)
+    results: dict[str, object] = {}
+    print("tracker (256x256, blurred marker):")
+    results["tracker"] = t = bench_tracker()
+    print(
+        f"  following area of interest {t['tracker_aoi_us']:.1f} us, whole image "
+        f"{t['tracker_full_image_us']:.1f} us; NumPy baseline {t['numpy_baseline_us']:.1f} us "
+        f"(ratio {t['aoi_vs_baseline']:.3f}); {100 * t['aoi_fraction_of_1ms_frame']:.1f} % "
+        "of a 1 ms frame"
+    )
+    print("simulated rig:")
+    results["sim"] = s = bench_sim()
+    print(
+        f"  frame at 500 fps {s['sim_frame_us_500fps']:.0f} us, at 1000 fps "
+        f"{s['sim_frame_us_1000fps']:.0f} us; blank-frame copy {s['blank_frame_copy_us']:.1f} us;"
+        f" {100 * s['sim_1000fps_fraction_of_frame']:.0f} % of a 1 ms frame"
+    )
+    if not args.no_graph:
+        print(f"graph at 500 frames/s, realtime, {args.seconds:g} s per run:")
+        runs = {}
+        cases = [
+            ("events", "reliable", "reliable"),
+            ("events", "reliable", "sensor_data"),
+            ("events", "best_effort", "sensor_data"),
+            ("single", "reliable", "reliable"),
+        ]
+        for i, (executor, qos, tqos) in enumerate(cases):
+            r = bench_graph(args.seconds, executor, qos, tqos, 160 + i)
+            runs[f"{executor}/{qos}/{tqos}"] = r
+            label = f"{executor:6s} executor, image {qos:11s} -> tracker {tqos:11s}"
+            if r.get("frames"):
+                print(
+                    f"  {label}: {r['lost_percent']:.3f} % of {r['frames']:.0f} frames lost; "
+                    f"image to centroid p50 {r['latency_p50_ms']:.2f} ms, "
+                    f"p99 {r['latency_p99_ms']:.2f} ms"
+                )
+            else:
+                print(f"  {label}: no centroids received")
+        results["graph"] = runs
+    if args.json:
+        Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,54 @@
+"""Node processes with bounded lifetimes: started from the environment's bin, always stopped
+(SIGINT, then SIGKILL after a grace period), DDS kept on this host unless the caller says not."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+BIN = Path(sys.executable).parent
+
+
+def ros_environment(domain: int | None = None) -> dict[str, str]:
+    """os.environ with LOCALHOST discovery by default and, if given, a domain id."""
+    env = dict(os.environ)
+    env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    if domain is not None:
+        env["ROS_DOMAIN_ID"] = str(domain)
+    return env
+
+
+class Processes:
+    """A set of started node processes; `stop_all` ends every one of them."""
+
+    def __init__(self, env: dict[str, str] | None = None) -> None:
+        self.env = env
+        self.procs: list[subprocess.Popen] = []
+
+    def start(self, exe: str, *ros_args: str, log: Path | None = None) -> subprocess.Popen:
+        """Start `exe` (a console script beside this Python) with --ros-args."""
+        cmd = [str(BIN / exe), "--ros-args", *ros_args]
+        out = open(log, "w") if log else subprocess.DEVNULL  # noqa: SIM115
+        p = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, text=True, env=self.env)
+        self.procs.append(p)
+        return p
+
+    def stop_all(self, grace: float = 5.0) -> list[int]:
+        """SIGINT every running process, SIGKILL those still alive after `grace` s; exit codes."""
+        for p in self.procs:
+            if p.poll() is None:
+                p.send_signal(signal.SIGINT)
+        deadline = time.monotonic() + grace
+        for p in self.procs:
+            try:
+                p.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=5.0)
+        codes = [p.returncode for p in self.procs]
+        self.procs.clear()
+        return codes
