@@ -186,7 +186,9 @@ def main(argv: list[str] | None = None) -> int:
             label = f"{executor:6s} executor, image {qos:11s} -> tracker {tqos:11s}"
             if r.get("frames"):
                 print(
-                    f"  {label}: {r['lost_percent']:.3f} % of {r['frames']:.0f} frames lost; "
+                    f"  {label}: images lost before the tracker "
+                    f"{r['lost_at_tracker_percent']:.3f} %, centroids lost at the consumer "
+                    f"{r['lost_percent']:.3f} % of {r['frames']:.0f}; "
                     f"image to centroid p50 {r['latency_p50_ms']:.2f} ms, "
                     f"p99 {r['latency_p99_ms']:.2f} ms"
                 )
