@@ -10,6 +10,9 @@
   <exec_depend>vs_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

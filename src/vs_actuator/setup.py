@@ -15,6 +15,8 @@ setup(
     description="The hardware boundary: limits, watchdog, drivers; actuator node.",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "actuator_node = vs_actuator.actuator_node:main",
+        ],
     },
 )

@@ -15,6 +15,9 @@ setup(
     description="The vs command, graph launcher, recorder node, parameter files.",
     license="Apache-2.0",
     entry_points={
-        "console_scripts": ["vs = vs_bringup.cli:main"],
+        "console_scripts": [
+            "vs = vs_bringup.cli:main",
+            "recorder_node = vs_bringup.recorder_node:main",
+        ],
     },
 )

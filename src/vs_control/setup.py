@@ -17,6 +17,8 @@ setup(
     ),
     license="Apache-2.0",
     entry_points={
-        "console_scripts": [],
+        "console_scripts": [
+            "controller_node = vs_control.controller_node:main",
+        ],
     },
 )

@@ -138,6 +138,27 @@ def cmd_bode(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_launch(args: argparse.Namespace) -> int:
+    from .launch import build_graph, launch
+    from .servo_report import servo_report
+
+    nodes = build_graph(
+        args.graph, args.sim, args.clock, args.fs, args.duration, args.record, args.set
+    )
+    print(
+        f"vs launch {args.graph}: "
+        + ", ".join(n.name for n in nodes)
+        + f" at {args.fs:g} frames/s, {args.clock} clock"
+        + (f", {args.duration:g} s" if args.duration else ", until Ctrl-C")
+    )
+    code = launch(nodes, args.duration, Path(args.logs) if args.logs else None)
+    if args.record and Path(args.record).exists() and args.graph == "servo":
+        report = servo_report(args.record)
+        print(report.text())
+        write_json(report.to_json(), args.json)
+    return code
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -187,6 +208,24 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--freq", type=positive, nargs="+", help="frequencies, Hz")
     b.add_argument("--json", metavar="FILE", help="write JSON ('-' for stdout)")
     b.set_defaults(func=cmd_bode)
+
+    la = sub.add_parser("launch", help="start a node graph (servo, sense)")
+    la.add_argument("graph", help="servo or sense")
+    la.add_argument("--sim", action="store_true", help="simulated camera and motor")
+    la.add_argument("--clock", default="realtime", help="realtime or lockstep (sim only)")
+    la.add_argument("--fs", type=positive, default=100.0, help="frame rate, Hz")
+    la.add_argument("--duration", type=float, default=0.0, help="stop after s (0: Ctrl-C)")
+    la.add_argument("--record", metavar="BAG", help="record the loop topics to a new MCAP bag")
+    la.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="[NODE.]NAME=VALUE",
+        help="a parameter for every node, or for one (sim, tracker, controller, ...)",
+    )
+    la.add_argument("--logs", help="folder for the node logs")
+    la.add_argument("--json", metavar="FILE", help="servo: write the report as JSON")
+    la.set_defaults(func=cmd_launch)
 
     m = sub.add_parser("demo", help="the model and controller-design demo (figures and tables)")
     m.add_argument("--out", default="demo_out", help="output directory")

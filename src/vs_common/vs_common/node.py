@@ -57,6 +57,17 @@ def declare(
     return value
 
 
+def warn_unknown_parameters(node: Node) -> list[str]:
+    """Log, once at start-up, every parameter override this node did not declare."""
+    overrides = getattr(node, "_parameter_overrides", {}) or {}
+    unknown = sorted(k for k in overrides if not node.has_parameter(k))
+    for name in unknown:
+        node.get_logger().warn(
+            f"unknown parameter '{name}' ignored (not a parameter of {node.get_name()})"
+        )
+    return unknown
+
+
 def declare_qos(node: Node, key: str, default: str) -> object:
     """A `qos.<key>` parameter naming a profile; returns the QoSProfile."""
     name = declare(
@@ -94,11 +105,38 @@ def from_stamp(stamp: Time) -> float:
     return stamp.sec + stamp.nanosec * 1e-9
 
 
-class VsNode(Node):
-    """A node that can end its own run: call `finish(code)` from any callback."""
+class GuardedCallbacks:
+    """Mixin for nodes: every subscription, timer and service callback is guarded.
 
-    finished: bool = False
-    exit_code: int = 0
+    An exception in a callback is logged in one line (at most once a second per text) and the
+    node keeps running. Without this, rclpy's EventsExecutor (7.1) hangs the process at full CPU
+    on a callback exception, deaf even to SIGTERM.
+    """
+
+    def _guard(self, callback: Callable, what: str, service: bool = False) -> Callable:
+        def guarded(*args: object) -> object:
+            try:
+                return callback(*args)
+            except Exception as exc:  # noqa: BLE001 - the boundary where errors become logs
+                self.report("error", f"{what} failed: {type(exc).__name__}: {exc}")
+                return args[-1] if service else None  # a service answers its default response
+
+        return guarded
+
+    def create_subscription(self, msg_type, topic, callback, *args, **kw):  # noqa: ANN001, ANN201
+        return super().create_subscription(  # type: ignore[misc]
+            msg_type, topic, self._guard(callback, f"callback on {topic}"), *args, **kw
+        )
+
+    def create_timer(self, period, callback, *args, **kw):  # noqa: ANN001, ANN201
+        return super().create_timer(  # type: ignore[misc]
+            period, self._guard(callback, "timer"), *args, **kw
+        )
+
+    def create_service(self, srv_type, name, callback, *args, **kw):  # noqa: ANN001, ANN201
+        return super().create_service(  # type: ignore[misc]
+            srv_type, name, self._guard(callback, f"service {name}"), *args, **kw
+        )
 
     def report(self, level: str, text: str, period: float = 1.0) -> None:
         """Log `text` at most once per `period` s for each distinct text (others still appear)."""
@@ -108,7 +146,14 @@ class VsNode(Node):
         now = time.monotonic()
         if now - last.get(text, -math.inf) >= period:
             last[text] = now
-            getattr(self.get_logger(), level)(text)
+            getattr(self.get_logger(), level)(text)  # type: ignore[attr-defined]
+
+
+class VsNode(GuardedCallbacks, Node):
+    """A node that can end its own run: call `finish(code)` from any callback."""
+
+    finished: bool = False
+    exit_code: int = 0
 
     def finish(self, code: int = 0) -> None:
         """Stop spinning after this callback; `run` returns `code`."""
@@ -134,6 +179,7 @@ def run(
     code = 0
     try:
         node = make()
+        warn_unknown_parameters(node)
         if events and os.environ.get("VS_EXECUTOR", "events") != "single":
             from rclpy.experimental import EventsExecutor
 

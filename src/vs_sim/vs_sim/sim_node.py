@@ -99,6 +99,13 @@ class SimNode(VsNode):
                 100,
             )
         )
+        self.wait_for = []
+        for item in p("lockstep_wait_for", [""], "lockstep: TOPIC:SUBSCRIBERS before frame 0"):
+            if item.strip():
+                topic, _, count = item.rpartition(":")
+                if not topic or not count.isdigit():
+                    raise StartupError(f"lockstep_wait_for entries are TOPIC:COUNT, got '{item}'")
+                self.wait_for.append((topic, int(count)))
         self.frames = 0
         self.late_frames = 0
         self.lock = threading.Lock()
@@ -127,7 +134,12 @@ class SimNode(VsNode):
                 self.late_frames += 1
             with self.lock:
                 frame = self.rig.advance()
-            self.publish(frame, self.start)
+            try:
+                self.publish(frame, self.start)
+            except Exception as exc:  # noqa: BLE001 - the context ends under this thread
+                if self.stop.is_set() or not self.context.ok():
+                    return
+                self.report("error", f"publishing frame {frame.index} failed: {exc}")
             k += 1
             if self.duration > 0.0 and k * self.model.period > self.duration + 1e-9:
                 return
@@ -159,7 +171,8 @@ class SimNode(VsNode):
     def loop_connected(self) -> bool:
         """A command source and the awaited image subscribers are on the graph."""
         drivers = self.count_publishers(self.sub_drive.topic_name)
-        return drivers > 0 and self.pub_image.get_subscription_count() >= self.wait_images
+        rest = all(self.count_subscribers(t) >= n for t, n in self.wait_for)
+        return drivers > 0 and self.pub_image.get_subscription_count() >= self.wait_images and rest
 
     def on_lockstep_timer(self) -> None:
         now = time.monotonic()

@@ -1,0 +1,63 @@
+"""The serial line protocol against a pseudo-terminal standing in for the motor board."""
+
+import os
+import pty
+import threading
+
+import pytest
+
+from vs_actuator.drivers import DriverError, NullDriver, SerialDriver, SimDriver
+
+
+def board(master: int, lines: list[str], answer: bytes | None) -> threading.Thread:
+    def serve() -> None:
+        buf = b""
+        while len(lines) < 3:
+            chunk = os.read(master, 64)
+            if not chunk:
+                return
+            buf += chunk
+            while b"\n" in buf:
+                line, buf = buf.split(b"\n", 1)
+                lines.append(line.decode())
+                if answer is not None:
+                    os.write(master, answer)
+
+    t = threading.Thread(target=serve, daemon=True)
+    t.start()
+    return t
+
+
+def test_serial_protocol_with_acknowledgements():
+    master, slave = pty.openpty()
+    lines: list[str] = []
+    t = board(master, lines, b"OK\n")
+    d = SerialDriver(os.ttyname(slave), expect_ack=True)
+    d.apply(1.5, 0.0)
+    d.apply(-0.25, 0.0)
+    d.close()
+    t.join(timeout=2)
+    assert lines == ["V 1.5", "V -0.25", "S"]
+    os.close(master)
+    os.close(slave)
+
+
+def test_serial_board_that_refuses_is_a_driver_error():
+    master, slave = pty.openpty()
+    board(master, [], b"ERR overcurrent\n")
+    d = SerialDriver(os.ttyname(slave), expect_ack=True)
+    with pytest.raises(DriverError, match="overcurrent"):
+        d.apply(1.0, 0.0)
+    os.close(master)
+    os.close(slave)
+
+
+def test_missing_port_and_other_drivers():
+    with pytest.raises(DriverError, match="cannot open serial port"):
+        SerialDriver("/dev/nonexistent-tty")
+    sent = []
+    SimDriver(lambda u, t: sent.append((u, t))).apply(2.0, 3.0)
+    assert sent == [(2.0, 3.0)]
+    n = NullDriver()
+    n.apply(4.0, 0.0)
+    assert n.last == 4.0

@@ -1,0 +1,231 @@
+"""`actuator_node`: the hardware boundary, a lifecycle node.
+
+/control/command -> safety (vs_actuator.safety) -> driver. Emergency stop on /actuator/estop
+(std_msgs/Bool, true = stop) and the services /actuator/emergency_stop and /actuator/reset
+(std_srvs/Trigger). Status on /diagnostics; the drive applied on /actuator/applied (stamp of the
+command). With `autostart` (default) it configures and activates itself; a larger stack sets
+autostart:=false and drives the transitions. Inactive, it drives zero.
+"""
+
+from __future__ import annotations
+
+import math
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Bool
+from std_srvs.srv import Trigger
+
+from vs_common.node import GuardedCallbacks, StartupError, declare, declare_qos, from_stamp, run
+
+from .drivers import Driver, DriverError, NullDriver, SerialDriver, SimDriver
+from .safety import ActuatorSafety, Decision, Limits
+
+
+class ActuatorNode(GuardedCallbacks, LifecycleNode):
+    """Limits, watchdog and emergency stop in front of a driver."""
+
+    finished = False
+    exit_code = 0
+
+    def __init__(self) -> None:
+        super().__init__("actuator")
+        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        self.driver_name = str(
+            d("driver", "null", "motor driver", choices=("null", "sim", "serial"))
+        )
+        self.port = str(d("port", "", "serial: device path"))
+        self.expect_ack = bool(d("expect_ack", False, "serial: wait for OK after each line"))
+        fs = float(d("frame_rate", 100.0, "loop rate, Hz (watchdog unit)", 1.0, 5000.0))
+        try:
+            self.limits = Limits(
+                command_limit=float(d("command_limit", 1000.0, "|drive| max", 1e-9, 1e12)),
+                rate_limit=float(d("rate_limit", math.inf, "drive change per s")),
+                position_min=float(d("position_min", -math.inf, "soft limit, rad")),
+                position_max=float(d("position_max", math.inf, "soft limit, rad")),
+                frame_period=1.0 / fs,
+                watchdog_periods=int(d("watchdog_periods", 5, "frames without command", 1, 10000)),
+                max_command_age=float(
+                    d("max_command_age", 0.1, "older commands refused, s", 1e-6, 1e3)
+                ),
+            )
+        except ValueError as exc:
+            raise StartupError(str(exc)) from None
+        self.autostart = bool(d("autostart", True, "configure and activate at start"))
+        self.safety = ActuatorSafety(self.limits)
+        self.driver: Driver = NullDriver()
+        self.active = False
+        self.counts: dict[str, int] = {}
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_applied = self.create_publisher(
+            JointState, "/actuator/applied", declare_qos(self, "applied", "best_effort")
+        )
+        self.pub_drive = self.create_publisher(
+            JointState, "/sim/drive", declare_qos(self, "drive", "best_effort")
+        )
+        self.create_subscription(
+            JointState,
+            "/control/command",
+            self.on_command,
+            declare_qos(self, "command", "best_effort"),
+        )
+        self.create_subscription(
+            JointState,
+            "/actuator/encoder",
+            self.on_encoder,
+            declare_qos(self, "encoder", "best_effort"),
+        )
+        self.create_subscription(Bool, "/actuator/estop", self.on_estop, 10)
+        self.create_service(Trigger, "/actuator/emergency_stop", self.srv_estop)
+        self.create_service(Trigger, "/actuator/reset", self.srv_reset)
+        self.create_timer(self.limits.frame_period, self.on_tick)
+        self.create_timer(0.5, self.publish_status)
+        self.last_reason = "idle"
+        if self.autostart:
+            self.trigger_configure()
+            self.trigger_activate()
+
+    # Lifecycle.
+    def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:
+            if self.driver_name == "sim":
+                self.driver = SimDriver(self.send_sim)
+            elif self.driver_name == "serial":
+                self.driver = SerialDriver(self.port, self.expect_ack)
+            else:
+                self.driver = NullDriver()
+        except DriverError as exc:
+            self.get_logger().error(str(exc))
+            return TransitionCallbackReturn.FAILURE
+        self.get_logger().info(f"configured with the {self.driver_name} driver")
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = True
+        return super().on_activate(state)
+
+    def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.active = False
+        self.apply(Decision(0.0, "inactive"), self.now())
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.driver.close()
+        self.driver = NullDriver()
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
+        self.driver.close()
+        return TransitionCallbackReturn.SUCCESS
+
+    # Data.
+    def now(self) -> float:
+        return self.get_clock().now().nanoseconds * 1e-9
+
+    def send_sim(self, drive: float, stamp: float) -> None:
+        msg = JointState()
+        msg.header.stamp.sec = int(math.floor(stamp))
+        msg.header.stamp.nanosec = int(round((stamp - math.floor(stamp)) * 1e9)) % 1_000_000_000
+        msg.name = ["arm"]
+        msg.velocity = [drive]
+        self.pub_drive.publish(msg)
+
+    def on_encoder(self, msg: JointState) -> None:
+        if msg.position:
+            self.safety.encoder(msg.position[0])
+
+    def on_command(self, msg: JointState) -> None:
+        if not self.active:
+            self.report("warn", "inactive: commands ignored until the node is activated")
+            return
+        u = msg.velocity[0] if msg.velocity else math.nan
+        stamp = from_stamp(msg.header.stamp)
+        decision = self.safety.command(u, stamp, self.now())
+        if decision.reason not in ("ok", "clipped", "rate"):
+            self.report("warn", f"command {u!r} stamped {stamp:.6f} s: {decision.reason}, drive 0")
+        self.apply(decision, stamp)
+
+    def on_tick(self) -> None:
+        d = self.safety.tick(self.now())
+        if d is not None:
+            self.get_logger().warn(
+                f"watchdog: no command for {self.limits.watchdog_periods} frame periods: drive 0"
+            )
+            self.apply(d, self.now())
+
+    def apply(self, decision: Decision, stamp: float) -> None:
+        try:
+            self.driver.apply(decision.output, stamp)
+        except DriverError as exc:
+            self.report("warn", f"driver: {exc}")
+            decision = Decision(0.0, "driver_error")
+        self.counts[decision.reason] = self.counts.get(decision.reason, 0) + 1
+        self.last_reason = decision.reason
+        out = JointState()
+        out.header.stamp.sec = int(math.floor(stamp))
+        out.header.stamp.nanosec = int(round((stamp - math.floor(stamp)) * 1e9)) % 1_000_000_000
+        out.name = [decision.reason]
+        out.velocity = [decision.output]
+        self.pub_applied.publish(out)
+
+    def on_estop(self, msg: Bool) -> None:
+        if msg.data:
+            self.estop("topic")
+        else:
+            self.safety.reset()
+
+    def estop(self, source: str) -> None:
+        self.apply(self.safety.emergency_stop(), self.now())
+        try:
+            self.driver.stop()
+        except DriverError as exc:
+            self.report("warn", f"driver: {exc}")
+        self.get_logger().error(f"EMERGENCY STOP ({source}): drive 0 until reset")
+        self.publish_status()
+
+    def srv_estop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.estop("service")
+        response.success, response.message = True, "stopped"
+        return response
+
+    def srv_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        self.safety.reset()
+        response.success, response.message = True, "emergency stop released"
+        return response
+
+    def publish_status(self) -> None:
+        st = DiagnosticStatus()
+        st.name = "actuator"
+        st.hardware_id = self.driver_name
+        if self.safety.estopped:
+            st.level, st.message = DiagnosticStatus.ERROR, "emergency stop"
+        elif self.safety.watchdog_tripped:
+            st.level, st.message = DiagnosticStatus.WARN, "watchdog: no commands"
+        elif not self.active:
+            st.level, st.message = DiagnosticStatus.WARN, "inactive"
+        else:
+            st.level, st.message = DiagnosticStatus.OK, self.last_reason
+        st.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())]
+        st.values.append(KeyValue(key="drive", value=f"{self.safety.output:.6g}"))
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        arr.status = [st]
+        self.pub_diag.publish(arr)
+
+    def destroy_node(self) -> None:
+        try:
+            self.driver.close()  # zero drive; best effort once the context is shut down
+        except Exception as exc:  # noqa: BLE001 - the graph may already be gone
+            print(f"actuator: final stop not delivered ({type(exc).__name__})", flush=True)
+        print(f"actuator stopped; decisions: {self.counts}", flush=True)
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script `actuator_node`."""
+    return run(ActuatorNode, args, name="actuator_node")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,160 @@
+"""`vs launch`: start a graph of node processes, stop it cleanly, report who died.
+
+Graphs:
+- servo: sim (or your camera and motor), tracker, controller, actuator; image steps by default;
+- sense: sim (or camera) and tracker only.
+With --sim the motor is simulated (vs_sim); without it, the camera node reads `camera.source`
+and the actuator uses `actuator.driver` (serial or null). DDS stays on this host unless
+ROS_AUTOMATIC_DISCOVERY_RANGE is set otherwise. Ctrl-C or --duration stops every node
+(SIGINT, then SIGKILL after 5 s); the exit status is 1 if a node died on its own with an error.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from vs_model.errors import ModelError
+
+from .processes import Processes, ros_environment
+
+GRAPHS = ("servo", "sense")
+
+
+@dataclass
+class NodeSpec:
+    """An executable, its node name and its parameters."""
+
+    name: str
+    exe: str
+    params: dict[str, str] = field(default_factory=dict)
+
+    def args(self) -> list[str]:
+        out = []
+        for k, v in self.params.items():
+            out += ["-p", f"{k}:={v}"]
+        return out
+
+
+def parse_sets(sets: list[str]) -> tuple[dict[str, str], dict[str, dict[str, str]]]:
+    """--set NAME=VALUE (every node) and --set NODE.NAME=VALUE (one node)."""
+    common: dict[str, str] = {}
+    per: dict[str, dict[str, str]] = {}
+    for item in sets:
+        key, eq, value = item.partition("=")
+        if not eq or not key:
+            raise ModelError(f"--set expects NAME=VALUE or NODE.NAME=VALUE, got '{item}'")
+        node, dot, name = key.partition(".")
+        if dot and node in ("sim", "camera", "tracker", "controller", "actuator", "recorder"):
+            per.setdefault(node, {})[name] = value
+        else:
+            common[key] = value
+    return common, per
+
+
+def build_graph(
+    graph: str,
+    sim: bool,
+    clock: str,
+    fs: float,
+    duration: float,
+    record: str | None,
+    sets: list[str],
+) -> list[NodeSpec]:
+    """The node specs of a graph, in start order (the frame source last)."""
+    if graph not in GRAPHS:
+        raise ModelError(f"unknown graph '{graph}' (available: {', '.join(GRAPHS)})")
+    if clock not in ("realtime", "lockstep"):
+        raise ModelError(f"--clock must be realtime or lockstep, got '{clock}'")
+    if clock == "lockstep" and not sim:
+        raise ModelError("--clock lockstep needs --sim (real hardware runs in real time)")
+    common, per = parse_sets(sets)
+    lock = clock == "lockstep"
+    time_params = {"use_sim_time": "true"} if lock else {}
+    nodes = [NodeSpec("tracker", "tracker_node", dict(time_params))]
+    if graph == "servo":
+        nodes.append(
+            NodeSpec("controller", "controller_node", {"frame_rate": str(fs), **time_params})
+        )
+        nodes.append(
+            NodeSpec(
+                "actuator",
+                "actuator_node",
+                {"frame_rate": str(fs), "driver": "sim" if sim else "null", **time_params},
+            )
+        )
+    if record:
+        if Path(record).exists():
+            raise ModelError(f"bag {record} already exists: choose a new name")
+        nodes.insert(0, NodeSpec("recorder", "recorder_node", {"bag": record}))
+    if sim:
+        src = NodeSpec("sim", "sim_node", {"frame_rate": str(fs), "clock": clock})
+        if lock:  # frame 0 only once the whole chain is connected: deterministic runs
+            extra = 1 if record else 0
+            wait = [f"/tracker/centroid:{(1 if graph == 'servo' else 0) + extra}"]
+            if graph == "servo":
+                wait.append(f"/control/command:{1 + extra}")
+                wait.append(f"/actuator/encoder:{extra}")
+            src.params["lockstep_wait_for"] = "[" + ",".join(f"'{w}'" for w in wait) + "]"
+        if duration > 0:
+            src.params["duration"] = str(duration)
+    else:
+        src = NodeSpec("camera", "camera_node", {"frame_rate": str(fs)})
+        if duration > 0:
+            src.params["duration"] = str(duration)
+    nodes.append(src)
+    for n in nodes:
+        n.params.update({k: v for k, v in common.items()})
+        n.params.update(per.get(n.name, {}))
+    return nodes
+
+
+def launch(
+    nodes: list[NodeSpec], duration: float, log_dir: Path | None = None, quiet: bool = False
+) -> int:
+    """Run the graph until the frame source ends, a node dies, Ctrl-C or duration + 10 s."""
+    env = ros_environment()
+    log_dir = log_dir or Path(tempfile.mkdtemp(prefix="vs-launch-"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    procs = Processes(env)
+    started: dict[str, subprocess.Popen] = {}
+    interrupted = False
+    previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
+    try:
+        for i, n in enumerate(nodes):
+            if i == len(nodes) - 1:
+                time.sleep(1.5)  # the others subscribe before the first frame
+            started[n.name] = procs.start(n.exe, *n.args(), log=log_dir / f"{n.name}.log")
+        source = started[nodes[-1].name]
+        deadline = time.monotonic() + (duration + 10.0 if duration > 0 else float("inf"))
+        while time.monotonic() < deadline:
+            if source.poll() is not None:
+                break
+            died = [k for k, p in started.items() if p.poll() not in (None, 0)]
+            if died:
+                break
+            time.sleep(0.05)
+        time.sleep(0.5)  # last messages reach the recorder
+    except KeyboardInterrupt:
+        interrupted = True
+    finally:
+        codes_before = {k: p.poll() for k, p in started.items()}
+        procs.stop_all()
+        signal.signal(signal.SIGTERM, previous)
+    failed = {k: c for k, c in codes_before.items() if c not in (None, 0)}
+    if not quiet:
+        for k, c in failed.items():
+            tail = (log_dir / f"{k}.log").read_text().strip().splitlines()[-1:] or [""]
+            print(f"vs launch: {k} exited with status {c}: {tail[0]}")
+        print(f"vs launch: logs in {log_dir}")
+    if failed:
+        return 1
+    return 130 if interrupted else 0
+
+
+__all__ = ["GRAPHS", "NodeSpec", "build_graph", "launch", "os"]

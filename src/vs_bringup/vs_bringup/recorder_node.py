@@ -1,0 +1,111 @@
+"""`recorder_node`: the loop topics into a rosbag2 bag (MCAP storage, written with rosbags).
+
+Messages are stored as received (serialized CDR, no conversion); log times are the recorder's
+receive times. Each topic is subscribed at start with its known type, so nothing is missed while
+the graph discovers itself. The bag is closed (summary and metadata written) on Ctrl-C, SIGTERM
+or after `duration`.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from vs_common.node import StartupError, VsNode, declare, run
+from vs_common.qos import profile
+
+# topic -> (type, QoS profile name of the subscription)
+KNOWN_TOPICS = {
+    "/actuator/encoder": ("sensor_msgs/msg/JointState", "sensor_data"),
+    "/tracker/centroid": ("geometry_msgs/msg/PointStamped", "sensor_data"),
+    "/control/command": ("sensor_msgs/msg/JointState", "sensor_data"),
+    "/control/reference_active": ("geometry_msgs/msg/PointStamped", "sensor_data"),
+    "/control/reference": ("geometry_msgs/msg/PointStamped", "latched"),
+    "/actuator/applied": ("sensor_msgs/msg/JointState", "sensor_data"),
+    "/ident/reference": ("sensor_msgs/msg/JointState", "sensor_data"),
+    "/sim/true_position": ("sensor_msgs/msg/JointState", "reliable"),
+    "/sim/exposure_mean": ("geometry_msgs/msg/PointStamped", "reliable"),
+    "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", "reliable"),
+    "/camera/image_raw": ("sensor_msgs/msg/Image", "reliable"),
+}
+DEFAULT_TOPICS = [t for t in KNOWN_TOPICS if t != "/camera/image_raw"]
+
+
+def message_class(msgtype: str) -> type:
+    """The rclpy message class of 'pkg/msg/Name'."""
+    import importlib
+
+    pkg, _, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{pkg}.msg"), name)
+
+
+class RecorderNode(VsNode):
+    """Writes what it receives."""
+
+    def __init__(self) -> None:
+        super().__init__("recorder")
+        bag = str(declare(self, "bag", "", "output bag folder (must not exist)"))
+        topics = list(declare(self, "topics", DEFAULT_TOPICS, "topics to record"))
+        self.duration = float(declare(self, "duration", 0.0, "stop after s (0: never)", 0.0, 1e7))
+        if not bag:
+            raise StartupError("parameter 'bag' is required (the output folder)")
+        if Path(bag).exists():
+            raise StartupError(f"bag {bag} already exists: choose a new name")
+        unknown = [t for t in topics if t not in KNOWN_TOPICS]
+        if unknown:
+            raise StartupError(
+                f"cannot record {unknown[0]}: unknown type (known: {', '.join(KNOWN_TOPICS)})"
+            )
+        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
+        self.writer.open()
+        self.counts: dict[str, int] = {}
+        self.connections = {}
+        for topic in topics:
+            msgtype, qos = KNOWN_TOPICS[topic]
+            self.connections[topic] = self.writer.add_connection(
+                topic, msgtype, typestore=self.typestore
+            )
+            self.counts[topic] = 0
+            self.create_subscription(
+                message_class(msgtype),
+                topic,
+                lambda data, t=topic: self.on_message(t, data),
+                profile(qos),
+                raw=True,
+            )
+        self.started = time.monotonic()
+        self.closed = False
+        if self.duration > 0:
+            self.create_timer(0.05, self.check_duration)
+        self.get_logger().info(f"recording {len(topics)} topics to {bag}")
+
+    def on_message(self, topic: str, data: bytes) -> None:
+        if self.closed:
+            return
+        self.writer.write(self.connections[topic], time.time_ns(), data)
+        self.counts[topic] += 1
+
+    def check_duration(self) -> None:
+        if time.monotonic() - self.started > self.duration:
+            self.finish(0)
+
+    def destroy_node(self) -> None:
+        if not self.closed:
+            self.closed = True
+            self.writer.close()
+            summary = ", ".join(f"{t} {n}" for t, n in self.counts.items() if n)
+            self.get_logger().info(f"bag closed: {summary or 'no messages'}")
+        super().destroy_node()
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script `recorder_node`."""
+    return run(RecorderNode, args, name="recorder_node")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,36 @@
+"""The visual servo: a lost marker never becomes a command; the reference schedule."""
+
+import math
+
+import numpy as np
+
+from vs_control.servo import ServoSettings, VisualServo, build_controller, reference_schedule
+
+
+def test_nan_gives_the_safe_output_and_recovery_restarts_from_rest():
+    c = build_controller(ServoSettings(kind="deadbeat", frame_rate=100.0, interaction_gain=100.0))
+    servo = VisualServo(c)
+    servo.set_reference(10.0)
+    first = servo.update(0.0)
+    assert first.status == "ok" and first.command == np.float64(first.command) != 0.0
+    lost = servo.update(math.nan)
+    assert (lost.command, lost.status) == (0.0, "lost")
+    back = servo.update(0.0)
+    assert back.status == "recovered" and back.command == first.command  # law was reset
+
+
+def test_no_reference_yet_is_safe():
+    servo = VisualServo(build_controller(ServoSettings()))
+    assert servo.update(5.0).status == "lost"
+
+
+def test_designs_from_settings_match_the_synthesis():
+    c = build_controller(ServoSettings(kind="deadbeat", frame_rate=100.0, interaction_gain=100.0))
+    assert np.allclose(c.s, [1.0, -0.25, -0.75])  # K = T K_M K_I = 1
+    p = build_controller(ServoSettings(kind="p", p_gain=0.5, interaction_gain=100.0))
+    assert p.r[0] == 0.5
+
+
+def test_reference_schedule():
+    steps = [0.2, 10.0, 0.7, 0.0]
+    assert [reference_schedule(steps, 100.0, t) for t in (0.0, 0.3, 0.8)] == [100.0, 110.0, 100.0]

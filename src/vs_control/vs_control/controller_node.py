@@ -1,0 +1,117 @@
+"""`controller_node`: /tracker/centroid -> /control/command, designed at start-up from a model.
+
+The command is stamped with the centroid's stamp (the frame that produced it). The reference is
+the `reference` parameter (pixels), a /control/reference message, or, when neither is given,
+`reference_steps` ([t0, offset0, t1, offset1, ...], s and pixels) relative to the first centroid.
+Each frame the reference in force is published on /control/reference_active.
+"""
+
+from __future__ import annotations
+
+import math
+
+from geometry_msgs.msg import PointStamped
+from sensor_msgs.msg import JointState
+
+from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run
+from vs_model.errors import ModelError
+
+from .servo import ServoSettings, VisualServo, build_controller, reference_schedule
+
+
+class ControllerNode(VsNode):
+    """Visual servo on the x coordinate of the centroid."""
+
+    def __init__(self) -> None:
+        super().__init__("controller")
+        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        s = ServoSettings(
+            kind=str(d("kind", "deadbeat", "controller", choices=("p", "deadbeat", "rst"))),
+            model=str(d("model", "paper", "design model: file or built-in")),
+            frame_rate=float(d("frame_rate", 100.0, "loop rate, Hz", 1.0, 5000.0)),
+            motor_velocity_gain=float(d("motor_velocity_gain", 1.0, "K_M", 1e-9, 1e9)),
+            interaction_gain=float(d("interaction_gain", 100.0, "K_I, px/rad", 1e-9, 1e9)),
+            reference=str(d("reference_kind", "ramp", "deadbeat target", choices=("step", "ramp"))),
+            natural_period=float(d("natural_period", 10.0, "rst: 1/(wn T)", 0.1, 1e4)),
+            integrator=bool(d("integrator", False, "rst: add an integrator")),
+            threshold=float(d("threshold", 0.0, "integrate only above |e|, px", 0.0, 1e6)),
+            p_gain=float(d("p_gain", 0.5, "p: u = p_gain e / K", 1e-6, 2.0)),
+        )
+        ref = float(d("reference", math.nan, "reference, px (NaN: use reference_steps)"))
+        self.steps = list(
+            d(
+                "reference_steps",
+                [0.2, 10.0, 0.7, 0.0],
+                "[t, offset px, ...] after the first centroid",
+            )
+        )
+        try:
+            self.controller = build_controller(s)
+            self.servo = VisualServo(self.controller, s.threshold)
+        except ModelError as exc:
+            raise StartupError(str(exc)) from None
+        self.fixed_reference = math.isfinite(ref)
+        if self.fixed_reference:
+            self.servo.set_reference(ref)
+        self.origin: tuple[float, float] | None = None
+        self.get_logger().info(f"{s.kind}: {self.controller.difference_equation()}")
+        self.pub = self.create_publisher(
+            JointState, "/control/command", declare_qos(self, "command", "best_effort")
+        )
+        self.pub_ref = self.create_publisher(
+            PointStamped,
+            "/control/reference_active",
+            declare_qos(self, "reference_active", "best_effort"),
+        )
+        self.create_subscription(
+            PointStamped,
+            "/tracker/centroid",
+            self.on_centroid,
+            declare_qos(self, "centroid", "best_effort"),
+        )
+        self.create_subscription(
+            PointStamped,
+            "/control/reference",
+            self.on_reference,
+            declare_qos(self, "reference", "latched"),
+        )
+
+    def on_reference(self, msg: PointStamped) -> None:
+        if math.isfinite(msg.point.x):
+            self.servo.set_reference(msg.point.x)
+            self.fixed_reference = True
+        else:
+            self.report("warn", "ignoring a non-finite reference")
+
+    def on_centroid(self, msg: PointStamped) -> None:
+        t = from_stamp(msg.header.stamp)
+        x = msg.point.x
+        if not self.fixed_reference and math.isfinite(x):
+            if self.origin is None:
+                self.origin = (t, x)
+            self.servo.set_reference(
+                reference_schedule(self.steps, self.origin[1], t - self.origin[0])
+            )
+        out = self.servo.update(x)
+        if out.status == "lost":
+            self.report("warn", "marker lost: commanding the safe output (0) until it returns")
+        elif out.status == "recovered":
+            self.get_logger().info("marker back: control resumed from rest")
+        cmd = JointState()
+        cmd.header = msg.header
+        cmd.name = ["arm"]
+        cmd.velocity = [out.command]
+        self.pub.publish(cmd)
+        ref = PointStamped()
+        ref.header = msg.header
+        ref.point.x = self.servo.reference
+        self.pub_ref.publish(ref)
+
+
+def main(args: list[str] | None = None) -> int:
+    """Console script `controller_node`."""
+    return run(ControllerNode, args, name="controller_node")
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

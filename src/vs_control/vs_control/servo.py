@@ -1,0 +1,99 @@
+"""Image-based visual servoing as pure code: reference and centroid in pixels, command out.
+
+A lost marker (NaN centroid) never becomes a command: the servo outputs `safe_output` (zero:
+the motor stops) and resets the control law, so that on recovery the integrator does not act on
+the errors it did not see.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from vs_model.errors import ModelError
+from vs_model.modelfile import load
+
+from .design import DesignRequest, design
+from .loop_simulation import ControlLaw
+from .synthesis import Controller, proportional
+
+
+@dataclass(frozen=True)
+class ServoSettings:
+    """How the controller is designed at start-up (SI units; K_I in pixels per rad)."""
+
+    kind: str = "deadbeat"  # p, deadbeat or rst
+    model: str = "paper"
+    frame_rate: float = 100.0
+    motor_velocity_gain: float = 1.0
+    interaction_gain: float = 100.0
+    reference: str = "ramp"
+    natural_period: float = 10.0
+    integrator: bool = False
+    threshold: float = 0.0
+    p_gain: float = 0.5  # p: fraction of the loop gain, u = p_gain / K * e
+
+
+def build_controller(s: ServoSettings) -> Controller:
+    """The controller the settings ask for, synthesised from the model."""
+    model = replace(
+        load(s.model, s.frame_rate),
+        motor_velocity_gain=s.motor_velocity_gain,
+        interaction_gain=s.interaction_gain,
+    )
+    if s.kind == "p":
+        return proportional(s.p_gain / model.loop_gain, model.period, model.plant())
+    return design(
+        model,
+        DesignRequest(
+            s.kind, reference=s.reference, natural_period=s.natural_period, integrator=s.integrator
+        ),
+    )
+
+
+@dataclass(frozen=True)
+class ServoOutput:
+    """The command and what happened: 'ok', 'lost' (safe output) or 'recovered'."""
+
+    command: float
+    status: str
+
+
+class VisualServo:
+    """Per-frame: centroid in, command out."""
+
+    def __init__(
+        self, controller: Controller, threshold: float = 0.0, safe_output: float = 0.0
+    ) -> None:
+        self.law = ControlLaw(controller, threshold)
+        self.safe_output = safe_output
+        self.reference = math.nan
+        self.lost = False
+
+    def set_reference(self, pixels: float) -> None:
+        """The image-space reference, pixels."""
+        if not math.isfinite(pixels):
+            raise ModelError(f"reference must be finite, got {pixels}")
+        self.reference = float(pixels)
+
+    def update(self, measurement: float) -> ServoOutput:
+        """The command for this frame's centroid."""
+        if not np.isfinite(measurement) or not math.isfinite(self.reference):
+            was_lost, self.lost = self.lost, True
+            if not was_lost:
+                self.law.reset()
+            return ServoOutput(self.safe_output, "lost")
+        status = "recovered" if self.lost else "ok"
+        self.lost = False
+        return ServoOutput(self.law.update(self.reference, measurement), status)
+
+
+def reference_schedule(steps: list[float], origin: float, t: float) -> float:
+    """Reference at time t (s) from [t0, offset0, t1, offset1, ...] pixels relative to origin."""
+    value = origin
+    for k in range(0, len(steps) - 1, 2):
+        if t >= steps[k]:
+            value = origin + steps[k + 1]
+    return value

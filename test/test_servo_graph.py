@@ -1,0 +1,164 @@
+"""The closed visual loop as separate processes: Fig. 10 and 11 from a recorded bag, the
+watchdog when the controller dies, complete bags, and bad input to `vs launch`."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+from mcap.reader import make_reader
+
+from vs_analysis.bag import read_series
+from vs_bringup.launch import build_graph
+from vs_bringup.servo_report import servo_report
+
+BIN = Path(sys.executable).parent
+
+
+def vs(*argv: str, timeout: float = 90.0) -> subprocess.CompletedProcess:
+    return subprocess.run([str(BIN / "vs"), *argv], capture_output=True, text=True, timeout=timeout)
+
+
+def test_deadbeat_with_camera_model_settles_and_without_it_diverges_safely(ros_domain, tmp_path):
+    good = vs(
+        "launch",
+        "servo",
+        "--sim",
+        "--fs",
+        "100",
+        "--clock",
+        "lockstep",
+        "--duration",
+        "1.2",
+        "--record",
+        str(tmp_path / "with"),
+        "--logs",
+        str(tmp_path / "l1"),
+    )
+    assert good.returncode == 0, good.stdout + good.stderr
+    rep = servo_report(str(tmp_path / "with"))
+    assert len(rep.steps) == 2
+    assert all(s.settling is not None and s.settling < 0.1 for s in rep.steps)  # Fig. 10
+    bad = vs(
+        "launch",
+        "servo",
+        "--sim",
+        "--fs",
+        "100",
+        "--clock",
+        "lockstep",
+        "--duration",
+        "1.2",
+        "--record",
+        str(tmp_path / "without"),
+        "--logs",
+        str(tmp_path / "l2"),
+        "--set",
+        "controller.model=paper-no-camera",
+        "--set",
+        "actuator.command_limit=40.0",
+        "--set",
+        "actuator.position_min=-0.6",
+        "--set",
+        "actuator.position_max=0.6",
+    )
+    assert bad.returncode == 0, bad.stdout + bad.stderr
+    rep = servo_report(str(tmp_path / "without"))
+    assert all(s.settling is None for s in rep.steps)  # Fig. 11: unstable
+    applied = read_series(tmp_path / "without", {"/actuator/applied": "velocity[0]"})
+    assert np.max(np.abs(applied["/actuator/applied"].value)) <= 40.0  # the limits held
+    log = (tmp_path / "l2" / "actuator.log").read_text()
+    assert "'clipped'" in log
+
+
+def test_recorded_bag_is_complete_for_the_independent_mcap_reader(ros_domain, tmp_path):
+    p = vs(
+        "launch",
+        "servo",
+        "--sim",
+        "--fs",
+        "200",
+        "--clock",
+        "lockstep",
+        "--duration",
+        "0.5",
+        "--record",
+        str(tmp_path / "bag"),
+        "--logs",
+        str(tmp_path / "logs"),
+    )
+    assert p.returncode == 0, p.stdout + p.stderr
+    files = list((tmp_path / "bag").glob("*.mcap"))
+    assert len(files) == 1
+    counts: Counter = Counter()
+    with open(files[0], "rb") as f:
+        for _, channel, _ in make_reader(f).iter_messages():
+            counts[channel.topic] += 1
+    frames = 101  # frames 0..100 at 200 frames/s for 0.5 s
+    sim_log = (tmp_path / "logs" / "sim.log").read_text()
+    assert f"duration reached: {frames} frames" in sim_log
+    for topic in (
+        "/actuator/encoder",
+        "/tracker/centroid",
+        "/control/command",
+        "/sim/true_position",
+    ):
+        assert counts[topic] == frames, (topic, counts)
+
+
+def test_killing_the_controller_trips_the_watchdog(processes, peer, tmp_path):
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+
+    commands = []
+    peer.node.create_subscription(
+        JointState, "/control/command", commands.append, qos_profile_sensor_data
+    )
+    nodes = build_graph("servo", True, "realtime", 100.0, 0.0, str(tmp_path / "bag"), [])
+    procs = {}
+    for n in nodes:
+        if n.name == "sim":
+            time.sleep(1.5)
+        procs[n.name] = processes.start(n.exe, *n.args(), log=tmp_path / f"{n.name}.log")
+    assert peer.spin_until(lambda: len(commands) > 100, 60.0), "the loop never ran"
+    procs["controller"].send_signal(signal.SIGKILL)
+    peer.spin_until(lambda: False, 1.0)
+    processes.stop_all()
+    applied = read_series(
+        tmp_path / "bag", {"/actuator/applied": "velocity[0]", "/control/command": "velocity[0]"}
+    )
+    cmd, out = applied["/control/command"], applied["/actuator/applied"]
+    after = out.received > cmd.received[-1]
+    assert np.any(after) and out.value[after][-1] == 0.0
+    first_zero = out.received[after][0]
+    assert first_zero - cmd.received[-1] < 5 * 0.01 + 0.05  # watchdog: 5 frame periods
+    log = (tmp_path / "actuator.log").read_text()
+    assert "watchdog: no command for 5 frame periods" in log
+
+
+def test_bad_launch_input(ros_domain, tmp_path):
+    p = vs("launch", "dance", "--sim")
+    assert p.returncode == 2 and "unknown graph 'dance'" in p.stderr
+    p = vs("launch", "servo", "--clock", "lockstep")
+    assert p.returncode == 2 and "needs --sim" in p.stderr
+    (tmp_path / "exists").mkdir()
+    p = vs("launch", "servo", "--sim", "--record", str(tmp_path / "exists"))
+    assert p.returncode == 2 and "already exists" in p.stderr
+    p = vs(
+        "launch",
+        "sense",
+        "--sim",
+        "--duration",
+        "0.3",
+        "--set",
+        "tracker.bogus=1",
+        "--logs",
+        str(tmp_path / "logs"),
+    )
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "unknown parameter 'bogus' ignored" in (tmp_path / "logs" / "tracker.log").read_text()
