@@ -142,9 +142,12 @@ def cmd_launch(args: argparse.Namespace) -> int:
     from .launch import build_graph, launch
     from .servo_report import servo_report
 
-    nodes = build_graph(
-        args.graph, args.sim, args.clock, args.fs, args.duration, args.record, args.set
-    )
+    record = args.record
+    if args.report_latency and not record:
+        import tempfile
+
+        record = str(Path(tempfile.mkdtemp(prefix="vs-latency-")) / "bag")
+    nodes = build_graph(args.graph, args.sim, args.clock, args.fs, args.duration, record, args.set)
     print(
         f"vs launch {args.graph}: "
         + ", ".join(n.name for n in nodes)
@@ -152,8 +155,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
         + (f", {args.duration:g} s" if args.duration else ", until Ctrl-C")
     )
     code = launch(nodes, args.duration, Path(args.logs) if args.logs else None)
-    if args.record and Path(args.record).exists() and args.graph == "servo":
-        report = servo_report(args.record)
+    if record and Path(record).exists() and args.graph == "servo":
+        report = servo_report(record)
         print(report.text())
         write_json(report.to_json(), args.json)
     return code
@@ -224,6 +227,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="a parameter for every node, or for one (sim, tracker, controller, ...)",
     )
     la.add_argument("--logs", help="folder for the node logs")
+    la.add_argument(
+        "--report-latency",
+        action="store_true",
+        help="servo: print the image-stamp-to-applied-drive latency (records a bag)",
+    )
     la.add_argument("--json", metavar="FILE", help="servo: write the report as JSON")
     la.set_defaults(func=cmd_launch)
 
@@ -239,7 +247,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         return int(args.func(args))
-    except (UsageError, ModelError, OSError) as exc:
+    except (UsageError, ModelError, OSError, RuntimeError) as exc:
         print(f"vs: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

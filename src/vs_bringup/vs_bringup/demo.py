@@ -1,6 +1,13 @@
-"""`make demo` (foundation stage): the camera model, the paper's controllers, their loops.
+"""`make demo`: the camera model, the paper's controllers, and the simulated visual loop.
 
-Writes DIR/camera_bode.png, DIR/step_responses.png and DIR/summary.json, and prints tables.
+1. Model and design: the camera's Bode table, the paper's controllers in a discrete loop
+   simulation (DIR/camera_bode.png, DIR/step_responses.png).
+2. The node graph: sim, tracker, controller, actuator and recorder as separate processes, in
+   lockstep, recorded to MCAP bags and measured from them: deadbeat with and without the camera
+   model at 100 frames/s (Fig. 10 and 11), RST with an integrator at 500 frames/s (Fig. 12)
+   (DIR/servo_steps.png). The demo runs on its own DDS domain (VS_DEMO_DOMAIN, default 87),
+   localhost only, so it never talks to a robot on the network or on the default domain.
+Everything measured goes to DIR/summary.json.
 """
 
 from __future__ import annotations
@@ -148,6 +155,83 @@ def _plot_steps(path: Path, runs: list[tuple[str, object]]) -> None:
     plt.close(fig)
 
 
+SERVO_RUNS = [
+    ("deadbeat with camera model, 100 Hz (Fig. 10)", 100.0, []),
+    (
+        "deadbeat without camera model, 100 Hz (Fig. 11)",
+        100.0,
+        [
+            "controller.model=paper-no-camera",
+            "actuator.command_limit=40.0",
+            "actuator.position_min=-0.6",
+            "actuator.position_max=0.6",
+        ],
+    ),
+    (
+        "RST N=10 with integrator, 500 Hz (Fig. 12)",
+        500.0,
+        ["controller.kind=rst", "controller.integrator=true"],
+    ),
+]
+
+
+def _servo_graph(out: Path) -> list[dict[str, object]]:
+    """Run the simulated loop as a node graph, lockstep, and measure each run from its bag."""
+    import os
+    import shutil
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from vs_analysis.bag import read_series
+
+    from .launch import build_graph, launch
+    from .servo_report import servo_report
+
+    os.environ["ROS_DOMAIN_ID"] = os.environ.get("VS_DEMO_DOMAIN", "87")
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    rows = []
+    fig, axes = plt.subplots(len(SERVO_RUNS), 1, figsize=(8, 2.3 * len(SERVO_RUNS)))
+    for ax, (i, (label, fs, sets)) in zip(axes, enumerate(SERVO_RUNS)):
+        bag = out / f"servo_bag_{i}"
+        shutil.rmtree(bag, ignore_errors=True)
+        nodes = build_graph("servo", True, "lockstep", fs, 1.2, str(bag), sets)
+        code = launch(nodes, 1.2, out / f"servo_logs_{i}", quiet=True)
+        if not (bag.exists() and list(bag.glob("*.mcap"))):
+            print(f"\n{label}: the graph did not run (exit {code}); see {out}/servo_logs_{i}")
+            rows.append({"case": label, "exit": code, "frames": 0})
+            continue
+        rep = servo_report(str(bag))
+        print(f"\n{label}  (exit {code}, bag {bag})\n{rep.text()}")
+        rows.append({"case": label, "exit": code, **rep.to_json()})
+        d = read_series(
+            bag,
+            {
+                "/tracker/centroid": "point.x",
+                "/control/reference_active": "point.x",
+                "/sim/true_position": "position[0]",
+            },
+        )
+        c, r = d["/tracker/centroid"], d["/control/reference_active"]
+        if not len(c) or not np.isfinite(r.value).any():
+            continue
+        t0 = c.stamp[0]
+        ax.plot(r.stamp - t0, r.value, "k--", lw=1, label="reference")
+        ax.plot(c.stamp - t0, c.value, "C0", drawstyle="steps-post", label="centroid (tracked)")
+        ax.set_ylim(np.nanmin(r.value) - 25, np.nanmax(r.value) + 25)
+        ax.set_title(label, fontsize=9)
+        ax.set_ylabel("pixels")
+        ax.grid(True, alpha=0.3)
+    axes[0].legend(fontsize=7)
+    axes[-1].set_xlabel("time, s (sim)")
+    fig.tight_layout()
+    fig.savefig(out / "servo_steps.png", dpi=100)
+    plt.close(fig)
+    return rows
+
+
 def run_demo(out: Path) -> dict[str, object]:
     """Run the demo, print its tables and write its files; returns the summary."""
     out.mkdir(parents=True, exist_ok=True)
@@ -163,17 +247,21 @@ def run_demo(out: Path) -> dict[str, object]:
     _plot_bode(out / "camera_bode.png")
 
     rows, runs = _loops()
-    print("\nImage-space steps of +20 px and -10 px on the plant with the camera (K = 1)")
+    print(
+        "\nDiscrete-time loop simulation: image steps of +20 px and -30 px, plant with the"
+        " camera, K = 1"
+    )
     print(f"{'case':55s} {'stable':>6s} {'|p|max':>7s}  settling (s)")
     for r in rows:
         settle = ", ".join("-" if s is None else f"{s:.3f}" for s in r["settling_s"])  # type: ignore[union-attr]
         print(f"{r['case']:55s} {str(r['stable']):>6s} {r['max_pole_radius']:7.3f}  {settle}")
     _plot_steps(out / "step_responses.png", runs)
-    summary = {
-        "camera_bode": tables,
-        "loops": rows,
-        "files": ["camera_bode.png", "step_responses.png"],
-    }
+    print("\nThe visual loop as a ROS 2 node graph (sim, tracker, controller, actuator, recorder):")
+    servo = _servo_graph(out)
+    if any(row["exit"] != 0 or not row.get("frames") for row in servo):
+        raise RuntimeError("a servo graph run failed: see the logs named above")
+    files = ["camera_bode.png", "step_responses.png", "servo_steps.png"]
+    summary = {"camera_bode": tables, "loops": rows, "servo_graph": servo, "files": files}
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    print(f"\nwrote {out}/camera_bode.png, {out}/step_responses.png, {out}/summary.json")
+    print(f"\nwrote {', '.join(str(out / f) for f in files)}, {out}/summary.json")
     return summary

@@ -41,8 +41,8 @@ class ServoReport:
             )
         if self.latency_ms:
             lines.append(
-                f"  image stamp to drive applied: median {self.latency_ms[0]:.2f} ms, "
-                f"p99 {self.latency_ms[1]:.2f} ms"
+                "  image stamp to the applied drive (as recorded): median "
+                f"{self.latency_ms[0]:.2f} ms, p99 {self.latency_ms[1]:.2f} ms"
             )
         return "\n".join(lines)
 
@@ -67,11 +67,17 @@ def servo_report(bag: str) -> ServoReport:
         },
     )
     y, r = d["/tracker/centroid"], d["/control/reference_active"]
-    ref_at = dict(zip(np.round(r.stamp, 6), r.value))
     t = y.stamp
-    rv = np.array([ref_at.get(k, np.nan) for k in np.round(t, 6)])
+    # the reference in force at each centroid: the latest one stamped at or before it
+    ok = np.isfinite(r.value)
+    idx = np.searchsorted(r.stamp[ok], t + 1e-9, side="right") - 1
+    rv = np.where(idx >= 0, r.value[ok][np.clip(idx, 0, None)], np.nan) if ok.any() else t * np.nan
     steps = []
-    changes = [i for i in range(1, rv.size) if np.isfinite(rv[i - 1]) and rv[i] != rv[i - 1]]
+    changes = [
+        i
+        for i in range(1, rv.size)
+        if np.isfinite(rv[i - 1]) and np.isfinite(rv[i]) and rv[i] != rv[i - 1]
+    ]
     for n, i in enumerate(changes):
         end = changes[n + 1] if n + 1 < len(changes) else rv.size
         size = rv[i] - rv[i - 1]
@@ -82,7 +88,8 @@ def servo_report(bag: str) -> ServoReport:
             settled = 0.0
         elif out[-1] + 1 < seg.size:
             settled = float(ts[out[-1] + 1] - t[i])
-        over = max(0.0, float(np.nanmax((seg - rv[i]) * np.sign(size)))) / abs(size) * 100
+        dev = (seg - rv[i]) * np.sign(size)
+        over = max(0.0, float(np.nanmax(dev))) / abs(size) * 100 if np.isfinite(dev).any() else 0.0
         steps.append(StepResult(float(t[i] - t[0]), float(size), settled, over))
     u = d["/control/command"].value
     applied = d["/actuator/applied"]

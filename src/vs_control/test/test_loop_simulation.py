@@ -76,3 +76,17 @@ def test_plant_without_delay_is_refused():
         simulate(
             DiscreteTransfer([1.0], [1.0], 0.01), ControlLaw(proportional(1, 0.01)), np.ones(3)
         )
+
+
+def test_command_limit_bounds_the_law_and_its_memory():
+    c = printed_eq4(1.0, 0.01)
+    free = ControlLaw(c)
+    bounded = ControlLaw(c, limit=2.0)
+    for _ in range(3):
+        u_free = free.update(100.0, 0.0)
+        u_bounded = bounded.update(100.0, 0.0)
+    assert abs(u_bounded) == 2.0 and abs(u_free) > 100.0
+    # the recursion continues from the bounded value: one step back inside is immediate
+    assert abs(bounded.update(0.0, 0.0)) < 2.0 + 1e-12
+    with pytest.raises(ModelError, match="command limit"):
+        ControlLaw(c, limit=0.0)

@@ -19,6 +19,13 @@ def test_nan_gives_the_safe_output_and_recovery_restarts_from_rest():
     assert back.status == "recovered" and back.command == first.command  # law was reset
 
 
+def test_start_is_bumpless_for_a_two_degree_of_freedom_law():
+    c = build_controller(ServoSettings(kind="rst", frame_rate=500.0, integrator=True))
+    servo = VisualServo(c)
+    servo.set_reference(127.5)
+    assert np.allclose([servo.update(127.5).command for _ in range(5)], 0.0, atol=1e-9)
+
+
 def test_no_reference_yet_is_safe():
     servo = VisualServo(build_controller(ServoSettings()))
     assert servo.update(5.0).status == "lost"

@@ -38,6 +38,7 @@ class ControllerNode(VsNode):
             p_gain=float(d("p_gain", 0.5, "p: u = p_gain e / K", 1e-6, 2.0)),
         )
         ref = float(d("reference", math.nan, "reference, px (NaN: use reference_steps)"))
+        limit = float(d("command_limit", 1000.0, "|u| bound, remembered (anti-windup)", 1e-9, 1e12))
         self.steps = list(
             d(
                 "reference_steps",
@@ -47,7 +48,7 @@ class ControllerNode(VsNode):
         )
         try:
             self.controller = build_controller(s)
-            self.servo = VisualServo(self.controller, s.threshold)
+            self.servo = VisualServo(self.controller, s.threshold, limit=limit)
         except ModelError as exc:
             raise StartupError(str(exc)) from None
         self.fixed_reference = math.isfinite(ref)

@@ -43,9 +43,15 @@ class _Fir:
 class ControlLaw:
     """Per-sample S u = T r - R y, optionally with a thresholded integrator."""
 
-    def __init__(self, controller: Controller, threshold: float = 0.0) -> None:
+    def __init__(
+        self, controller: Controller, threshold: float = 0.0, limit: float = math.inf
+    ) -> None:
+        """`limit` bounds |u|; the recursion remembers the bounded u (anti-windup)."""
         if not (math.isfinite(threshold) and threshold >= 0.0):
             raise ModelError(f"integrator threshold must be >= 0, got {threshold}")
+        if not limit > 0.0:
+            raise ModelError(f"command limit must be > 0, got {limit}")
+        self.limit = float(limit)
         self.controller = controller
         self.threshold = float(threshold)
         self._t = _Fir(controller.t)
@@ -81,6 +87,19 @@ class ControlLaw:
             self._qr.reset()
             self._v_hist[:] = 0.0
 
+    def prime(self, reference: float, measurement: float) -> None:
+        """Start bumplessly: as if r and y had held these values with u = 0 for ever.
+
+        (T(1) r = R(1) y then gives u = 0 when r = y.) Otherwise a 2-DOF law starting from
+        zero histories kicks the arm when signals are absolute pixel positions.
+        """
+        self.reset()
+        self._t.x[:] = reference
+        self._r.x[:] = measurement
+        if self.threshold > 0.0:
+            self._qt.x[:] = reference
+            self._qr.x[:] = measurement
+
     def update(self, reference: float, measurement: float) -> float:
         """The command for this sample."""
         if self.threshold == 0.0:
@@ -97,6 +116,10 @@ class ControlLaw:
             self._v_hist = np.roll(self._v_hist, 1)
             self._v_hist[0] = v
             u = self._x + v
+        if abs(u) > self.limit:
+            u = math.copysign(self.limit, u)
+            if self.threshold > 0.0:  # keep the integrator from winding up past the limit
+                self._x = min(max(self._x, -self.limit), self.limit)
         self._u_hist = np.roll(self._u_hist, 1)
         self._u_hist[0] = u
         return u

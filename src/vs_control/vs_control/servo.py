@@ -1,8 +1,8 @@
 """Image-based visual servoing as pure code: reference and centroid in pixels, command out.
 
 A lost marker (NaN centroid) never becomes a command: the servo outputs `safe_output` (zero:
-the motor stops) and resets the control law, so that on recovery the integrator does not act on
-the errors it did not see.
+the motor stops) and, on the next valid centroid, restarts the law bumplessly from that
+measurement, so the integrator does not act on errors it did not see.
 """
 
 from __future__ import annotations
@@ -65,12 +65,17 @@ class VisualServo:
     """Per-frame: centroid in, command out."""
 
     def __init__(
-        self, controller: Controller, threshold: float = 0.0, safe_output: float = 0.0
+        self,
+        controller: Controller,
+        threshold: float = 0.0,
+        safe_output: float = 0.0,
+        limit: float = math.inf,
     ) -> None:
-        self.law = ControlLaw(controller, threshold)
+        self.law = ControlLaw(controller, threshold, limit)
         self.safe_output = safe_output
         self.reference = math.nan
         self.lost = False
+        self.primed = False
 
     def set_reference(self, pixels: float) -> None:
         """The image-space reference, pixels."""
@@ -81,12 +86,14 @@ class VisualServo:
     def update(self, measurement: float) -> ServoOutput:
         """The command for this frame's centroid."""
         if not np.isfinite(measurement) or not math.isfinite(self.reference):
-            was_lost, self.lost = self.lost, True
-            if not was_lost:
-                self.law.reset()
+            self.lost = True
+            self.primed = False
             return ServoOutput(self.safe_output, "lost")
         status = "recovered" if self.lost else "ok"
         self.lost = False
+        if not self.primed:
+            self.law.prime(self.reference, measurement)
+            self.primed = True
         return ServoOutput(self.law.update(self.reference, measurement), status)
 
 
