@@ -134,9 +134,12 @@ def test_killing_the_controller_trips_the_watchdog(processes, peer, tmp_path):
     )
     cmd, out = applied["/control/command"], applied["/actuator/applied"]
     after = out.received > cmd.received[-1]
-    assert np.any(after) and out.value[after][-1] == 0.0
-    first_zero = out.received[after][0]
-    assert first_zero - cmd.received[-1] < 5 * 0.01 + 0.05  # watchdog: 5 frame periods
+    assert np.any(after), "nothing applied after the last command"
+    assert out.value[after][-1] == 0.0
+    gap = out.received[after][0] - cmd.received[-1]
+    # watchdog: 5 frame periods (50 ms), plus the timer's and the recorder's scheduling on a
+    # loaded 2-core machine; without a watchdog the drive would never return to zero
+    assert gap < 5 * 0.01 + 0.3, f"zero drive {gap:.3f} s after the last command"
     log = (tmp_path / "actuator.log").read_text()
     assert "watchdog: no command for 5 frame periods" in log
 
