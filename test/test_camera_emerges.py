@@ -6,10 +6,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from vs_analysis.sine import phasor, ratio_db_deg
 from vs_control.identification import SteppedSine, encoder_loop_gain
 from vs_model.effects import make_effect
 from vs_model.modelfile import builtin
+from vs_model.sine import phasor, ratio_db_deg
 from vs_sim.rig import SimRig
 from vs_tracker.centroid import CentroidTracker
 

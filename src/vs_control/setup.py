@@ -19,6 +19,8 @@ setup(
     entry_points={
         "console_scripts": [
             "controller_node = vs_control.controller_node:main",
+            "ident_node = vs_control.encoder_loop_node:ident_main",
+            "calibrate_node = vs_control.encoder_loop_node:calibrate_main",
         ],
     },
 )

@@ -23,7 +23,7 @@ from vs_model.errors import ModelError
 
 from .processes import Processes, ros_environment
 
-GRAPHS = ("servo", "sense")
+GRAPHS = ("servo", "sense", "ident", "calibrate")
 
 
 @dataclass
@@ -50,7 +50,16 @@ def parse_sets(sets: list[str]) -> tuple[dict[str, str], dict[str, dict[str, str
         if not eq or not key:
             raise ModelError(f"--set expects NAME=VALUE or NODE.NAME=VALUE, got '{item}'")
         node, dot, name = key.partition(".")
-        if dot and node in ("sim", "camera", "tracker", "controller", "actuator", "recorder"):
+        if dot and node in (
+            "sim",
+            "camera",
+            "tracker",
+            "controller",
+            "actuator",
+            "recorder",
+            "ident",
+            "calibrate",
+        ):
             per.setdefault(node, {})[name] = value
         else:
             common[key] = value
@@ -77,15 +86,19 @@ def build_graph(
     lock = clock == "lockstep"
     time_params = {"use_sim_time": "true"} if lock else {}
     nodes = [NodeSpec("tracker", "tracker_node", dict(time_params))]
+    driver = "sim" if sim else "null"
     if graph == "servo":
         nodes.append(
             NodeSpec("controller", "controller_node", {"frame_rate": str(fs), **time_params})
         )
+    if graph in ("ident", "calibrate"):
+        nodes.append(NodeSpec(graph, f"{graph}_node", {"frame_rate": str(fs), **time_params}))
+    if graph != "sense":
         nodes.append(
             NodeSpec(
                 "actuator",
                 "actuator_node",
-                {"frame_rate": str(fs), "driver": "sim" if sim else "null", **time_params},
+                {"frame_rate": str(fs), "driver": driver, **time_params},
             )
         )
     if record:
@@ -96,10 +109,10 @@ def build_graph(
         src = NodeSpec("sim", "sim_node", {"frame_rate": str(fs), "clock": clock})
         if lock:  # frame 0 only once the whole chain is connected: deterministic runs
             extra = 1 if record else 0
-            wait = [f"/tracker/centroid:{(1 if graph == 'servo' else 0) + extra}"]
-            if graph == "servo":
+            wait = [f"/tracker/centroid:{(0 if graph == 'sense' else 1) + extra}"]
+            if graph != "sense":
                 wait.append(f"/control/command:{1 + extra}")
-                wait.append(f"/actuator/encoder:{extra}")
+                wait.append(f"/actuator/encoder:{1 + (0 if graph == 'servo' else 1) + extra}")
             src.params["lockstep_wait_for"] = "[" + ",".join(f"'{w}'" for w in wait) + "]"
         if duration > 0:
             src.params["duration"] = str(duration)
@@ -130,7 +143,8 @@ def launch(
             if i == len(nodes) - 1:
                 time.sleep(1.5)  # the others subscribe before the first frame
             started[n.name] = procs.start(n.exe, *n.args(), log=log_dir / f"{n.name}.log")
-        source = started[nodes[-1].name]
+        # the run ends with the frame source, or with the experiment when there is one
+        source = started.get("ident") or started.get("calibrate") or started[nodes[-1].name]
         deadline = time.monotonic() + (duration + 10.0 if duration > 0 else float("inf"))
         while time.monotonic() < deadline:
             if source.poll() is not None:

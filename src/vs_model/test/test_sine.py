@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from vs_analysis.sine import phasor, ratio_db_deg
+from vs_model.sine import phasor, ratio_db_deg
 
 
 def test_phasor_recovers_amplitude_and_phase_despite_offset_drift_and_nans():
