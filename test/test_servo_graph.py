@@ -165,3 +165,30 @@ def test_bad_launch_input(ros_domain, tmp_path):
     )
     assert p.returncode == 0, p.stdout + p.stderr
     assert "unknown parameter 'bogus' ignored" in (tmp_path / "logs" / "tracker.log").read_text()
+
+
+def test_composed_graph_with_a_parameter_file(ros_domain, tmp_path):
+    params = tmp_path / "params.yaml"
+    params.write_text("controller:\n  ros__parameters:\n    kind: rst\n    integrator: true\n")
+    p = vs(
+        "launch",
+        "servo",
+        "--sim",
+        "--fs",
+        "500",
+        "--clock",
+        "lockstep",
+        "--duration",
+        "1.2",
+        "--record",
+        str(tmp_path / "bag"),
+        "--composed",
+        "--params-file",
+        str(params),
+        "--logs",
+        str(tmp_path / "logs"),
+    )
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "rst: u[k]" in (tmp_path / "logs" / "composed.log").read_text()
+    rep = servo_report(str(tmp_path / "bag"))
+    assert all(s.settling is not None and 0.08 < s.settling < 0.15 for s in rep.steps)  # Fig. 12

@@ -148,6 +148,31 @@ def bench_graph(
     }
 
 
+def bench_servo_latency(seconds: float, domain: int) -> dict[str, float]:
+    """Latency from the image stamp to the actuator's applied drive, from a recorded run."""
+    import os
+    import tempfile
+
+    from .launch import build_graph, launch
+    from .servo_report import servo_report
+
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    bag = Path(tempfile.mkdtemp(prefix="vs-bench-servo-")) / "bag"
+    nodes = build_graph(
+        "servo",
+        True,
+        "realtime",
+        500.0,
+        seconds,
+        str(bag),
+        ["controller.kind=rst", "controller.integrator=true"],
+    )
+    launch(nodes, seconds, bag.parent / "logs", quiet=True)
+    rep = servo_report(str(bag))
+    med, p99 = rep.latency_ms or (math.nan, math.nan)
+    return {"median_ms": med, "p99_ms": p99, "frames": float(rep.frames)}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmarks and print their figures; `--json FILE` keeps them."""
     ap = argparse.ArgumentParser(prog="vs-bench")
@@ -195,6 +220,12 @@ def main(argv: list[str] | None = None) -> int:
             else:
                 print(f"  {label}: no centroids received")
         results["graph"] = runs
+        print("servo loop at 500 frames/s, realtime (vs launch servo --report-latency):")
+        results["servo_latency"] = lat = bench_servo_latency(args.seconds, 170)
+        print(
+            f"  image stamp to applied drive: median {lat['median_ms']:.2f} ms, "
+            f"p99 {lat['p99_ms']:.2f} ms ({lat['frames']:.0f} frames)"
+        )
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
     return 0

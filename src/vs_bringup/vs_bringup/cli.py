@@ -139,7 +139,7 @@ def cmd_bode(args: argparse.Namespace) -> int:
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
-    from .launch import build_graph, launch
+    from .launch import build_graph, launch, launch_composed
     from .servo_report import servo_report
 
     record = args.record
@@ -147,14 +147,20 @@ def cmd_launch(args: argparse.Namespace) -> int:
         import tempfile
 
         record = str(Path(tempfile.mkdtemp(prefix="vs-latency-")) / "bag")
-    nodes = build_graph(args.graph, args.sim, args.clock, args.fs, args.duration, record, args.set)
+    nodes = build_graph(
+        args.graph, args.sim, args.clock, args.fs, args.duration, record, args.set, args.params_file
+    )
     print(
         f"vs launch {args.graph}: "
         + ", ".join(n.name for n in nodes)
         + f" at {args.fs:g} frames/s, {args.clock} clock"
         + (f", {args.duration:g} s" if args.duration else ", until Ctrl-C")
     )
-    code = launch(nodes, args.duration, Path(args.logs) if args.logs else None)
+    logs = Path(args.logs) if args.logs else None
+    if args.composed:
+        code = launch_composed(nodes, args.duration, logs)
+    else:
+        code = launch(nodes, args.duration, logs)
     if record and Path(record).exists() and args.graph == "servo":
         report = servo_report(record)
         print(report.text())
@@ -227,6 +233,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="a parameter for every node, or for one (sim, tracker, controller, ...)",
     )
     la.add_argument("--logs", help="folder for the node logs")
+    la.add_argument(
+        "--params-file",
+        action="append",
+        default=[],
+        metavar="YAML",
+        help="a ROS 2 parameter file for the nodes (repeatable)",
+    )
+    la.add_argument(
+        "--composed", action="store_true", help="run every node in one process on one executor"
+    )
     la.add_argument(
         "--report-latency",
         action="store_true",

@@ -28,14 +28,17 @@ GRAPHS = ("servo", "sense", "ident", "calibrate")
 
 @dataclass
 class NodeSpec:
-    """An executable, its node name and its parameters."""
+    """An executable, its node name, its parameters and ROS parameter files."""
 
     name: str
     exe: str
     params: dict[str, str] = field(default_factory=dict)
+    params_files: list[str] = field(default_factory=list)
 
     def args(self) -> list[str]:
         out = []
+        for f in self.params_files:
+            out += ["--params-file", f]
         for k, v in self.params.items():
             out += ["-p", f"{k}:={v}"]
         return out
@@ -74,6 +77,7 @@ def build_graph(
     duration: float,
     record: str | None,
     sets: list[str],
+    params_files: list[str] | None = None,
 ) -> list[NodeSpec]:
     """The node specs of a graph, in start order (the frame source last)."""
     if graph not in GRAPHS:
@@ -121,10 +125,48 @@ def build_graph(
         if duration > 0:
             src.params["duration"] = str(duration)
     nodes.append(src)
+    for f in params_files or []:
+        if not Path(f).is_file():
+            raise ModelError(f"parameter file {f} not found")
     for n in nodes:
         n.params.update({k: v for k, v in common.items()})
         n.params.update(per.get(n.name, {}))
+        n.params_files = list(params_files or [])
     return nodes
+
+
+def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None = None) -> int:
+    """All nodes in one process (vs_bringup.composed); ends like `launch`."""
+    import json
+    import sys
+
+    log_dir = log_dir or Path(tempfile.mkdtemp(prefix="vs-launch-"))
+    log_dir.mkdir(parents=True, exist_ok=True)
+    ends = [n.name for n in nodes if n.name in ("ident", "calibrate")] or [nodes[-1].name]
+    spec = {
+        "nodes": [{"exe": n.exe, "params": n.params} for n in nodes],
+        "params_files": sorted({f for n in nodes for f in n.params_files}),
+        "ends_with": ends,
+    }
+    (log_dir / "composed.json").write_text(json.dumps(spec, indent=2))
+    with open(log_dir / "composed.log", "w") as log:
+        p = subprocess.Popen(
+            [sys.executable, "-m", "vs_bringup.composed", str(log_dir / "composed.json")],
+            stdout=log,
+            stderr=subprocess.STDOUT,
+            env=ros_environment(),
+        )
+        try:
+            p.wait(timeout=duration + 30.0 if duration > 0 else None)
+        except (KeyboardInterrupt, subprocess.TimeoutExpired):
+            p.send_signal(signal.SIGINT)
+            try:
+                p.wait(timeout=5.0)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
+    print(f"vs launch: composed process exited {p.returncode}; log {log_dir / 'composed.log'}")
+    return 0 if p.returncode == 0 else 1
 
 
 def launch(
@@ -171,4 +213,4 @@ def launch(
     return 130 if interrupted else 0
 
 
-__all__ = ["GRAPHS", "NodeSpec", "build_graph", "launch", "os"]
+__all__ = ["GRAPHS", "NodeSpec", "build_graph", "launch", "launch_composed", "os"]

@@ -1,0 +1,80 @@
+"""All nodes of a graph in one process, on one EventsExecutor (`vs launch ... --composed`).
+
+Invoked as `python -m vs_bringup.composed SPEC.json`: the launcher writes the node list and
+parameters; each node's parameters are passed as node-scoped ROS arguments (-p NODE:NAME:=VALUE).
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import sys
+
+import rclpy
+
+from vs_common.node import StartupError, warn_unknown_parameters
+
+CLASSES = {
+    "sim_node": "vs_sim.sim_node:SimNode",
+    "tracker_node": "vs_tracker.tracker_node:TrackerNode",
+    "camera_node": "vs_camera.camera_node:CameraNode",
+    "controller_node": "vs_control.controller_node:ControllerNode",
+    "actuator_node": "vs_actuator.actuator_node:ActuatorNode",
+    "recorder_node": "vs_bringup.recorder_node:RecorderNode",
+    "ident_node": "vs_control.encoder_loop_node:IdentNode",
+    "calibrate_node": "vs_control.encoder_loop_node:CalibrateNode",
+}
+NODE_NAMES = {
+    "sim_node": "sim",
+    "tracker_node": "tracker",
+    "camera_node": "camera",
+    "controller_node": "controller",
+    "actuator_node": "actuator",
+    "recorder_node": "recorder",
+    "ident_node": "ident",
+    "calibrate_node": "calibrate",
+}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the composed graph described in the JSON file argv[0]."""
+    argv = sys.argv[1:] if argv is None else argv
+    spec = json.loads(open(argv[0]).read())
+    ros_args = ["--ros-args"]
+    for node in spec["nodes"]:
+        name = NODE_NAMES[node["exe"]]
+        for k, v in node["params"].items():
+            ros_args += ["-p", f"{name}:{k}:={v}"]
+        for f in spec.get("params_files", []):
+            ros_args += ["--params-file", f]
+    rclpy.init(args=["composed", *ros_args])
+    from rclpy.experimental import EventsExecutor
+
+    nodes = []
+    code = 0
+    try:
+        for node in spec["nodes"]:
+            mod, _, cls = CLASSES[node["exe"]].partition(":")
+            n = getattr(importlib.import_module(mod), cls)()
+            warn_unknown_parameters(n)
+            nodes.append(n)
+        executor = EventsExecutor()
+        for n in nodes:
+            executor.add_node(n)
+        ends = [n for n in nodes if n.get_name() in spec["ends_with"]]
+        while rclpy.ok() and not any(getattr(n, "finished", False) for n in ends):
+            executor.spin_once(timeout_sec=0.05)
+    except StartupError as exc:
+        print(f"composed: error: {exc}", file=sys.stderr)
+        code = 2
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
+    finally:
+        for n in reversed(nodes):
+            n.destroy_node()
+        rclpy.try_shutdown()
+    return code
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,74 @@
+"""`vs launch ident` and `vs launch calibrate` on the simulated rig, lockstep."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from vs_model.effects import make_effect
+from vs_model.modelfile import builtin
+
+BIN = Path(sys.executable).parent
+
+
+def vs(*argv: str) -> subprocess.CompletedProcess:
+    return subprocess.run([str(BIN / "vs"), *argv], capture_output=True, text=True, timeout=180)
+
+
+def test_ident_graph_measures_the_camera_with_a_hidden_delay(ros_domain, tmp_path):
+    p = vs(
+        "launch",
+        "ident",
+        "--sim",
+        "--fs",
+        "100",
+        "--clock",
+        "lockstep",
+        "--logs",
+        str(tmp_path),
+        "--set",
+        "ident.frequencies=4",
+        "--set",
+        "sim.effects=['delay:seconds=0.002']",
+    )
+    assert p.returncode == 0, p.stdout + p.stderr
+    log = (tmp_path / "ident.log").read_text()
+    rows = [
+        tuple(map(float, m))
+        for m in re.findall(r"^\s+([\d.]+)\s+[\d.e-]+\s+(-?[\d.]+)\s+(-?[\d.]+)$", log, re.M)
+    ]
+    assert len(rows) == 4
+    f = np.array([r[0] for r in rows])
+    g, ph = (
+        builtin("paper", 100.0).with_effect(make_effect("delay", seconds=0.002)).camera().bode(f)
+    )
+    assert np.allclose([r[1] for r in rows], g - g[0], atol=0.2)  # K_I taken at the lowest f
+    assert np.allclose([r[2] for r in rows], ph, atol=1.0)
+
+
+def test_calibrate_graph_writes_the_identified_gains(ros_domain, tmp_path):
+    out = tmp_path / "rig.yaml"
+    p = vs(
+        "launch",
+        "calibrate",
+        "--sim",
+        "--fs",
+        "100",
+        "--clock",
+        "lockstep",
+        "--logs",
+        str(tmp_path),
+        "--set",
+        f"calibrate.output={out}",
+        "--set",
+        "interaction_gain=120.0",
+    )
+    assert p.returncode == 0, p.stdout + p.stderr
+    model = yaml.safe_load(out.read_text())
+    assert abs(model["interaction_gain"] - 120.0) < 0.5
+    assert abs(model["motor_velocity_gain"] - 1.0) < 1e-6
