@@ -17,7 +17,15 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
-from vs_common.node import GuardedCallbacks, StartupError, declare, declare_qos, from_stamp, run
+from vs_common.node import (
+    GuardedCallbacks,
+    StartupError,
+    declare,
+    declare_qos,
+    from_stamp,
+    run,
+    to_stamp,
+)
 
 from .drivers import Driver, DriverError, NullDriver, SerialDriver, SimDriver
 from .safety import ActuatorSafety, Decision, Limits
@@ -125,8 +133,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
 
     def send_sim(self, drive: float, stamp: float) -> None:
         msg = JointState()
-        msg.header.stamp.sec = int(math.floor(stamp))
-        msg.header.stamp.nanosec = int(round((stamp - math.floor(stamp)) * 1e9)) % 1_000_000_000
+        msg.header.stamp = to_stamp(stamp)
         msg.name = ["arm"]
         msg.velocity = [drive]
         self.pub_drive.publish(msg)
@@ -163,8 +170,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.counts[decision.reason] = self.counts.get(decision.reason, 0) + 1
         self.last_reason = decision.reason
         out = JointState()
-        out.header.stamp.sec = int(math.floor(stamp))
-        out.header.stamp.nanosec = int(round((stamp - math.floor(stamp)) * 1e9)) % 1_000_000_000
+        out.header.stamp = to_stamp(stamp)
         out.name = [decision.reason]
         out.velocity = [decision.output]
         self.pub_applied.publish(out)

@@ -111,13 +111,13 @@ def build_graph(
         nodes.insert(0, NodeSpec("recorder", "recorder_node", {"bag": record}))
     if sim:
         src = NodeSpec("sim", "sim_node", {"frame_rate": str(fs), "clock": clock})
-        if lock:  # frame 0 only once the whole chain is connected: deterministic runs
-            extra = 1 if record else 0
-            wait = [f"/tracker/centroid:{(0 if graph == 'sense' else 1) + extra}"]
-            if graph != "sense":
-                wait.append(f"/control/command:{1 + extra}")
-                wait.append(f"/actuator/encoder:{1 + (0 if graph == 'servo' else 1) + extra}")
-            src.params["lockstep_wait_for"] = "[" + ",".join(f"'{w}'" for w in wait) + "]"
+        # frame 0 once the whole chain is connected (in lockstep: deterministic runs)
+        extra = 1 if record else 0
+        wait = [f"/tracker/centroid:{(0 if graph == 'sense' else 1) + extra}"]
+        if graph != "sense":
+            wait.append(f"/control/command:{1 + extra}")
+            wait.append(f"/actuator/encoder:{1 + (0 if graph == 'servo' else 1) + extra}")
+        src.params["wait_for"] = "[" + ",".join(f"'{w}'" for w in wait) + "]"
         if duration > 0:
             src.params["duration"] = str(duration)
     else:

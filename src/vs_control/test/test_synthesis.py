@@ -124,3 +124,20 @@ def test_unstable_and_unsolvable_requests_are_errors():
 def test_difference_equation_reads_like_the_paper():
     text = deadbeat(plant("paper"), "ramp").difference_equation(K)
     assert text.startswith("u[k] = 1/4 u[k-1] + 3/4 u[k-2] + (1/K)(5/2 e[k] - 3/2 e[k-1])")
+
+
+def test_deadbeat_delay_margin_is_about_a_third_of_a_frame():
+    """Eq. (3)'s controller tolerates a compute delay up to ~0.36 T: at 100 frames/s it is
+    stable with 3.5 ms and unstable with 4 ms (the graph's realtime latency is 3 to 5 ms)."""
+    c = deadbeat(plant("paper"), "ramp")
+
+    def radius(seconds: float) -> float:
+        m = (
+            builtin("paper", 100.0)
+            .with_loop_gain(K)
+            .with_effect(make_effect("compute_delay", seconds=seconds))
+        )
+        return float(np.max(np.abs(c.poles(m.plant()))))
+
+    assert radius(0.0035) == pytest.approx(0.990, abs=0.002)
+    assert radius(0.004) == pytest.approx(1.033, abs=0.002)

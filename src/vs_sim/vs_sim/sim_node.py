@@ -88,23 +88,29 @@ class SimNode(VsNode):
             JointState, "/sim/drive", self.on_drive, declare_qos(self, "drive", "best_effort")
         )
         self.start_timeout = float(
-            p("start_timeout", 10.0, "lockstep: wall s to wait for the loop to connect", 0.0, 600.0)
+            p(
+                "start_timeout",
+                10.0,
+                "wall s to wait for the loop to connect before frame 0",
+                0.0,
+                600.0,
+            )
         )
         self.wait_images = int(
             p(
-                "lockstep_wait_image_subscribers",
+                "wait_image_subscribers",
                 1,
-                "lockstep: image subscribers to wait for before frame 0",
+                "image subscribers to wait for before frame 0",
                 0,
                 100,
             )
         )
         self.wait_for = []
-        for item in p("lockstep_wait_for", [""], "lockstep: TOPIC:SUBSCRIBERS before frame 0"):
+        for item in p("wait_for", [""], "TOPIC:SUBSCRIBERS to wait for before frame 0"):
             if item.strip():
                 topic, _, count = item.rpartition(":")
                 if not topic or not count.isdigit():
-                    raise StartupError(f"lockstep_wait_for entries are TOPIC:COUNT, got '{item}'")
+                    raise StartupError(f"wait_for entries are TOPIC:COUNT, got '{item}'")
                 self.wait_for.append((topic, int(count)))
         self.frames = 0
         self.late_frames = 0
@@ -124,6 +130,15 @@ class SimNode(VsNode):
 
     # Realtime: frame k's instant is start + k T; commands take effect on arrival.
     def frame_clock(self) -> None:
+        created = time.monotonic()
+        connected = None
+        while not self.stop.is_set() and time.monotonic() - created < self.start_timeout:
+            if connected is None and self.loop_connected():
+                connected = time.monotonic()
+            if connected is not None and time.monotonic() - connected > 0.3:
+                break
+            time.sleep(0.01)
+        self.start = time.time()
         k = 0
         while not self.stop.is_set():
             t_k = self.start + k * self.model.period
@@ -170,9 +185,12 @@ class SimNode(VsNode):
     # Lockstep.
     def loop_connected(self) -> bool:
         """A command source and the awaited image subscribers are on the graph."""
-        drivers = self.count_publishers(self.sub_drive.topic_name)
+        # lockstep needs a command source; realtime runs without one too (sense graphs)
+        drivers = self.count_publishers(self.sub_drive.topic_name) or self.clock_mode == "realtime"
         rest = all(self.count_subscribers(t) >= n for t, n in self.wait_for)
-        return drivers > 0 and self.pub_image.get_subscription_count() >= self.wait_images and rest
+        return (
+            bool(drivers) and self.pub_image.get_subscription_count() >= self.wait_images and rest
+        )
 
     def on_lockstep_timer(self) -> None:
         now = time.monotonic()
