@@ -192,3 +192,30 @@ def test_composed_graph_with_a_parameter_file(ros_domain, tmp_path):
     assert "rst: u[k]" in (tmp_path / "logs" / "composed.log").read_text()
     rep = servo_report(str(tmp_path / "bag"))
     assert all(s.settling is not None and 0.08 < s.settling < 0.15 for s in rep.steps)  # Fig. 12
+
+
+def test_recorder_stopped_by_sigterm_leaves_a_complete_bag(processes, peer, tmp_path):
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+
+    rec = processes.start(
+        "recorder_node", "-p", f"bag:={tmp_path / 'bag'}", log=tmp_path / "recorder.log"
+    )
+    pub = peer.node.create_publisher(JointState, "/actuator/encoder", qos_profile_sensor_data)
+    assert peer.spin_until(lambda: pub.get_subscription_count() > 0, 30.0)
+    peer.spin_until(lambda: False, 0.5)  # both sides matched
+    for k in range(50):
+        msg = JointState()
+        msg.header.stamp.sec = k
+        msg.position = [0.01 * k]
+        pub.publish(msg)
+        peer.spin_until(lambda: False, 0.005)
+    peer.spin_until(lambda: False, 0.5)
+    rec.send_signal(signal.SIGTERM)
+    assert rec.wait(timeout=10) == 0
+    (mcap_file,) = (tmp_path / "bag").glob("*.mcap")
+    with open(mcap_file, "rb") as f:
+        n = sum(1 for _ in make_reader(f).iter_messages())
+    assert n == 50
+    series = read_series(tmp_path / "bag", {"/actuator/encoder": "position[0]"})
+    assert np.allclose(series["/actuator/encoder"].value, 0.01 * np.arange(50))

@@ -34,6 +34,8 @@ def closed_encoder_loop(processes, peer, tmp_path, tag):
         "seed:=4",
         "-p",
         "lockstep_timeout:=2.0",
+        "-p",
+        "wait_for:=['/tracker/centroid:1']",
         log=tmp_path / f"sim_{tag}.log",
     )
     processes.start("tracker_node", log=tmp_path / f"tracker_{tag}.log")
@@ -70,6 +72,7 @@ def closed_encoder_loop(processes, peer, tmp_path, tag):
     )
     # the sim starts once a drive publisher exists: create it when our subscriptions are matched
     assert peer.spin_until(lambda: all(sub.get_publisher_count() > 0 for sub in made), 30.0)
+    peer.spin_until(lambda: False, 0.5)  # let the other side match our readers too
     drive = node.create_publisher(JointState, "/sim/drive", 10)
     t0 = time.monotonic()
     peer.spin_until(lambda: len(encoders) >= FRAMES and len(centroids) >= FRAMES, 60.0)

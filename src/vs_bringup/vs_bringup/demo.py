@@ -224,6 +224,34 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
         ax.set_title(label, fontsize=9)
         ax.set_ylabel("pixels")
         ax.grid(True, alpha=0.3)
+    bag = out / "servo_bag_realtime"
+    shutil.rmtree(bag, ignore_errors=True)
+    nodes = build_graph(
+        "servo",
+        True,
+        "realtime",
+        500.0,
+        2.0,
+        str(bag),
+        ["controller.kind=rst", "controller.integrator=true"],
+    )
+    code = launch(nodes, 2.0, out / "servo_logs_realtime", quiet=True)
+    if bag.exists():
+        rep = servo_report(str(bag))
+        if rep.latency_ms:
+            print(
+                f"\nlatency, realtime at 500 frames/s (RST): image stamp to applied drive "
+                f"median {rep.latency_ms[0]:.2f} ms, p99 {rep.latency_ms[1]:.2f} ms "
+                f"({rep.frames} frames)"
+            )
+            rows.append(
+                {
+                    "case": "realtime latency, 500 Hz",
+                    "exit": code,
+                    "frames": rep.frames,
+                    "latency_ms": list(rep.latency_ms),
+                }
+            )
     axes[0].legend(fontsize=7)
     axes[-1].set_xlabel("time, s (sim)")
     fig.tight_layout()

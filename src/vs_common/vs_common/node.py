@@ -193,11 +193,11 @@ def run(
     except StartupError as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
         code = 2
+    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
+        pass
     except Exception as exc:  # noqa: BLE001 - a bug: one line, not a traceback
         print(f"{name}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         code = 1
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
     finally:
         if node is not None:
             node.destroy_node()

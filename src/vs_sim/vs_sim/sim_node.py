@@ -40,7 +40,14 @@ class SimNode(VsNode):
         p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
         fs = float(p("frame_rate", 100.0, "frame rate, Hz", 1.0, 5000.0))
         model_name = str(p("model", "paper", "physics: model file or built-in name"))
-        effects = list(p("effects", [""], "extra effects, NAME:PARAM=VALUE strings"))
+        effects = list(
+            p(
+                "effects",
+                ["encoder_quantization:counts=2000"],
+                "extra effects, NAME:PARAM=VALUE strings (default: the paper's "
+                "500-pulse x4 encoder)",
+            )
+        )
         k_m = float(p("motor_velocity_gain", 1.0, "K_M, rad/s per unit command", 1e-9, 1e9))
         k_i = float(p("interaction_gain", 100.0, "K_I, pixels per rad", 1e-9, 1e9))
         exposure = float(p("exposure_time", 0.0, "exposure, s (0: the whole frame)", 0.0, 1.0))
