@@ -71,4 +71,5 @@ def test_calibrate_graph_writes_the_identified_gains(ros_domain, tmp_path):
     assert p.returncode == 0, p.stdout + p.stderr
     model = yaml.safe_load(out.read_text())
     assert abs(model["interaction_gain"] - 120.0) < 0.5
-    assert abs(model["motor_velocity_gain"] - 1.0) < 1e-6
+    # the sim's 2000-count encoder: one count (3.1 mrad) over about 1 rad of travel
+    assert abs(model["motor_velocity_gain"] - 1.0) < 5e-3

@@ -140,8 +140,11 @@ class SimNode(VsNode):
         created = time.monotonic()
         connected = None
         while not self.stop.is_set() and time.monotonic() - created < self.start_timeout:
-            if connected is None and self.loop_connected():
-                connected = time.monotonic()
+            try:
+                if connected is None and self.loop_connected():
+                    connected = time.monotonic()
+            except Exception:  # noqa: BLE001 - shut down while waiting
+                return
             if connected is not None and time.monotonic() - connected > 0.3:
                 break
             time.sleep(0.01)
