@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vs_analysis.bag import BagError
 from vs_model.effects import parse_effect
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
@@ -168,6 +169,42 @@ def cmd_launch(args: argparse.Namespace) -> int:
     return code
 
 
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from vs_analysis.compare import compare, measure
+
+    topics = {
+        k: v
+        for k, v in (
+            ("encoder", args.encoder_topic),
+            ("centroid", args.centroid_topic),
+            ("command", args.command_topic),
+        )
+        if v
+    }
+    m = measure(args.bag, topics)
+    model = model_from_args(args)
+    data = compare(m, model, args.fixed_gains)
+    if args.json != "-":
+        print(
+            f"{args.bag}: {len(m.camera)} frequencies at {m.fs:g} frames/s, excitation from "
+            f"{m.excitation}, {m.drops} frames missing"
+        )
+        print(f"model: {data['model']}")
+        for path in ("camera", "motor"):
+            d = data[path]
+            print(f"{path}: error {d['error']:.4f}")
+            print("   f_hz  meas_dB  model_dB  meas_deg  model_deg   err_dB  err_deg  coh")
+            for p in d["points"]:
+                print(
+                    f"{p['f_hz']:7.2f} {p['measured']['gain_db']:8.3f} "
+                    f"{p['model']['gain_db']:9.3f} {p['measured']['phase_deg']:9.2f} "
+                    f"{p['model']['phase_deg']:10.2f} {p['error_gain_db']:8.3f} "
+                    f"{p['error_phase_deg']:8.2f} {p['coherence']:5.3f}"
+                )
+    write_json(data, args.json)
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -251,6 +288,22 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--json", metavar="FILE", help="servo: write the report as JSON")
     la.set_defaults(func=cmd_launch)
 
+    an = sub.add_parser("analyze", help="analyse a recorded identification (compare)")
+    an_sub = an.add_subparsers(dest="analysis", required=True, parser_class=_Parser)
+    co = an_sub.add_parser("compare", help="measured frequency responses against a model")
+    co.add_argument("bag", help="rosbag2 folder (MCAP or SQLite)")
+    add_model_args(co)
+    co.add_argument(
+        "--fixed-gains",
+        action="store_true",
+        help="use the model's K_I and K_M instead of calibrating them",
+    )
+    co.add_argument("--encoder-topic", help="default /actuator/encoder (position[0], rad)")
+    co.add_argument("--centroid-topic", help="default /tracker/centroid (point.x, px)")
+    co.add_argument("--command-topic", help="default /control/command (velocity[0])")
+    co.add_argument("--json", metavar="FILE", help="write JSON ('-' for stdout)")
+    co.set_defaults(func=cmd_analyze)
+
     m = sub.add_parser("demo", help="the model and controller-design demo (figures and tables)")
     m.add_argument("--out", default="demo_out", help="output directory")
     m.set_defaults(func=cmd_demo)
@@ -263,7 +316,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = parser.parse_args(argv)
         return int(args.func(args))
-    except (UsageError, ModelError, OSError, RuntimeError) as exc:
+    except (UsageError, ModelError, OSError, RuntimeError, ValueError, BagError) as exc:
         print(f"vs: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

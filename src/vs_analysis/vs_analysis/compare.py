@@ -1,0 +1,129 @@
+"""`vs analyze compare`: a recorded identification against a model, for both paths.
+
+camera: encoder (rad) -> centroid (px), divided by K_I; motor: command -> encoder (rad).
+K_I and K_M are calibrated at the lowest excited frequency (the measured gain there over the
+model's) unless `fixed_gains`, so the comparison is about the shape of the response. The error
+of a path is the rms over its points of |H_measured / H_model - 1| (0.1 = 10 % off in gain or
+about 6 deg in phase).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vs_model.loop import LoopModel
+
+from .bag import BagError, read_series
+from .frequency import AnalysisError, Grid, Point, response, segments
+
+TOPICS = {
+    "encoder": "/actuator/encoder",
+    "centroid": "/tracker/centroid",
+    "command": "/control/command",
+    "reference": "/ident/reference",
+}
+
+
+@dataclass
+class Measurement:
+    """Both paths' measured points, the frame rate and the drops."""
+
+    fs: float
+    drops: int
+    camera: list[Point]
+    motor: list[Point]
+    excitation: str
+
+
+def measure(bag: str, topics: dict[str, str] | None = None) -> Measurement:
+    """Frequency responses of the camera and motor paths recorded in a bag."""
+    t = {**TOPICS, **(topics or {})}
+    data = read_series(
+        bag,
+        {
+            t["encoder"]: "position[0]",
+            t["centroid"]: "point.x",
+            t["command"]: "velocity[0]",
+            t["reference"]: "position[0]",
+        },
+    )
+    for role in ("encoder", "centroid", "command"):
+        if len(data[t[role]]) == 0:
+            raise BagError(
+                f"the bag has no {t[role]} messages (the {role}); record it, or "
+                f"name the topic with --{role}-topic"
+            )
+    enc = data[t["encoder"]]
+    grid = Grid.from_stamps(enc.stamp)
+    n = int(np.round(enc.stamp.max() * grid.fs)) - grid.k0 + 1
+    e = grid.place(enc.stamp, enc.value, n)
+    c = grid.place(data[t["centroid"]].stamp, data[t["centroid"]].value, n)
+    u = grid.place(data[t["command"]].stamp, data[t["command"]].value, n)
+    ref = data[t["reference"]]
+    if len(ref):
+        excitation, x = t["reference"], grid.place(ref.stamp, ref.value, n)
+    else:
+        excitation, x = t["encoder"], e
+    segs = segments(x, grid.fs)
+    return Measurement(
+        grid.fs,
+        grid.drops,
+        response(e, c, segs, grid.fs),
+        response(u, e, segs, grid.fs),
+        excitation,
+    )
+
+
+def _path(points: list[Point], model_h: np.ndarray, fixed: bool) -> tuple[dict, float]:
+    h = np.array([p.h for p in points])
+    scale = 1.0 if fixed else abs(h[0] / model_h[0])
+    rel = (h / scale) / model_h
+    err = float(np.sqrt(np.mean(np.abs(rel - 1.0) ** 2)))
+    rows = []
+    for p, hm, hx in zip(points, model_h, h / scale):
+        rows.append(
+            {
+                "f_hz": p.f_hz,
+                "measured": {
+                    "gain_db": 20 * np.log10(abs(hx)),
+                    "phase_deg": float(np.degrees(np.angle(hx))),
+                    "gain_sd_db": p.gain_sd_db,
+                    "phase_sd_deg": p.phase_sd_deg,
+                },
+                "model": {
+                    "gain_db": float(20 * np.log10(abs(hm))),
+                    "phase_deg": float(np.degrees(np.angle(hm))),
+                },
+                "error_gain_db": float(20 * np.log10(abs(hx / hm))),
+                "error_phase_deg": float(np.degrees(np.angle(hx / hm))),
+                "coherence": p.coherence,
+                "harmonic2": p.harmonic2,
+                "harmonic3": p.harmonic3,
+                "periods": p.periods,
+            }
+        )
+    return {"points": rows, "error": err, "gain_calibration": scale}, err
+
+
+def compare(m: Measurement, model: LoopModel, fixed_gains: bool = False) -> dict[str, object]:
+    """The DESIGN.md contract: per path, points (measured and model) and one error figure."""
+    model = model.with_frame_rate(m.fs)
+    cam = model.camera().frequency_response([p.f_hz for p in m.camera])
+    mot = model.motor().frequency_response([p.f_hz for p in m.motor])
+    camera, _ = _path(m.camera, cam, fixed_gains)
+    motor, _ = _path(m.motor, mot, fixed_gains)
+    camera["interaction_gain"] = camera.pop("gain_calibration")
+    motor["motor_gain_factor"] = motor.pop("gain_calibration")
+    return {
+        "model": model.describe(),
+        "fs": m.fs,
+        "frame_drops": m.drops,
+        "excitation": m.excitation,
+        "camera": camera,
+        "motor": motor,
+    }
+
+
+__all__ = ["AnalysisError", "BagError", "Measurement", "compare", "measure"]

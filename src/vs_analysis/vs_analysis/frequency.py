@@ -1,0 +1,203 @@
+"""Frequency responses from recorded stepped sines, segmented from the data itself.
+
+1. The frame grid: frame k = round(stamp * fs), fs estimated from the stamps; missing frames
+   stay missing (NaN; reported as drops, never interpolated).
+2. Segments: upward zero crossings (with hysteresis at a third of the local amplitude) of the
+   excitation (the /ident/reference when recorded, else the encoder) give one period each;
+   consecutive periods of equal length (within 5 %) form a segment of one frequency.
+3. Each segment: the first `settle_periods` periods are dropped; on every remaining period the
+   input and output phasors at f are fitted (least squares, vs_model.sine), their ratio gives
+   one estimate; the mean is the measurement, the period-to-period scatter its uncertainty.
+   Coherence: the share of the output's variance the sinusoid at f explains. Harmonics: the
+   output's 2f and 3f amplitudes relative to f (even ones point at asymmetry, odd ones at
+   symmetric nonlinearity such as a dead zone or saturation).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vs_model.sine import phasor
+
+
+class AnalysisError(ValueError):
+    """The data cannot give a frequency response (says what to do)."""
+
+
+@dataclass(frozen=True)
+class Grid:
+    """Signals on the frame grid (NaN where a frame is missing)."""
+
+    fs: float
+    k0: int
+    drops: int
+
+    @staticmethod
+    def from_stamps(stamps: np.ndarray) -> Grid:
+        if stamps.size < 10:
+            raise AnalysisError(f"only {stamps.size} samples: record a longer run")
+        dt = np.diff(np.unique(stamps))
+        if dt.size == 0 or not np.median(dt) > 0:
+            raise AnalysisError("the stamps do not advance: is the clock running?")
+        fs = 1.0 / float(np.median(dt))
+        k = np.round(stamps * fs).astype(np.int64)
+        drops = int((k.max() - k.min() + 1) - np.unique(k).size)
+        return Grid(fs, int(k.min()), drops)
+
+    def place(self, stamps: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+        """Values at their frames (the last one wins if a frame repeats)."""
+        out = np.full(n, np.nan)
+        k = np.round(stamps * self.fs).astype(np.int64) - self.k0
+        ok = (k >= 0) & (k < n)
+        out[k[ok]] = values[ok]
+        return out
+
+
+@dataclass(frozen=True)
+class Segment:
+    """Samples [start, stop) excited at f_hz, with its whole periods' boundaries."""
+
+    f_hz: float
+    crossings: tuple[int, ...]
+
+
+def segments(x: np.ndarray, fs: float, min_periods: int = 4) -> list[Segment]:
+    """Constant-frequency runs of a stepped sine, found from its zero crossings."""
+    x = np.asarray(x, dtype=float)
+    ok = np.isfinite(x)
+    if np.count_nonzero(ok) < 10:
+        raise AnalysisError("no excitation signal in the bag")
+    xf = np.where(ok, x, np.interp(np.arange(x.size), np.flatnonzero(ok), x[ok]))
+    win = max(int(fs * 0.05), 5)
+    centre = np.median(xf)
+    y = xf - centre
+    amp = np.sqrt(np.convolve(y**2, np.ones(4 * win) / (4 * win), mode="same")) * math.sqrt(2)
+    level = amp / 3.0
+    crossings, armed = [], False
+    for i in range(1, y.size):
+        if y[i] < -level[i]:
+            armed = True
+        elif armed and y[i - 1] < 0.0 <= y[i]:
+            frac = -y[i - 1] / (y[i] - y[i - 1]) if y[i] != y[i - 1] else 0.0
+            crossings.append(i - 1 + frac)
+            armed = False
+    if len(crossings) < min_periods + 1:
+        raise AnalysisError(
+            "no sinusoidal excitation found: record `vs launch ident` (stepped"
+            " sines), or give the excitation topic"
+        )
+    periods = np.diff(crossings)
+    out, run = [], [0]
+    for i in range(1, periods.size):
+        if abs(periods[i] - periods[run[0]]) <= 0.05 * periods[run[0]]:
+            run.append(i)
+        else:
+            if len(run) >= min_periods:
+                out.append(run)
+            run = [i]
+    if len(run) >= min_periods:
+        out.append(run)
+    result = []
+    for r in out:
+        cross = [crossings[i] for i in r] + [crossings[r[-1] + 1]]
+        f = fs / float(np.median(np.diff(cross)))  # the median period: robust to the ends
+        result.append(Segment(float(f), tuple(int(round(c)) for c in cross)))
+    if not result:
+        raise AnalysisError("no run of at least 4 equal periods: is the excitation a stepped sine?")
+    return result
+
+
+@dataclass(frozen=True)
+class Point:
+    """One excited frequency: the ratio out/in with its uncertainty and quality."""
+
+    f_hz: float
+    h: complex
+    gain_sd_db: float
+    phase_sd_deg: float
+    periods: int
+    coherence: float
+    harmonic2: float
+    harmonic3: float
+    input_amplitude: float
+
+    @property
+    def gain_db(self) -> float:
+        return 20.0 * math.log10(abs(self.h))
+
+    @property
+    def phase_deg(self) -> float:
+        return math.degrees(math.atan2(self.h.imag, self.h.real))
+
+
+def _harmonics(x: np.ndarray, f: float, fs: float, k0: int) -> tuple[complex, float, float]:
+    """Fundamental phasor and |2f|, |3f| amplitudes, fitted jointly (no leakage between them)."""
+    k = np.arange(x.size) + k0
+    ok = np.isfinite(x)
+    if np.count_nonzero(ok) < 8:
+        raise ValueError("too few samples")
+    cols, names = [np.ones(np.count_nonzero(ok)), k[ok] - k[ok].mean()], []
+    for n in (1, 2, 3):
+        if n * f < fs / 2:
+            w = 2 * np.pi * n * f / fs
+            cols += [np.cos(w * k[ok]), -np.sin(w * k[ok])]
+            names.append(n)
+    coef, *_ = np.linalg.lstsq(np.column_stack(cols), x[ok], rcond=None)
+    amp = {n: complex(coef[2 + 2 * i], coef[3 + 2 * i]) for i, n in enumerate(names)}
+    return amp[1], abs(amp.get(2, 0.0)), abs(amp.get(3, 0.0))
+
+
+def response(
+    inp: np.ndarray, out: np.ndarray, segs: list[Segment], fs: float, settle_periods: int = 2
+) -> list[Point]:
+    """out/in at each segment's frequency (see the module docstring)."""
+    points = []
+    for s in segs:
+        c = s.crossings[settle_periods:]
+        if len(c) < 3:
+            continue
+        ratios = []
+        for a, b in zip(c[:-1], c[1:]):
+            try:
+                ratios.append(phasor(out[a:b], s.f_hz, fs, a) / phasor(inp[a:b], s.f_hz, fs, a))
+            except (ValueError, ZeroDivisionError):
+                continue
+        if len(ratios) < 2:
+            continue
+        a, b = c[0], c[-1]
+        try:
+            pi = phasor(inp[a:b], s.f_hz, fs, a)
+            po, h2, h3 = _harmonics(out[a:b], s.f_hz, fs, a)
+        except ValueError:
+            continue
+        r = np.array(ratios)
+        h = complex(po / pi)
+        seg = out[a:b]
+        kk = np.arange(a, b)
+        fit = np.real(po * np.exp(2j * np.pi * s.f_hz * kk / fs))
+        dev = seg - np.nanmean(seg)
+        ok = np.isfinite(dev)
+        resid = dev[ok] - (fit[ok] - np.mean(fit[ok]))
+        coh = 1.0 - float(np.var(resid) / np.var(dev[ok])) if np.var(dev[ok]) > 0 else 0.0
+        gains = 20 * np.log10(np.abs(r))
+        phases = np.degrees(np.angle(r / h))
+        n = r.size
+        points.append(
+            Point(
+                s.f_hz,
+                h,
+                float(np.std(gains, ddof=1) / math.sqrt(n)),
+                float(np.std(phases, ddof=1) / math.sqrt(n)),
+                n,
+                coh,
+                h2 / abs(po),
+                h3 / abs(po),
+                abs(pi),
+            )
+        )
+    if not points:
+        raise AnalysisError("no segment had enough whole periods after settling")
+    return points
