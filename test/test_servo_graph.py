@@ -219,3 +219,59 @@ def test_recorder_stopped_by_sigterm_leaves_a_complete_bag(processes, peer, tmp_
     assert n == 50
     series = read_series(tmp_path / "bag", {"/actuator/encoder": "position[0]"})
     assert np.allclose(series["/actuator/encoder"].value, 0.01 * np.arange(50))
+
+
+def test_launch_exits_non_zero_when_a_node_dies(ros_domain, tmp_path):
+    p = vs(
+        "launch",
+        "sense",
+        "--sim",
+        "--duration",
+        "1.0",
+        "--set",
+        "tracker.threshold=999",
+        "--logs",
+        str(tmp_path),
+    )
+    assert p.returncode == 1
+    assert "tracker exited with status 2" in p.stdout
+
+
+def test_emergency_stop_service_latches_zero_until_reset(processes, peer, tmp_path):
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+    from std_srvs.srv import Trigger
+
+    processes.start("actuator_node", "-p", "max_command_age:=1000.0", log=tmp_path / "actuator.log")
+    node = peer.node
+    applied: list[JointState] = []
+    node.create_subscription(
+        JointState, "/actuator/applied", applied.append, qos_profile_sensor_data
+    )
+    cmd = node.create_publisher(JointState, "/control/command", qos_profile_sensor_data)
+    stop = node.create_client(Trigger, "/actuator/emergency_stop")
+    reset = node.create_client(Trigger, "/actuator/reset")
+    assert stop.wait_for_service(timeout_sec=30) and reset.wait_for_service(timeout_sec=30)
+    assert peer.spin_until(lambda: cmd.get_subscription_count() > 0, 30.0)
+    peer.spin_until(lambda: False, 0.5)
+
+    def send(u: float) -> JointState:
+        n = len(applied)
+        m = JointState()
+        m.header.stamp = node.get_clock().now().to_msg()
+        m.velocity = [u]
+        for _ in range(10):
+            cmd.publish(m)
+            if peer.spin_until(lambda: len(applied) > n, 0.5):
+                break
+        return applied[-1]
+
+    assert send(3.0).velocity[0] == 3.0
+    fut = stop.call_async(Trigger.Request())
+    assert peer.spin_until(fut.done, 10.0) and fut.result().success
+    out = send(3.0)
+    assert (out.name[0], out.velocity[0]) == ("estop", 0.0)
+    fut = reset.call_async(Trigger.Request())
+    assert peer.spin_until(fut.done, 10.0)
+    assert send(2.0).velocity[0] == 2.0
+    assert "EMERGENCY STOP (service)" in (tmp_path / "actuator.log").read_text()
