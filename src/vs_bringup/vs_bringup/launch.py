@@ -11,7 +11,6 @@ ROS_AUTOMATIC_DISCOVERY_RANGE is set otherwise. Ctrl-C or --duration stops every
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import tempfile
@@ -135,6 +134,11 @@ def build_graph(
     return nodes
 
 
+def _terminate(signum: int, frame: object) -> None:
+    """SIGTERM to the launcher stops the graph like Ctrl-C."""
+    raise KeyboardInterrupt
+
+
 def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None = None) -> int:
     """All nodes in one process (vs_bringup.composed); ends like `launch`."""
     import json
@@ -179,7 +183,7 @@ def launch(
     procs = Processes(env)
     started: dict[str, subprocess.Popen] = {}
     interrupted = False
-    previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt))
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         for i, n in enumerate(nodes):
             if i == len(nodes) - 1:
@@ -211,6 +215,3 @@ def launch(
     if failed:
         return 1
     return 130 if interrupted else 0
-
-
-__all__ = ["GRAPHS", "NodeSpec", "build_graph", "launch", "launch_composed", "os"]
