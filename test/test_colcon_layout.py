@@ -9,7 +9,6 @@ import shutil
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -70,10 +69,10 @@ def test_every_package_is_indexed_with_its_package_xml(install):
         assert (install / pkg / "share/ament_index/resource_index/packages" / pkg).exists()
 
 
-def test_every_node_starts_from_the_install_tree(install, ros_domain, tmp_path):
+def test_every_node_starts_from_the_install_tree(install, peer, tmp_path):
     env = {
         **install_env(install),
-        "ROS_DOMAIN_ID": str(ros_domain),
+        "ROS_DOMAIN_ID": os.environ["ROS_DOMAIN_ID"],
         "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
     }
     where = subprocess.run(
@@ -94,7 +93,10 @@ def test_every_node_starts_from_the_install_tree(install, ros_domain, tmp_path):
         procs[exe] = subprocess.Popen(
             cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
         )
-    time.sleep(4.0)
+    # stop them once they are all up (start-up takes seconds on a loaded machine)
+    expected = {"sim", "tracker", "controller", "actuator", "recorder"}
+    up = peer.spin_until(lambda: expected <= set(peer.node.get_node_names()), 60.0)
+    peer.spin_until(lambda: False, 1.0)
     outputs = {}
     for exe, p in procs.items():
         if p.poll() is None:
@@ -104,6 +106,7 @@ def test_every_node_starts_from_the_install_tree(install, ros_domain, tmp_path):
         except subprocess.TimeoutExpired:
             p.kill()
             outputs[exe] = (None, p.stdout.read())
+    assert up, f"not all nodes came up: {outputs}"
     for exe, (code, text) in outputs.items():
         if exe == "camera_node":  # an empty folder: the defined one-line refusal
             assert code == 2 and "no images" in text, text
