@@ -91,8 +91,9 @@ def test_lockstep_runs_are_bit_for_bit_repeatable(processes, peer, tmp_path):
     enc_a, cen_a = closed_encoder_loop(processes, peer, tmp_path, "a")
     processes.stop_all()
     enc_b, cen_b = closed_encoder_loop(processes, peer, tmp_path, "b")
-    assert len(enc_a) >= FRAMES and enc_a == enc_b
-    assert len(cen_a) >= FRAMES and cen_a == cen_b
+    # the frames both runs saw in full are identical (a trailing message may miss the cut)
+    assert len(enc_a) >= FRAMES and enc_a[:FRAMES] == enc_b[:FRAMES]
+    assert len(cen_a) >= FRAMES and cen_a[:FRAMES] == cen_b[:FRAMES]
     # the arm moved: the loop was closed through the graph
     assert np.ptp([e[2] for e in enc_a]) > 0.2
     # stamps go from the image to the centroid: every centroid has an encoder of the same instant
