@@ -110,6 +110,8 @@ def build_graph(
         nodes.insert(0, NodeSpec("recorder", "recorder_node", {"bag": record}))
     if sim:
         src = NodeSpec("sim", "sim_node", {"frame_rate": str(fs), "clock": clock})
+        if lock:  # a frame that times out breaks determinism: wait long for each command
+            src.params["lockstep_timeout"] = "5.0"
         # frame 0 once the whole chain is connected (in lockstep: deterministic runs)
         extra = 1 if record else 0
         wait = [f"/tracker/centroid:{(0 if graph == 'sense' else 1) + extra}"]
