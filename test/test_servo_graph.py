@@ -139,9 +139,11 @@ def test_killing_the_controller_trips_the_watchdog(processes, peer, tmp_path):
     log = (tmp_path / "actuator.log").read_text()
     import re
 
-    m = re.search(r"\[WARN\] \[(\d+\.\d+)\] \[actuator\]: watchdog: no command for 5 frame", log)
-    assert m, log
-    gap = float(m[1]) - cmd.received[-1]
+    trips = [float(t) for t in re.findall(
+        r"\[WARN\] \[(\d+\.\d+)\] \[actuator\]: watchdog: no command for 5 frame", log)]
+    after_kill = [t for t in trips if t > cmd.received[-1]]  # earlier trips: gaps in the run
+    assert after_kill, log
+    gap = after_kill[0] - cmd.received[-1]
     # watchdog: 5 frame periods (50 ms) is the design; measured 0.05-0.1 s, but once (1 run in
     # 7, machine loaded) 1.0 s: a known open defect (issue 4 note). This bound checks it fires.
     assert 0.0 < gap < 1.5, f"watchdog {gap:.3f} s after the last command"

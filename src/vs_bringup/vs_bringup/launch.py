@@ -201,7 +201,7 @@ def launch(
             if died:
                 break
             time.sleep(0.05)
-        time.sleep(0.5)  # last messages reach the recorder
+        time.sleep(1.0)  # last messages reach the recorder
     except KeyboardInterrupt:
         interrupted = True
     finally:

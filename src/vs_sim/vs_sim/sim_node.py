@@ -190,7 +190,10 @@ class SimNode(VsNode):
             )
             return
         self.rig.respond(u)
-        self.step()
+        if self.duration_reached():  # the last frame's command is in: the run is complete
+            self._report_end()
+        else:
+            self.step()
 
     # Lockstep.
     def loop_connected(self) -> bool:
@@ -213,14 +216,16 @@ class SimNode(VsNode):
             return
         if now - self.waiting_since > self.timeout:
             self.late_frames += 1
-            self.step()
+            if self.duration_reached():
+                self._report_end()
+            else:
+                self.step()
 
     def step(self) -> None:
         frame = self.rig.advance()
         self.pub_clock.publish(Clock(clock=to_stamp(frame.stamp)))
         self.publish(frame, 0.0)
         self.waiting_since = time.monotonic()
-        self._check_duration()
 
     def publish(self, frame: Frame, origin: float) -> None:
         """Send the frame's image, encoder and ground truth, all stamped at its instant."""
@@ -261,12 +266,18 @@ class SimNode(VsNode):
             self.clock_thread.join(timeout=2.0)
         super().destroy_node()
 
+    def duration_reached(self) -> bool:
+        """The last frame of `duration` has been produced."""
+        return self.duration > 0.0 and self.rig.k * self.model.period >= self.duration - 1e-12
+
+    def _report_end(self) -> None:
+        self.get_logger().info(f"duration reached: {self.frames} frames, {self.late_frames} late")
+        self.finish(0)
+
     def _check_duration(self) -> None:
-        if self.duration > 0.0 and self.rig.k * self.model.period >= self.duration - 1e-12:
-            self.get_logger().info(
-                f"duration reached: {self.frames} frames, {self.late_frames} late"
-            )
-            self.finish(0)
+        """Realtime: stop after the last frame (lockstep waits for its command first)."""
+        if self.duration_reached():
+            self._report_end()
 
 
 def main(args: list[str] | None = None) -> int:
