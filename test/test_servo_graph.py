@@ -139,8 +139,12 @@ def test_killing_the_controller_trips_the_watchdog(processes, peer, tmp_path):
     log = (tmp_path / "actuator.log").read_text()
     import re
 
-    trips = [float(t) for t in re.findall(
-        r"\[WARN\] \[(\d+\.\d+)\] \[actuator\]: watchdog: no command for 5 frame", log)]
+    trips = [
+        float(t)
+        for t in re.findall(
+            r"\[WARN\] \[(\d+\.\d+)\] \[actuator\]: watchdog: no command for 5 frame", log
+        )
+    ]
     after_kill = [t for t in trips if t > cmd.received[-1]]  # earlier trips: gaps in the run
     assert after_kill, log
     gap = after_kill[0] - cmd.received[-1]

@@ -165,6 +165,7 @@ class CalibrateNode(EncoderLoopNode):
         frames = int(declare(self, "frames", 20, "frames per move", 3, 100000))
         amp = float(declare(self, "amplitude", 5.0, "command of each move", 1e-9, 1e9))
         self.output = str(declare(self, "output", "", "model file to write (optional)"))
+        self.by_frame: dict[int, tuple[float, float]] = {}
         try:
             self.plan = calibration_commands(frames, amp)
         except ModelError as exc:
@@ -176,17 +177,19 @@ class CalibrateNode(EncoderLoopNode):
         if self.k >= self.plan.size + 2:
             self.done()
             return
-        self.stamps.append(from_stamp(msg.header.stamp))
-        self.encoder.append(msg.position[0])
+        frame = self.frame_of(from_stamp(msg.header.stamp))
         u = float(self.plan[self.k]) if self.k < self.plan.size else 0.0
         self.command(msg.header, u)
+        self.by_frame[frame] = (msg.position[0], u)  # aligned by stamp: a lost message is a gap
         self.k += 1
 
     def done(self) -> None:
+        frames = np.arange(min(self.by_frame), max(self.by_frame) + 1)
+        enc = np.array([self.by_frame.get(k, (np.nan, np.nan))[0] for k in frames])
+        u = np.array([self.by_frame.get(k, (np.nan, np.nan))[1] for k in frames])
+        cen = np.array([self.centroids.get(k, np.nan) for k in frames])
         try:
-            cal = estimate(
-                np.array(self.commands), np.array(self.encoder), self.centroid_series(), self.fs
-            )
+            cal = estimate(u, enc, cen, self.fs)
         except ModelError as exc:
             self.get_logger().error(f"calibration failed: {exc}")
             self.finish(1)
