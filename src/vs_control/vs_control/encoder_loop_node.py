@@ -48,7 +48,6 @@ class EncoderLoopNode(VsNode):
         self.k = 0
         self.stamps: list[float] = []
         self.encoder: list[float] = []
-        self.commands: list[float] = []
         self.centroids: dict[int, float] = {}
 
     def frame_of(self, stamp: float) -> int:
@@ -63,7 +62,6 @@ class EncoderLoopNode(VsNode):
         out.name = ["arm"]
         out.velocity = [float(u)]
         self.pub.publish(out)
-        self.commands.append(float(u))
 
     def centroid_series(self) -> np.ndarray:
         return np.array([self.centroids.get(self.frame_of(t), math.nan) for t in self.stamps])
