@@ -1,7 +1,9 @@
 """`vs analyze compare`: a recorded identification against a model, for both paths.
 
 camera: encoder (rad) -> centroid (px), divided by K_I; motor: command -> encoder (rad).
-K_I and K_M are calibrated at the lowest excited frequency (the measured gain there over the
+The model's responses come from vs_analysis.predict (exact for linear models, simulated from
+the measured input for static nonlinearities). K_I and K_M are calibrated at the lowest
+excited frequency (the measured gain there over the
 model's) unless `fixed_gains`, so the comparison is about the shape of the response. The error
 of a path is the rms over its points of |H_measured / H_model - 1| (0.1 = 10 % off in gain or
 about 6 deg in phase).
@@ -16,7 +18,8 @@ import numpy as np
 from vs_model.loop import LoopModel
 
 from .bag import BagError, read_series
-from .frequency import AnalysisError, Grid, Point, response, segments
+from .frequency import AnalysisError, Grid, Point, Segment, response, segments
+from .predict import predict
 
 TOPICS = {
     "encoder": "/actuator/encoder",
@@ -35,6 +38,10 @@ class Measurement:
     camera: list[Point]
     motor: list[Point]
     excitation: str
+    encoder: np.ndarray  # rad, on the frame grid (NaN where missing)
+    centroid: np.ndarray  # px
+    command: np.ndarray
+    segments: list[Segment]
 
 
 def measure(bag: str, topics: dict[str, str] | None = None) -> Measurement:
@@ -73,6 +80,10 @@ def measure(bag: str, topics: dict[str, str] | None = None) -> Measurement:
         response(e, c, segs, grid.fs),
         response(u, e, segs, grid.fs),
         excitation,
+        e,
+        c,
+        u,
+        segs,
     )
 
 
@@ -102,6 +113,7 @@ def _path(points: list[Point], model_h: np.ndarray, fixed: bool) -> tuple[dict, 
                 "harmonic2": p.harmonic2,
                 "harmonic3": p.harmonic3,
                 "periods": p.periods,
+                "noise_rel": p.noise_rel,
             }
         )
     return {"points": rows, "error": err, "gain_calibration": scale}, err
@@ -110,10 +122,9 @@ def _path(points: list[Point], model_h: np.ndarray, fixed: bool) -> tuple[dict, 
 def compare(m: Measurement, model: LoopModel, fixed_gains: bool = False) -> dict[str, object]:
     """The DESIGN.md contract: per path, points (measured and model) and one error figure."""
     model = model.with_frame_rate(m.fs)
-    cam = model.camera().frequency_response([p.f_hz for p in m.camera])
-    mot = model.motor().frequency_response([p.f_hz for p in m.motor])
-    camera, _ = _path(m.camera, cam, fixed_gains)
-    motor, _ = _path(m.motor, mot, fixed_gains)
+    pred = predict(model, m.fs, m.camera, m.motor, (m.encoder, m.centroid, m.command, m.segments))
+    camera, _ = _path(m.camera, pred.camera, fixed_gains)
+    motor, _ = _path(m.motor, pred.motor, fixed_gains)
     camera["interaction_gain"] = camera.pop("gain_calibration")
     motor["motor_gain_factor"] = motor.pop("gain_calibration")
     return {

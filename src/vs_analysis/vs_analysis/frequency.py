@@ -4,7 +4,7 @@
    stay missing (NaN; reported as drops, never interpolated).
 2. Segments: upward zero crossings (with hysteresis at a third of the local amplitude) of the
    excitation (the /ident/reference when recorded, else the encoder) give one period each;
-   consecutive periods of equal length (within 5 %) form a segment of one frequency.
+   consecutive periods of equal length (within 2 %) form a segment of one frequency.
 3. Each segment: the first `settle_periods` periods are dropped; on every remaining period the
    input and output phasors at f are fitted (least squares, vs_model.sine), their ratio gives
    one estimate; the mean is the measurement, the period-to-period scatter its uncertainty.
@@ -64,8 +64,11 @@ class Segment:
     crossings: tuple[int, ...]
 
 
-def segments(x: np.ndarray, fs: float, min_periods: int = 4) -> list[Segment]:
-    """Constant-frequency runs of a stepped sine, found from its zero crossings."""
+def segments(
+    x: np.ndarray, fs: float, min_periods: int = 4, tolerance: float = 0.02
+) -> list[Segment]:
+    """Constant-frequency runs of a stepped sine, found from its zero crossings; periods
+    within `tolerance` (relative) of a run's first period belong to it."""
     x = np.asarray(x, dtype=float)
     ok = np.isfinite(x)
     if np.count_nonzero(ok) < 10:
@@ -92,7 +95,7 @@ def segments(x: np.ndarray, fs: float, min_periods: int = 4) -> list[Segment]:
     periods = np.diff(crossings)
     out, run = [], [0]
     for i in range(1, periods.size):
-        if abs(periods[i] - periods[run[0]]) <= 0.05 * periods[run[0]]:
+        if abs(periods[i] - periods[run[0]]) <= tolerance * periods[run[0]]:
             run.append(i)
         else:
             if len(run) >= min_periods:
@@ -123,6 +126,8 @@ class Point:
     harmonic2: float
     harmonic3: float
     input_amplitude: float
+    noise_rel: float = 0.0  # relative sd of h from the fits' residuals (white-noise estimate)
+    start: int = 0  # first sample of its segment (identifies the segment)
 
     @property
     def gain_db(self) -> float:
@@ -150,6 +155,24 @@ def _harmonics(x: np.ndarray, f: float, fs: float, k0: int) -> tuple[complex, fl
     return amp[1], abs(amp.get(2, 0.0)), abs(amp.get(3, 0.0))
 
 
+def _phasor_noise(x: np.ndarray, p: complex, f: float, fs: float, k0: int) -> float:
+    """Relative sd of the phasor p fitted to x, from the residual after the sinusoid, mean
+    and trend (each phasor component has variance 2 sigma^2 / N for white noise)."""
+    k = np.arange(x.size) + k0
+    ok = np.isfinite(x)
+    if np.count_nonzero(ok) < 8 or abs(p) == 0.0:
+        return math.inf
+    w = 2 * np.pi * f / fs
+    cols = np.column_stack(
+        [np.ones(np.count_nonzero(ok)), k[ok], np.cos(w * k[ok]), np.sin(w * k[ok])]
+    )
+    coef, *_ = np.linalg.lstsq(cols, x[ok], rcond=None)
+    resid = x[ok] - cols @ coef
+    dof = max(resid.size - 4, 1)
+    sigma = math.sqrt(float(resid @ resid) / dof)
+    return sigma * math.sqrt(2.0 / resid.size) / abs(p)
+
+
 def response(
     inp: np.ndarray, out: np.ndarray, segs: list[Segment], fs: float, settle_periods: int = 2
 ) -> list[Point]:
@@ -162,9 +185,11 @@ def response(
         ratios = []
         for a, b in zip(c[:-1], c[1:]):
             try:
-                ratios.append(phasor(out[a:b], s.f_hz, fs, a) / phasor(inp[a:b], s.f_hz, fs, a))
+                ratio = phasor(out[a:b], s.f_hz, fs, a) / phasor(inp[a:b], s.f_hz, fs, a)
             except (ValueError, ZeroDivisionError):
                 continue
+            if ratio != 0 and np.isfinite(ratio):
+                ratios.append(ratio)
         if len(ratios) < 2:
             continue
         a, b = c[0], c[-1]
@@ -173,6 +198,8 @@ def response(
             po, h2, h3 = _harmonics(out[a:b], s.f_hz, fs, a)
         except ValueError:
             continue
+        if po == 0 or pi == 0:
+            continue  # no motion at f in this segment (e.g. below one encoder count)
         r = np.array(ratios)
         h = complex(po / pi)
         seg = out[a:b]
@@ -182,6 +209,9 @@ def response(
         ok = np.isfinite(dev)
         resid = dev[ok] - (fit[ok] - np.mean(fit[ok]))
         coh = 1.0 - float(np.var(resid) / np.var(dev[ok])) if np.var(dev[ok]) > 0 else 0.0
+        noise = math.hypot(
+            _phasor_noise(out[a:b], po, s.f_hz, fs, a), _phasor_noise(inp[a:b], pi, s.f_hz, fs, a)
+        )
         gains = 20 * np.log10(np.abs(r))
         phases = np.degrees(np.angle(r / h))
         n = r.size
@@ -196,6 +226,8 @@ def response(
                 h2 / abs(po),
                 h3 / abs(po),
                 abs(pi),
+                noise,
+                s.crossings[0],
             )
         )
     if not points:

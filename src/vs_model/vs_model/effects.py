@@ -88,6 +88,7 @@ class Effect:
     linear: ClassVar[bool] = True
     params: ClassVar[tuple[Param, ...]] = ()
     summary: ClassVar[str] = ""
+    separate: ClassVar[str] = ""  # the experiment that tells this effect from look-alikes
 
     def __init__(self, **values: object) -> None:
         known = {p.name: p for p in self.params}
@@ -120,10 +121,26 @@ class Effect:
         """A copy with some parameters changed."""
         return type(self)(**{**self.values, **values})
 
+    # Diagnosis: what to fit, and the fitted effect in plain words.
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        """Ranges (SI) the diagnosis searches for the free parameters; the others stay fixed.
+
+        `period` is the frame period (s), `command_peak` the largest |command| recorded.
+        """
+        return {}
+
+    def explain(self, period: float) -> str:
+        """What this effect, with these values, does physically (one sentence)."""
+        return self.summary
+
     # Contributions to the linear model; the default is none.
     def shape_motor(self, motor: MotorParameters) -> MotorParameters:
         """Change the continuous actuator."""
         return motor
+
+    def shape_motion(self, motion: ContinuousMotion) -> ContinuousMotion:
+        """Change the continuous motion itself (any linear dynamics; position the first state)."""
+        return motion
 
     def command_lag(self) -> float:
         """Seconds added between the sample instant and the command taking effect."""
@@ -167,6 +184,19 @@ class ExposureAveraging(Effect):
     params = (Param("fraction", "of the frame period", 1.0, 0.0, 1.0),)
     summary = "exposure lasting a fraction of the frame period (1 = the paper's eq. 1)"
 
+    separate = "change the exposure time and repeat: the effect scales with the exposure"
+
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        return {"fraction": (0.02, 1.0)}
+
+    def explain(self, period: float) -> str:
+        d = self["fraction"] * period
+        return (
+            f"the image integrates the motion over {d * 1e3:.3g} ms ({self['fraction']:.2f} of "
+            "the frame period): a shorter exposure than eq. (1) assumes, so less gain loss and "
+            "less phase lag"
+        )
+
     def shape_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
         return replace(window, duration=self["fraction"] * period)
 
@@ -179,6 +209,20 @@ class TransportDelay(Effect):
     params = (Param("seconds", "s", 1e-3, 0.0, 1.0),)
     summary = "time between the end of the exposure and the encoder sample"
 
+    separate = (
+        "repeat at another frame rate: a transport delay keeps its seconds, a frame delay its "
+        "frames, an exposure its fraction of the period"
+    )
+
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        return {"seconds": (0.0, 3.0 * period)}
+
+    def explain(self, period: float) -> str:
+        return (
+            f"a transport delay of {self['seconds'] * 1e3:.3g} ms between the end of the "
+            "exposure and the encoder sample"
+        )
+
     def shape_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
         return replace(window, end_lag=window.end_lag + self["seconds"])
 
@@ -190,6 +234,19 @@ class FrameDelay(Effect):
     path = "camera"
     params = (Param("frames", "frames", 1.0, 0.0, 100.0, integer=True),)
     summary = "whole frames of latency in image transfer or processing"
+
+    separate = TransportDelay.separate
+
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        return {"frames": (1.0, 3.0)}
+
+    def explain(self, period: float) -> str:
+        n = int(self["frames"])
+        plural = "s" if n != 1 else ""
+        return (
+            f"{n} whole frame{plural} ({n * period * 1e3:.3g} ms) of latency before the "
+            "centroid is available"
+        )
 
     def frame_lag(self) -> int:
         return int(self["frames"])
@@ -206,6 +263,20 @@ class RollingShutter(Effect):
         Param("rows", "rows in the image", 256.0, 1.0, 1e5, low_inclusive=True, integer=True),
     )
     summary = "row-by-row exposure: a delay that depends on the marker's row"
+
+    separate = (
+        "move the marker to another image row: only a rolling shutter's lag changes with the row"
+    )
+
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        return {"line_time": (1e-9, 3.0 * period / max(self["rows"] - 1.0 - self["row"], 1.0))}
+
+    def explain(self, period: float) -> str:
+        lag = float(self.row_lag(self["row"]))
+        return (
+            f"a rolling shutter of {self['line_time'] * 1e6:.3g} us per row: the marker's row "
+            f"({self['row']:.0f}) ends its exposure {lag * 1e3:.3g} ms before the sample"
+        )
 
     def __init__(self, **values: object) -> None:
         super().__init__(**values)
@@ -228,6 +299,14 @@ class MotorGain(Effect):
     params = (Param("factor", "", 1.0, 0.0, 1e3),)
     summary = "velocity gain different from the nominal K_M"
 
+    separate = "a constant-command move timed with the encoder (vs launch calibrate)"
+
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        return {"factor": (0.1, 10.0)}
+
+    def explain(self, period: float) -> str:
+        return f"the actuator's velocity gain is {self['factor']:.3g} times the nominal K_M"
+
     def shape_motor(self, motor: MotorParameters) -> MotorParameters:
         return replace(motor, velocity_gain=motor.velocity_gain * self["factor"])
 
@@ -239,6 +318,21 @@ class MotorLag(Effect):
     path = "motor"
     params = (Param("tau", "s", 1e-3, 0.0, 10.0),)
     summary = "first-order lag of the actuator's velocity"
+
+    separate = (
+        "a velocity step or a higher frequency: a lag rounds the velocity's rise, a delay shifts it"
+    )
+
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        return {"tau": (0.0, 20.0 * period)}
+
+    def explain(self, period: float) -> str:
+        tau = self["tau"]
+        corner = f" (corner at {1.0 / (2 * math.pi * tau):.3g} Hz)" if tau > 0 else ""
+        return (
+            f"the actuator's velocity follows the command with a first-order lag of "
+            f"{tau * 1e3:.3g} ms{corner}"
+        )
 
     def shape_motor(self, motor: MotorParameters) -> MotorParameters:
         return replace(motor, lag_time_constant=self["tau"])
@@ -252,6 +346,17 @@ class ComputeDelay(Effect):
     params = (Param("seconds", "s", 1e-3, 0.0, 1.0),)
     summary = "time from the sample to the command being applied"
 
+    separate = "stamp the command where the driver applies it: the gap is the compute delay"
+
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        return {"seconds": (0.0, 2.0 * period)}
+
+    def explain(self, period: float) -> str:
+        return (
+            f"the command takes effect {self['seconds'] * 1e3:.3g} ms after the sample "
+            "(computation and transfer)"
+        )
+
     def command_lag(self) -> float:
         return self["seconds"]
 
@@ -264,6 +369,17 @@ class DeadZone(Effect):
     linear = False
     params = (Param("width", "command units", 0.05, 0.0, 1e6),)
     summary = "minimum command below which the motor does not move"
+
+    separate = "repeat with several amplitudes: a dead zone costs most gain at small commands"
+
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        return {"width": (0.0, 0.9 * command_peak)}
+
+    def explain(self, period: float) -> str:
+        return (
+            f"commands smaller than {self['width']:.3g} do not move the motor (a dead zone): "
+            "the gain depends on the command's amplitude"
+        )
 
     def map_command(self, u: np.ndarray) -> np.ndarray:
         w = self["width"]
@@ -279,6 +395,17 @@ class AsymmetricGain(Effect):
     params = (Param("ratio", "", 1.2, 0.0, 100.0),)
     summary = "direction-dependent velocity gain"
 
+    separate = "constant-command moves in both directions: the velocities differ by the ratio"
+
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        return {"ratio": (0.2, 5.0)}
+
+    def explain(self, period: float) -> str:
+        return (
+            f"negative commands drive {self['ratio']:.3g} times as hard as positive ones "
+            "(even harmonics, a bias in the command)"
+        )
+
     def map_command(self, u: np.ndarray) -> np.ndarray:
         return np.where(u < 0.0, self["ratio"] * u, u)
 
@@ -291,6 +418,14 @@ class Saturation(Effect):
     linear = False
     params = (Param("limit", "command units", 1.0, 0.0, 1e9),)
     summary = "the amplifier cannot drive harder than a limit"
+
+    separate = "repeat with several amplitudes: saturation costs gain at large commands only"
+
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        return {"limit": (0.05 * command_peak, command_peak)}
+
+    def explain(self, period: float) -> str:
+        return f"the drive is clipped at +/-{self['limit']:.3g}: large commands lose gain"
 
     def map_command(self, u: np.ndarray) -> np.ndarray:
         return np.clip(u, -self["limit"], self["limit"])
@@ -305,6 +440,14 @@ class EncoderQuantization(Effect):
     params = (Param("counts", "counts per revolution", 2000.0, 0.0, 1e9, integer=True),)
     summary = "encoder resolution"
 
+    separate = "a slow ramp: the encoder advances in steps of one count"
+
+    def explain(self, period: float) -> str:
+        return (
+            f"the encoder reads whole counts of {360.0 / self['counts']:.3g} deg "
+            f"({self['counts']:.0f} counts per revolution)"
+        )
+
     def map_encoder(self, position: np.ndarray) -> np.ndarray:
         q = 2.0 * math.pi / self["counts"]
         return np.floor(np.asarray(position) / q + 0.5) * q
@@ -318,6 +461,14 @@ class Projection(Effect):
     linear = False
     params = (Param("radius", "pixels", 100.0, 0.0, 1e6),)
     summary = "marker on a rotating arm seen in the image plane (sine, not angle)"
+
+    separate = "repeat with larger amplitudes: the gain falls as 2 J1(A)/A ~ 1 - A^2/8"
+
+    def explain(self, period: float) -> str:
+        return (
+            f"the marker moves on an arm of {self['radius']:.3g} px: the image shows "
+            "radius sin(angle), so the gain falls with the amplitude"
+        )
 
     def small_signal_interaction(self, interaction_gain: float) -> float:
         return self["radius"]
@@ -346,6 +497,15 @@ EFFECTS: dict[str, type[Effect]] = {
         ComputeDelay,
     )
 }
+
+
+def register(cls: type[Effect]) -> type[Effect]:
+    """Add an effect class to the catalogue (usable as a decorator): the simulator, the model
+    files, `--add` and the diagnosis then all know it by `cls.name`."""
+    if not getattr(cls, "name", "") or cls.path not in ("camera", "motor"):
+        raise ModelError("an effect needs a name and a path ('camera' or 'motor')")
+    EFFECTS[cls.name] = cls
+    return cls
 
 
 def make_effect(name: str, **values: object) -> Effect:

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .discretize import exposure_averaged, sampled
+from .discretize import ContinuousMotion, exposure_averaged, sampled
 from .effects import Effect, ExposureWindow, MotorParameters
 from .errors import ModelError
 from .transfer import DiscreteTransfer
@@ -73,6 +73,13 @@ class LoopModel:
             motor = e.shape_motor(motor)
         return motor
 
+    def motion(self) -> ContinuousMotion:
+        """The continuous motion (position first state), after effects reshaping it."""
+        motion = self.motor_parameters().motion()
+        for e in self.effects:
+            motion = e.shape_motion(motion)
+        return motion
+
     def command_lag(self) -> float:
         """Seconds from the sample instant to the command being applied."""
         return sum(e.command_lag() for e in self.effects)
@@ -110,13 +117,13 @@ class LoopModel:
     # The transfer functions.
     def motor(self) -> DiscreteTransfer:
         """Command u[k] -> encoder position, rad (eq. 2 for the nominal integrator)."""
-        return sampled(self.motor_parameters().motion(), self.period, self.command_lag())
+        return sampled(self.motion(), self.period, self.command_lag())
 
     def centroid(self) -> DiscreteTransfer:
         """Command u[k] -> centroid, pixels: what the visual loop's controller sees."""
         w = self.exposure_window()
         lag = self.command_lag() + w.end_lag
-        motion = self.motor_parameters().motion()
+        motion = self.motion()
         h = exposure_averaged(motion, self.period, lag, w.duration)
         return (
             h

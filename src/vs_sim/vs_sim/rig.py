@@ -57,7 +57,7 @@ class SimRig:
         c = self.sensor.config
         self.centre = centre or ((c.width - 1) / 2.0, (c.height - 1) / 2.0)
         self.period = model.period
-        self.motion = model.motor_parameters().motion()
+        self.motion = model.motion()
         self.k_i = model.interaction_gain
         rolling = model.effect("rolling_shutter")
         self.rolling: RollingShutter | None = rolling  # type: ignore[assignment]

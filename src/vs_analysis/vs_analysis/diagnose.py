@@ -1,0 +1,508 @@
+"""`vs analyze diagnose`: which physical effect is the model missing?
+
+For each effect of the catalogue (vs_model.effects.EFFECTS, user effects included once
+registered), the effect is added to the model and its free parameter fitted within the range
+the effect itself declares (`fit_bounds`), by weighted least squares on both paths at once:
+
+    chi2 = sum over points of (ln|H_meas / H_model| / s_g)^2 + (arg(H_meas / H_model) / s_p)^2
+
+where s_g, s_p combine the period-to-period scatter, the white-noise sd from the fit residuals
+and a floor for the estimator's own resolution (FLOOR_DB, FLOOR_DEG, measured on simulated runs
+whose model is exactly known). Unless the gains are fixed, each path's gain scale (K_I, K_M) is a
+free nuisance parameter. Candidates are ranked by BIC = chi2 + k ln n (k fitted parameters, n
+residuals); a candidate within DELTA_BIC of the best is indistinguishable from it on this data
+and is reported with it, with the experiment that would separate them. A model is `explained`
+when its chi2 is what measurement noise gives (p > P_EXPLAINED for chi2 with its degrees of
+freedom); otherwise the largest remaining misfit is described.
+
+Parameter uncertainty: 1 sd from the curvature of chi2 at the optimum, scaled by
+sqrt(chi2/dof) when the fit is worse than the noise.
+
+After ranking, the best effect is added and the search repeated (at most MAX_STEPS effects)
+while each step lowers the BIC by more than DELTA_BIC: a combination of effects is found one at
+a time, as a user would with `--add`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+from scipy.stats import chi2 as chi2_dist
+
+from vs_model.effects import EFFECTS, Effect, EncoderQuantization
+from vs_model.errors import ModelError
+from vs_model.loop import LoopModel
+
+from .compare import Measurement
+from .frequency import Point
+from .predict import Prediction, predict
+
+FLOOR_DB = 0.02  # estimator resolution, dB (see module docstring)
+FLOOR_DEG = 0.15  # estimator resolution, deg
+DELTA_BIC = 10.0  # "very strong" evidence (Kass and Raftery 1995)
+P_EXPLAINED = 1e-3
+MAX_STEPS = 3
+GRID = 24  # coarse grid points per parameter before the bounded refinement
+
+
+@dataclass(frozen=True)
+class PathData:
+    """One path's measurement: frequencies, complex responses and their sds (ln gain, rad)."""
+
+    name: str
+    f: np.ndarray
+    h: np.ndarray
+    sd_gain: np.ndarray
+    sd_phase: np.ndarray
+    amplitude: np.ndarray
+
+    @staticmethod
+    def of(name: str, points: list[Point]) -> PathData:
+        g = np.array([p.gain_sd_db for p in points]) / (20 / math.log(10))
+        ph = np.radians([p.phase_sd_deg for p in points])
+        nz = np.array([p.noise_rel for p in points])
+        fg, fp = FLOOR_DB / (20 / math.log(10)), math.radians(FLOOR_DEG)
+        clean = lambda a: np.where(np.isfinite(a), a, 0.0)  # noqa: E731
+        return PathData(
+            name,
+            np.array([p.f_hz for p in points]),
+            np.array([p.h for p in points]),
+            np.sqrt(clean(g) ** 2 + clean(nz) ** 2 + fg**2),
+            np.sqrt(clean(ph) ** 2 + clean(nz) ** 2 + fp**2),
+            np.array([p.input_amplitude for p in points]),
+        )
+
+
+@dataclass
+class Fit:
+    """A model's misfit: chi2, residual count, per-path chi2 and the gain scales used."""
+
+    chi2: float
+    n: int
+    path_chi2: dict[str, float]
+    scale: dict[str, float]
+    residuals: dict[str, np.ndarray]  # complex ln(H_meas / (scale H_model)) per point
+
+
+def _path_fit(d: PathData, model_h: np.ndarray, calibrate: bool) -> tuple[float, float, np.ndarray]:
+    ok = np.isfinite(model_h) & (np.abs(model_h) > 0)
+    r = np.full(d.h.size, np.nan + 0j)
+    r[ok] = np.log(d.h[ok] / model_h[ok])
+    r = np.where(ok, r.real + 1j * np.angle(np.exp(1j * r.imag)), r)
+    w = 1.0 / d.sd_gain**2
+    shift = float(np.sum(w[ok] * r.real[ok]) / np.sum(w[ok])) if calibrate and ok.any() else 0.0
+    r = r - shift
+    c2 = float(np.sum((r.real[ok] / d.sd_gain[ok]) ** 2 + (r.imag[ok] / d.sd_phase[ok]) ** 2))
+    c2 += 1e6 * np.count_nonzero(~ok)  # a model that cannot predict a point is rejected
+    return c2, math.exp(shift), r
+
+
+@dataclass
+class Candidate:
+    """One effect added to the model and fitted."""
+
+    effect: Effect
+    fit: Fit
+    k: int
+    sd: dict[str, float]
+    bic: float
+    model: LoopModel
+    error_after: dict[str, float] = field(default_factory=dict)
+    note: str = ""
+
+
+class Diagnosis:
+    """The data of one recorded identification and the fitting machinery."""
+
+    def __init__(self, m: Measurement, fixed_gains: bool = False) -> None:
+        self.m = m
+        self.calibrate = not fixed_gains
+        self.paths = {
+            "camera": PathData.of("camera", m.camera),
+            "motor": PathData.of("motor", m.motor),
+        }
+        self.period = 1.0 / m.fs
+        cmd = m.command[np.isfinite(m.command)]
+        self.command_peak = float(np.max(np.abs(cmd))) if cmd.size else 1.0
+        self.n = 2 * sum(p.f.size for p in self.paths.values())
+        self.nuisance = 2 if self.calibrate else 0
+
+    def predict(self, model: LoopModel) -> Prediction:
+        m = self.m
+        return predict(
+            model, m.fs, m.camera, m.motor, (m.encoder, m.centroid, m.command, m.segments)
+        )
+
+    def fit(self, model: LoopModel) -> Fit:
+        pred = self.predict(model)
+        out = Fit(0.0, self.n, {}, {}, {})
+        for name, h in (("camera", pred.camera), ("motor", pred.motor)):
+            c2, scale, r = _path_fit(self.paths[name], h, self.calibrate)
+            out.chi2 += c2
+            out.path_chi2[name], out.scale[name], out.residuals[name] = c2, scale, r
+        return out
+
+    def dof(self, k: int) -> int:
+        return max(self.n - self.nuisance - k, 1)
+
+    def bic(self, fit: Fit, k: int) -> float:
+        return fit.chi2 + k * math.log(self.n)
+
+    def overdispersion(self, fit: Fit, k: int) -> float:
+        """c = max(1, chi2 / dof): how much worse than noise the fit is. BIC differences are
+        divided by it (quasi-likelihood), so a misfit model does not make small
+        improvements look significant."""
+        return max(1.0, fit.chi2 / self.dof(k))
+
+    def explained(self, fit: Fit, k: int) -> bool:
+        """Whether the misfit is what measurement noise gives (p > P_EXPLAINED)."""
+        return self.p_value(fit, k) > P_EXPLAINED
+
+    def p_value(self, fit: Fit, k: int) -> float:
+        return float(chi2_dist.sf(fit.chi2, self.dof(k)))
+
+    def error(self, model: LoopModel) -> dict[str, float]:
+        """The compare error figure (rms |H_meas / H_model - 1|, calibrated at the lowest
+        frequency unless the gains are fixed) for both paths."""
+        pred = self.predict(model)
+        out = {}
+        for name, h in (("camera", pred.camera), ("motor", pred.motor)):
+            d = self.paths[name]
+            scale = abs(d.h[0] / h[0]) if self.calibrate else 1.0
+            rel = (d.h / scale) / h
+            out[name] = float(np.sqrt(np.nanmean(np.abs(rel - 1.0) ** 2)))
+        return out
+
+    # Fitting one effect.
+    def candidate(self, base: LoopModel, cls: type[Effect]) -> Candidate | None:
+        start = base.effect(cls.name)
+        proto = start if start is not None else cls()
+        if cls is EncoderQuantization:
+            counts = encoder_counts(self.m.encoder)
+            if counts is None:
+                return None
+            proto = proto.with_values(counts=counts)
+        bounds = proto.fit_bounds(self.period, self.command_peak)
+        if not bounds:
+            model = base.with_effect(proto)
+            f = self.fit(model)
+            return Candidate(proto, f, 0, {}, self.bic(f, 0), model)
+        ((name, (lo, hi)),) = bounds.items()  # every catalogue effect has one free parameter
+        param = next(p for p in cls.params if p.name == name)
+
+        def model_at(v: float) -> LoopModel:
+            return base.with_effect(proto.with_values(**{name: v}))
+
+        def cost(v: float) -> float:
+            try:
+                return self.fit(model_at(v)).chi2
+            except (ModelError, ValueError, np.linalg.LinAlgError):
+                return math.inf
+
+        if param.integer:
+            values = np.arange(math.ceil(lo), math.floor(hi) + 1, dtype=float)
+            costs = np.array([cost(v) for v in values])
+            best = float(values[int(np.argmin(costs))])
+            sd = 0.0
+        else:
+            eps = 1e-6 * (hi - lo)
+            lo_ok = lo if (lo > param.low or param.low_inclusive) else lo + eps
+            values = np.linspace(lo_ok, hi, GRID)
+            costs = np.array([cost(v) for v in values])
+            i = int(np.argmin(costs))
+            a, b = values[max(i - 1, 0)], values[min(i + 1, GRID - 1)]
+            res = minimize_scalar(
+                cost, bounds=(a, b), method="bounded", options={"xatol": 1e-6 * (hi - lo)}
+            )
+            best = float(res.x) if res.fun <= costs[i] else float(values[i])
+            sd = self._curvature_sd(cost, best, lo_ok, hi)
+        model = model_at(best)
+        f = self.fit(model)
+        k = 1
+        if sd and math.isfinite(sd):
+            sd *= math.sqrt(max(1.0, f.chi2 / self.dof(k)))
+        return Candidate(model.effect(cls.name), f, k, {name: sd}, self.bic(f, k), model)
+
+    @staticmethod
+    def _curvature_sd(cost: Callable[[float], float], x: float, lo: float, hi: float) -> float:
+        h = max(1e-4 * (hi - lo), 1e-12)
+        a, b = max(x - h, lo), min(x + h, hi)
+        if b - a < 1.5 * h:
+            h = (b - a) / 2
+            x = (a + b) / 2
+        c0, ca, cb = cost(x), cost(x - h), cost(x + h)
+        curv = (ca - 2 * c0 + cb) / h**2
+        return math.sqrt(2.0 / curv) if curv > 0 else math.inf
+
+    def rank(self, base: LoopModel) -> list[Candidate]:
+        out = []
+        for cls in EFFECTS.values():
+            c = self.candidate(base, cls)
+            if c is not None:
+                c.error_after = self.error(c.model)
+                out.append(c)
+        order = list(EFFECTS)  # ties (effects this data cannot tell apart) in catalogue order
+        out.sort(key=lambda c: (round(c.bic, 2), order.index(c.effect.name)))
+        return out
+
+
+def encoder_counts(encoder: np.ndarray) -> float | None:
+    """Counts per revolution if the encoder readings lie on a lattice, else None.
+
+    A quantised encoder reads only multiples of q = 2 pi / counts: the gaps between its distinct
+    readings are whole multiples of the smallest one.
+    """
+    e = np.unique(encoder[np.isfinite(encoder)])
+    if e.size < 3:
+        return None
+    gaps = np.diff(e)
+    q = float(np.min(gaps))
+    if q <= 0 or np.max(np.abs(gaps / q - np.round(gaps / q))) > 0.02:
+        return None
+    counts = 2 * math.pi / q
+    return float(round(counts)) if abs(counts - round(counts)) < 0.02 * counts else None
+
+
+def describe_misfit(path: str, f: np.ndarray, r: np.ndarray, points: list[Point]) -> str:
+    """The shape of a path's misfit in words (r: complex ln(H_meas / H_model) per point)."""
+    ok = np.isfinite(r)
+    if not ok.any():
+        return f"{path} path: no usable points"
+    f, r = f[ok], r[ok]
+    g, p = r.real * 20 / math.log(10), np.degrees(r.imag)
+    parts = []
+    i = int(np.argmax(np.abs(p)))
+    if abs(p[i]) >= 1.0:
+        slope = float(np.sum(p * f) / np.sum(f * f))
+        lin = 1 - float(np.sum((p - slope * f) ** 2) / max(np.sum(p**2), 1e-30))
+        kind = "lag" if p[i] < 0 else "lead"
+        shape = "growing linearly with frequency" if lin > 0.95 else "varying with frequency"
+        parts.append(f"phase {kind} {shape} ({p[i]:+.1f} deg at {f[i]:.3g} Hz)")
+    j = int(np.argmax(np.abs(g)))
+    if abs(g[j]) >= 0.1:
+        parts.append(
+            f"gain {'falling' if g[j] < 0 else 'rising'} by up to {abs(g[j]):.2f} dB "
+            f"(at {f[j]:.3g} Hz)"
+        )
+    elif parts:
+        parts.append(f"at the same gain (within {abs(g[j]):.2f} dB)")
+    amps = [pt.input_amplitude for pt, o in zip(points, ok) if o]
+    by_f: dict[float, list[tuple[float, float]]] = {}
+    for fi, gi, a in zip(f, g, amps):
+        by_f.setdefault(round(fi, 2), []).append((a, gi))
+    spread = [(k, v) for k, v in by_f.items() if len(v) > 1]
+    if spread:
+        k, v = max(spread, key=lambda kv: max(x[1] for x in kv[1]) - min(x[1] for x in kv[1]))
+        (a1, g1), (a2, g2) = min(v), max(v)
+        if abs(g2 - g1) >= 0.1:
+            parts.append(
+                f"the gain at {k:g} Hz changes by {g2 - g1:+.2f} dB from input "
+                f"amplitude {a1:.3g} to {a2:.3g}"
+            )
+    h3 = float(np.median([pt.harmonic3 for pt in points]))
+    h2 = float(np.median([pt.harmonic2 for pt in points]))
+    if max(h2, h3) >= 0.01:
+        parts.append(f"harmonics in the output (2f {100 * h2:.1f} %, 3f {100 * h3:.1f} % of f)")
+    if not parts:
+        return f"{path} path: no systematic misfit (within 0.1 dB and 1 deg)"
+    return f"{path} path: " + ", ".join(parts)
+
+
+def _effect_json(c: Candidate, d: Diagnosis) -> dict[str, object]:
+    e = c.effect
+    free = list(c.sd)
+    return {
+        "effect": e.name,
+        "path": e.path,
+        "params": dict(e.values),
+        "fitted": free,
+        "uncertainty": {k: (v if math.isfinite(v) else None) for k, v in c.sd.items()},
+        "error_after": c.error_after.get(e.path),
+        "error_after_both": c.error_after,
+        "chi2_per_dof": c.fit.chi2 / d.dof(c.k),
+        "bic": c.bic,
+    }
+
+
+def describe_misfit_after(d: Diagnosis, fit: Fit, k: int) -> str:
+    """The worst path's remaining misfit in words, with its chi2 per degree of freedom."""
+    worst = max(fit.path_chi2, key=fit.path_chi2.get)  # type: ignore[arg-type]
+    pts = d.m.camera if worst == "camera" else d.m.motor
+    text = describe_misfit(worst, d.paths[worst].f, fit.residuals[worst], pts)
+    return f"{text}; chi2/dof {fit.chi2 / d.dof(k):.3g} (noise alone gives about 1)"
+
+
+UNEXPLAINED = (
+    "no effect of the catalogue accounts for it. Look for a physical effect outside the "
+    "catalogue (a structural resonance, friction, backlash, a filter in the driver), add it "
+    "(README: adding an effect) and diagnose again"
+)
+
+
+def _at_bound(c: Candidate, d: Diagnosis) -> bool:
+    """A fitted parameter pinned at the end of its search range: the effect is being stretched
+    to mimic something else."""
+    bounds = c.effect.fit_bounds(d.period, d.command_peak)
+    for name in c.sd:
+        lo, hi = bounds[name]
+        v = c.effect[name]
+        if min(abs(v - lo), abs(hi - v)) < 1e-3 * (hi - lo) and lo > 0:
+            return True
+        if abs(hi - v) < 1e-3 * (hi - lo):
+            return True
+    return False
+
+
+def _steps(
+    d: Diagnosis, model: LoopModel, first: list[Candidate], say: Callable[[str], None]
+) -> tuple[LoopModel, Fit, int, list[str]]:
+    """Add the best effect while it lowers the (quasi-)BIC by more than DELTA_BIC and the model
+    is not yet explained; after each addition, revisit the earlier choices."""
+    current, fit, k = model, d.fit(model), 0
+    accepted: list[str] = []
+    ranked = first
+    for _ in range(MAX_STEPS):
+        if d.explained(fit, k) or not ranked:
+            break
+        cand = ranked[0]
+        c_hat = d.overdispersion(cand.fit, k + cand.k)
+        gain = (d.bic(fit, k) - cand.bic) / c_hat
+        if gain <= DELTA_BIC or _at_bound(cand, d):
+            break
+        current, fit, k = cand.model, cand.fit, k + cand.k
+        accepted.append(cand.effect.name)
+        for name in accepted[:-1]:  # two effects can mimic each other: revisit
+            alt = d.rank(current.without_effect(name))[0]
+            if alt.bic < d.bic(fit, k) - 1e-9 and alt.effect.name not in accepted:
+                say(f"revisited: {alt.effect.name} fits better than {name} beside the others")
+                accepted[accepted.index(name)] = alt.effect.name
+                current, fit = alt.model, alt.fit
+        say(f"step {len(accepted)}: {', '.join(accepted)}; chi2/dof {fit.chi2 / d.dof(k):.3g}")
+        ranked = d.rank(current) if not d.explained(fit, k) else []
+    return current, fit, k, accepted
+
+
+def diagnose(
+    m: Measurement,
+    model: LoopModel,
+    fixed_gains: bool = False,
+    progress: Callable[[str], None] | None = None,
+) -> tuple[dict[str, object], LoopModel]:
+    """The DESIGN.md diagnosis JSON, and the model with every accepted effect added."""
+    model = model.with_frame_rate(m.fs)
+    d = Diagnosis(m, fixed_gains)
+    say = progress or (lambda text: None)
+    base_fit, base_error = d.fit(model), d.error(model)
+    say(
+        f"baseline: chi2/dof {base_fit.chi2 / d.dof(0):.3g}, error camera "
+        f"{base_error['camera']:.4f}, motor {base_error['motor']:.4f}"
+    )
+    explained_before = d.explained(base_fit, 0)
+    ranked = [] if explained_before else d.rank(model)
+    result: dict[str, object] = {
+        "model": model.describe(),
+        "fs": m.fs,
+        "frame_drops": m.drops,
+        "baseline_error": base_error,
+        "baseline_chi2_per_dof": base_fit.chi2 / d.dof(0),
+        "noise_floor": {"gain_db": FLOOR_DB, "phase_deg": FLOOR_DEG},
+        "candidates": [],
+        "indistinguishable": [],
+    }
+    if explained_before:
+        result.update(
+            explained=True,
+            explanation="the model already leaves only measurement noise (chi2/dof "
+            f"{base_fit.chi2 / d.dof(0):.3g}): nothing is missing",
+            steps=[],
+            final={
+                "model": model.describe(),
+                "effects": [],
+                "error": base_error,
+                "chi2_per_dof": base_fit.chi2 / d.dof(0),
+                "explained": True,
+            },
+        )
+        return result, model
+    best = ranked[0]
+    c_hat = d.overdispersion(best.fit, best.k)
+    base_bic = d.bic(base_fit, 0)
+    rows, twins = [], []
+    for c in ranked:
+        row = _effect_json(c, d)
+        row["delta_bic"] = (c.bic - best.bic) / c_hat
+        row["indistinguishable"] = bool(
+            c is not best
+            and row["delta_bic"] < DELTA_BIC
+            and (base_bic - c.bic) / c_hat > DELTA_BIC
+        )
+        row["explanation"] = c.effect.explain(d.period)
+        if row["indistinguishable"]:
+            twins.append(c)
+        rows.append(row)
+    best_explained = d.explained(best.fit, best.k)
+    current, fit, k, accepted = _steps(d, model, ranked, say)
+    final_explained = d.explained(fit, k)
+
+    path = best.effect.path
+    pts = m.camera if path == "camera" else m.motor
+    evidence = describe_misfit(path, d.paths[path].f, base_fit.residuals[path], pts)
+    words = (
+        f"{evidence}: {best.effect.explain(d.period)}; error on the {path} path "
+        f"{base_error[path]:.3g} -> {best.error_after[path]:.3g}"
+    )
+    if twins:
+        names = ", ".join(t.effect.name for t in twins)
+        words += (
+            f". Indistinguishable on this data from {names} (BIC within {DELTA_BIC:g}): to "
+            f"separate them, {best.effect.separate or twins[0].effect.separate}"
+        )
+    if best_explained:
+        explanation = words
+    elif final_explained:
+        parts = [current.effect(n).explain(d.period) for n in accepted]  # type: ignore[union-attr]
+        explanation = (
+            f"a combination of {len(accepted)} effects: "
+            + "; ".join(parts)
+            + f" (first: {evidence})"
+        )
+    else:
+        explanation = (
+            "not explained: "
+            + describe_misfit_after(d, fit, k)
+            + f" after the best additions ({', '.join(accepted) or 'none helped'}); "
+            + UNEXPLAINED
+        )
+    rows[0]["explanation"] = words
+    steps = []
+    for name in accepted:
+        e = current.effect(name)
+        assert e is not None
+        steps.append({"effect": name, "params": dict(e.values), "explanation": e.explain(d.period)})
+    result.update(
+        candidates=rows,
+        indistinguishable=[t.effect.name for t in twins],
+        explained=bool(best_explained),
+        explanation=explanation,
+        steps=steps,
+        final={
+            "model": current.describe(),
+            "effects": accepted,
+            "error": d.error(current),
+            "chi2_per_dof": fit.chi2 / d.dof(k),
+            "explained": bool(final_explained),
+        },
+    )
+    if not best_explained:
+        result["residual"] = describe_misfit_after(d, best.fit, best.k) + (
+            f"; the combination in 'final' ({', '.join(accepted)}) explains it"
+            if final_explained
+            else "; " + UNEXPLAINED
+        )
+    if not final_explained:
+        result["final"]["residual"] = describe_misfit_after(d, fit, k)  # type: ignore[index]
+    return result, current

@@ -1,0 +1,129 @@
+"""What a model predicts for a recorded identification, at the measured points.
+
+Linear models: the exact frequency responses of `LoopModel.camera()` and `.motor()`. Models with
+static maps (effects overriding `map_command`, `map_encoder` or `map_image`, such as a dead
+zone, an asymmetric gain, saturation, encoder quantisation, projection): the measured input is
+run through the model in the time domain and the prediction is measured with the same
+estimator as the data (`frequency.response`, same segments), so amplitude dependence and the
+describing-function gain come out as they do on the rig.
+
+The time-domain predictions (`predicted_motion`, `predicted_centroid`) also give the overlay in
+the report. The motor path is simulated from the measured command, restarted at each segment from
+the measured encoder (an open-loop integrator would drift).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.signal import lfilter
+
+from vs_model.effects import Effect
+from vs_model.loop import LoopModel
+from vs_model.transfer import DiscreteTransfer
+
+from .frequency import Point, Segment, response
+
+
+def _overrides(effect: Effect, method: str) -> bool:
+    return getattr(type(effect), method) is not getattr(Effect, method)
+
+
+def has_maps(model: LoopModel, methods: tuple[str, ...]) -> bool:
+    """Whether any effect of the model overrides one of the static maps."""
+    return any(_overrides(e, m) for e in model.effects for m in methods)
+
+
+def _filled(x: np.ndarray) -> np.ndarray:
+    """Missing samples held at the last value (what a ZOH driver does with a lost command)."""
+    x = np.asarray(x, dtype=float).copy()
+    ok = np.isfinite(x)
+    if not ok.any():
+        return np.zeros_like(x)
+    idx = np.where(ok, np.arange(x.size), 0)
+    np.maximum.accumulate(idx, out=idx)
+    x = x[idx]
+    x[: np.argmax(ok)] = x[np.argmax(ok)]
+    return x
+
+
+def _run(h: DiscreteTransfer, x: np.ndarray) -> np.ndarray:
+    return lfilter(h.num, h.den, x)
+
+
+def predicted_motion(
+    model: LoopModel, command: np.ndarray, encoder: np.ndarray, segs: list[Segment]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Encoder reading and exposure-averaged position (rad, centroid / K_I) predicted from the
+    measured command, segment by segment (NaN outside segments); each segment starts from the
+    position whose predicted readings match the measured ones on average."""
+    u = _filled(command)
+    for e in model.effects:
+        u = e.map_command(u)
+    h_enc = model.motor()
+    h_img = model.centroid() * (1.0 / model.small_signal_interaction())
+    enc = _filled(encoder)
+    out_enc, out_img = np.full(u.size, np.nan), np.full(u.size, np.nan)
+    for s in segs:
+        a, b = s.crossings[0], min(s.crossings[-1] + 1, u.size)
+        moved = _run(h_enc, u[a:b])
+        x0 = float(np.mean(enc[a:b] - moved))  # the start position that fits the readings best
+        x = x0 + moved
+        for e in model.effects:
+            x = e.map_encoder(x)
+        out_enc[a:b] = x
+        out_img[a:b] = x0 + _run(h_img, u[a:b])
+    return out_enc, out_img
+
+
+def predicted_centroid(model: LoopModel, encoder: np.ndarray) -> np.ndarray:
+    """Centroid (px, about the mean) predicted from the measured encoder by the camera model."""
+    enc = _filled(encoder)
+    centre = float(np.mean(enc))
+    k_i = model.small_signal_interaction()
+    img = k_i * (enc - centre)
+    for e in model.effects:
+        if _overrides(e, "map_image"):
+            img = e.map_image(enc, model.interaction_gain) - e.map_image(
+                np.array(centre), model.interaction_gain
+            )
+    return _run(model.camera(), img / k_i) * k_i
+
+
+@dataclass
+class Prediction:
+    """The model's complex responses at the measured camera and motor points."""
+
+    camera: np.ndarray
+    motor: np.ndarray
+
+
+def _match(points: list[Point], predicted: list[Point]) -> np.ndarray:
+    by_segment = {p.start: p.h for p in predicted}
+    return np.array([by_segment.get(p.start, np.nan + 0j) for p in points])
+
+
+def predict(
+    model: LoopModel,
+    fs: float,
+    camera: list[Point],
+    motor: list[Point],
+    series: tuple[np.ndarray, np.ndarray, np.ndarray, list[Segment]] | None = None,
+) -> Prediction:
+    """Model responses at the measured points; `series` = (encoder, centroid, command,
+    segments) is needed when the model has static maps."""
+    model = model.with_frame_rate(fs)
+    cam = model.camera().frequency_response([p.f_hz for p in camera])
+    mot = model.motor().frequency_response([p.f_hz for p in motor])
+    if series is not None:
+        enc, _, cmd, segs = series
+        if has_maps(model, ("map_command", "map_encoder")):
+            x, img = predicted_motion(model, cmd, enc, segs)
+            mot = _match(motor, response(cmd, x, segs, fs))
+            if has_maps(model, ("map_encoder",)):  # the encoder is no longer the true motion
+                cam = _match(camera, response(x, img, segs, fs))
+        if has_maps(model, ("map_image",)):
+            c = predicted_centroid(model, enc)
+            cam = _match(camera, response(enc, c, segs, fs)) / model.small_signal_interaction()
+    return Prediction(np.asarray(cam), np.asarray(mot))

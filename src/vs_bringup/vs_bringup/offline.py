@@ -1,0 +1,136 @@
+"""The identification experiment without ROS: the same rig, tracker and encoder loop as
+`vs launch ident --sim --clock lockstep`, stepped in one process and written to a bag with the
+topics and messages the graph records.
+
+Frame k: the rig exposes and samples (SimRig.advance), the tracker measures the image, the
+encoder loop commands u_k = Kp (r_k - encoder_k), applied from t_k + compute_delay (lockstep
+timing). Used by the hidden-effect tests, `vs simulate ident` and `vs reproduce`, where the
+graph's process start-up would cost more than the experiment.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from vs_control.identification import SteppedSine, encoder_loop_gain
+from vs_model.loop import LoopModel
+from vs_sim.render import SensorConfig
+from vs_sim.rig import SimRig
+from vs_tracker.centroid import CentroidTracker
+
+
+@dataclass
+class IdentRun:
+    """Per frame: stamp (s), reference and encoder (rad), command, centroid x (px, NaN if lost)."""
+
+    stamp: np.ndarray
+    reference: np.ndarray
+    encoder: np.ndarray
+    command: np.ndarray
+    centroid: np.ndarray
+
+
+def simulate_ident(
+    rig_model: LoopModel,
+    plan: SteppedSine,
+    bandwidth: float = 0.5,
+    sensor: SensorConfig | None = None,
+    seed: int = 0,
+    progress: Callable[[int, int], None] | None = None,
+) -> IdentRun:
+    """Run the stepped-sine experiment on a simulated rig whose physics is `rig_model`.
+
+    The loop gain is designed from the nominal K_M (the experimenter does not know the hidden
+    effects), as ident_node does.
+    """
+    rig = SimRig(rig_model, sensor, seed=seed)
+    tracker = CentroidTracker()
+    kp = encoder_loop_gain(rig_model.motor_velocity_gain / plan.fs, bandwidth)
+    ref = plan.reference()
+    n = ref.size
+    out = IdentRun(*(np.empty(n) for _ in range(5)))
+    for k in range(n):
+        frame = rig.advance()
+        c = tracker.update(frame.image)
+        u = kp * (ref[k] - frame.encoder)
+        rig.respond(u)
+        out.stamp[k], out.reference[k], out.encoder[k] = frame.stamp, ref[k], frame.encoder
+        out.command[k], out.centroid[k] = u, c.x
+        if progress is not None and (k % 500 == 0 or k == n - 1):
+            progress(k + 1, n)
+    return out
+
+
+TOPICS = {
+    "reference": ("/ident/reference", "sensor_msgs/msg/JointState"),
+    "encoder": ("/actuator/encoder", "sensor_msgs/msg/JointState"),
+    "command": ("/control/command", "sensor_msgs/msg/JointState"),
+    "centroid": ("/tracker/centroid", "geometry_msgs/msg/PointStamped"),
+}
+
+
+def write_bag(run: IdentRun, bag: str | Path, origin: float = 1000.0) -> None:
+    """The run as an MCAP bag with the graph's topics (stamps offset by `origin` s)."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    t = store.types
+    header = t["std_msgs/msg/Header"]
+    stamp_t = t["builtin_interfaces/msg/Time"]
+    empty = np.zeros(0)
+
+    def joint(h: object, position: float | None, velocity: float | None) -> object:
+        return t["sensor_msgs/msg/JointState"](
+            header=h,
+            name=["arm"],
+            position=np.array([position]) if position is not None else empty,
+            velocity=np.array([velocity]) if velocity is not None else empty,
+            effort=empty,
+        )
+
+    writer = Writer(Path(bag), version=9, storage_plugin=StoragePlugin.MCAP)
+    writer.open()
+    try:
+        conns = {
+            role: writer.add_connection(topic, msgtype, typestore=store)
+            for role, (topic, msgtype) in TOPICS.items()
+        }
+        for k in range(run.stamp.size):
+            s = origin + float(run.stamp[k])
+            sec = int(np.floor(s))
+            h = header(stamp=stamp_t(sec=sec, nanosec=int(round((s - sec) * 1e9))), frame_id="")
+            ns = int(round(s * 1e9))
+            msgs = {
+                "reference": joint(h, float(run.reference[k]), None),
+                "encoder": joint(h, float(run.encoder[k]), None),
+                "command": joint(h, None, float(run.command[k])),
+                "centroid": t["geometry_msgs/msg/PointStamped"](
+                    header=h,
+                    point=t["geometry_msgs/msg/Point"](x=float(run.centroid[k]), y=0.0, z=0.0),
+                ),
+            }
+            for role, msg in msgs.items():
+                writer.write(conns[role], ns, store.serialize_cdr(msg, TOPICS[role][1]))
+    finally:
+        writer.close()
+
+
+def sim_model(
+    frame_rate: float, effects: list[str] | tuple[str, ...] = (), interaction_gain: float = 100.0
+) -> LoopModel:
+    """The sim node's default physics (paper model, K_I 100 px/rad, 2000-count encoder) with
+    extra effects given as NAME:PARAM=VALUE strings."""
+    from dataclasses import replace
+
+    from vs_model.effects import parse_effect
+    from vs_model.modelfile import builtin
+
+    model = replace(builtin("paper", frame_rate), interaction_gain=interaction_gain)
+    model = model.with_effect(parse_effect("encoder_quantization:counts=2000"))
+    for spec in effects:
+        model = model.with_effect(parse_effect(spec))
+    return model
