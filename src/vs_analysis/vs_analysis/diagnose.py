@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.optimize import minimize_scalar
@@ -459,7 +459,7 @@ def diagnose(
         names = ", ".join(t.effect.name for t in twins)
         words += (
             f". Indistinguishable on this data from {names} (BIC within {DELTA_BIC:g}): to "
-            f"separate them, {best.effect.separate or twins[0].effect.separate}"
+            f"separate them, {twins[0].effect.separate or best.effect.separate}"
         )
     if best_explained:
         explanation = words
@@ -505,4 +505,5 @@ def diagnose(
         )
     if not final_explained:
         result["final"]["residual"] = describe_misfit_after(d, fit, k)  # type: ignore[index]
-    return result, current
+    improved = replace(current, name=f"{model.name}+{'+'.join(accepted)}") if accepted else current
+    return result, improved

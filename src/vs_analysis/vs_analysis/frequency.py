@@ -42,7 +42,7 @@ class Grid:
         dt = np.diff(np.unique(stamps))
         if dt.size == 0 or not np.median(dt) > 0:
             raise AnalysisError("the stamps do not advance: is the clock running?")
-        fs = 1.0 / float(np.median(dt))
+        fs = float(f"{1.0 / float(np.median(dt)):.9g}")  # stamps carry ns: 9 digits
         k = np.round(stamps * fs).astype(np.int64)
         drops = int((k.max() - k.min() + 1) - np.unique(k).size)
         return Grid(fs, int(k.min()), drops)

@@ -169,39 +169,153 @@ def cmd_launch(args: argparse.Namespace) -> int:
     return code
 
 
-def cmd_analyze(args: argparse.Namespace) -> int:
-    from vs_analysis.compare import compare, measure
+def _topics(args: argparse.Namespace) -> dict[str, str]:
+    roles = ("encoder", "centroid", "command", "reference")
+    return {r: getattr(args, f"{r}_topic") for r in roles if getattr(args, f"{r}_topic", None)}
 
-    topics = {
-        k: v
-        for k, v in (
-            ("encoder", args.encoder_topic),
-            ("centroid", args.centroid_topic),
-            ("command", args.command_topic),
-        )
-        if v
-    }
-    m = measure(args.bag, topics)
-    model = model_from_args(args)
-    data = compare(m, model, args.fixed_gains)
+
+def _measure(args: argparse.Namespace):  # noqa: ANN202
+    from vs_analysis.compare import measure
+
+    m = measure(args.bag, _topics(args))
     if args.json != "-":
         print(
             f"{args.bag}: {len(m.camera)} frequencies at {m.fs:g} frames/s, excitation from "
             f"{m.excitation}, {m.drops} frames missing"
+            + (" (missing frames are left out, never interpolated)" if m.drops else "")
         )
+    return m
+
+
+def _print_points(d: dict) -> None:
+    print("   f_hz  meas_dB  model_dB  meas_deg  model_deg   err_dB  err_deg  coh")
+    for p in d["points"]:
+        print(
+            f"{p['f_hz']:7.2f} {p['measured']['gain_db']:8.3f} "
+            f"{p['model']['gain_db']:9.3f} {p['measured']['phase_deg']:9.2f} "
+            f"{p['model']['phase_deg']:10.2f} {p['error_gain_db']:8.3f} "
+            f"{p['error_phase_deg']:8.2f} {p['coherence']:5.3f}"
+        )
+
+
+def cmd_analyze(args: argparse.Namespace) -> int:
+    from vs_analysis.compare import compare
+
+    m = _measure(args)
+    model = model_from_args(args)
+    data = compare(m, model, args.fixed_gains)
+    changed = args.add or args.model != args.baseline or args.gain
+    before = load(args.baseline, m.fs) if changed else None
+    if before is not None:
+        data["before"] = compare(m, before, args.fixed_gains)
+    if args.json != "-":
         print(f"model: {data['model']}")
         for path in ("camera", "motor"):
             d = data[path]
             print(f"{path}: error {d['error']:.4f}")
-            print("   f_hz  meas_dB  model_dB  meas_deg  model_deg   err_dB  err_deg  coh")
-            for p in d["points"]:
-                print(
-                    f"{p['f_hz']:7.2f} {p['measured']['gain_db']:8.3f} "
-                    f"{p['model']['gain_db']:9.3f} {p['measured']['phase_deg']:9.2f} "
-                    f"{p['model']['phase_deg']:10.2f} {p['error_gain_db']:8.3f} "
-                    f"{p['error_phase_deg']:8.2f} {p['coherence']:5.3f}"
-                )
+            _print_points(d)
+        if before is not None:
+            print(f"\nerror         before ({before.name})   after ({model.name})   ratio")
+            for path in ("camera", "motor"):
+                b, a = data["before"][path]["error"], data[path]["error"]
+                print(f"{path:8s} {b:18.4f} {a:14.4f} {b / a if a else float('inf'):10.1f}x")
+    if args.report:
+        from vs_analysis.report import write_report
+
+        page = write_report(
+            Path(args.report), args.bag, m, before or model, model if before is not None else None
+        )
+        print(f"report: {page}")
     write_json(data, args.json)
+    return 0
+
+
+def cmd_diagnose(args: argparse.Namespace) -> int:
+    from vs_analysis.diagnose import diagnose
+    from vs_model.modelfile import save
+
+    m = _measure(args)
+    model = model_from_args(args)
+    quiet = args.json == "-"
+    result, improved = diagnose(
+        m, model, args.fixed_gains, progress=None if quiet else lambda t: print(f"  {t}")
+    )
+    if not quiet:
+        print(f"model: {result['model']}")
+        base = result["baseline_error"]
+        print(f"baseline error: camera {base['camera']:.4f}, motor {base['motor']:.4f}")
+        if result["candidates"]:
+            print(
+                " rank  effect                path    fitted                          error_after"
+                "  dBIC"
+            )
+            for i, c in enumerate(result["candidates"][:8]):
+                params = ", ".join(f"{k}={c['params'][k]:.4g}" for k in c["fitted"]) or "-"
+                twin = "  (indistinguishable)" if c["indistinguishable"] else ""
+                print(
+                    f" {i + 1:4d}  {c['effect']:20s}  {c['path']:6s}  {params:30s} "
+                    f"{c['error_after']:11.4f} {c['delta_bic']:7.1f}{twin}"
+                )
+        print(f"explained: {str(result['explained']).lower()}")
+        print(result["explanation"])
+        if result.get("residual"):
+            print(f"remaining: {result['residual']}")
+        fin = result["final"]
+        if fin["effects"]:
+            print(
+                f"final model: {fin['model']}; error camera {fin['error']['camera']:.4f}, "
+                f"motor {fin['error']['motor']:.4f}, explained {str(fin['explained']).lower()}"
+            )
+    if args.write_model:
+        if not result["final"]["effects"]:
+            print("nothing to add: the model file is the input model", file=sys.stderr)
+        save(improved.with_frame_rate(m.fs) if args.fs is None else improved, args.write_model)
+        if not quiet:
+            print(
+                f"wrote {args.write_model}: compare with `vs analyze compare {args.bag} "
+                f"--model {args.write_model}`"
+            )
+    if args.report:
+        from vs_analysis.report import write_report
+
+        page = write_report(
+            Path(args.report),
+            args.bag,
+            m,
+            model,
+            improved if result["final"]["effects"] else None,
+            result,
+        )
+        if not quiet:
+            print(f"report: {page}")
+    write_json(result, args.json)
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from vs_control.identification import SteppedSine
+
+    from .offline import sim_model, simulate_ident, write_bag
+
+    if Path(args.record).exists():
+        raise UsageError(f"{args.record} exists: choose a new bag name")
+    rig = sim_model(args.fs, args.effect, args.interaction_gain)
+    args.amplitude = args.amplitude or [0.1]
+    plan = SteppedSine(
+        args.fs,
+        tuple(np.round(np.linspace(args.f_min, args.f_max, args.frequencies) * args.fs, 6)),
+        tuple(args.amplitude),
+    )
+    print(f"simulating {rig.describe()}: {plan.reference().size / args.fs:.1f} s of stepped sines")
+    run = simulate_ident(
+        rig,
+        plan,
+        seed=args.seed,
+        progress=lambda k, n: print(f"\r  frame {k}/{n}", end="", flush=True),
+    )
+    print()
+    write_bag(run, args.record)
+    print(f"wrote {args.record}")
     return 0
 
 
@@ -288,21 +402,50 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--json", metavar="FILE", help="servo: write the report as JSON")
     la.set_defaults(func=cmd_launch)
 
-    an = sub.add_parser("analyze", help="analyse a recorded identification (compare)")
+    an = sub.add_parser("analyze", help="analyse a recorded identification")
     an_sub = an.add_subparsers(dest="analysis", required=True, parser_class=_Parser)
     co = an_sub.add_parser("compare", help="measured frequency responses against a model")
-    co.add_argument("bag", help="rosbag2 folder (MCAP or SQLite)")
-    add_model_args(co)
+    dg = an_sub.add_parser("diagnose", help="find the physical effect the model is missing")
+    for q in (co, dg):
+        q.add_argument("bag", help="rosbag2 folder (MCAP or SQLite)")
+        add_model_args(q)
+        q.add_argument(
+            "--fixed-gains",
+            action="store_true",
+            help="use the model's K_I and K_M instead of calibrating them",
+        )
+        q.add_argument("--encoder-topic", help="default /actuator/encoder (position[0], rad)")
+        q.add_argument("--centroid-topic", help="default /tracker/centroid (point.x, px)")
+        q.add_argument("--command-topic", help="default /control/command (velocity[0])")
+        q.add_argument("--reference-topic", help="default /ident/reference (position[0])")
+        q.add_argument("--report", metavar="DIR", help="write report.html and PNG figures")
+        q.add_argument("--json", metavar="FILE", help="write JSON ('-' for stdout)")
     co.add_argument(
-        "--fixed-gains",
-        action="store_true",
-        help="use the model's K_I and K_M instead of calibrating them",
+        "--baseline", default="paper", help="model shown as 'before' when --model/--add change it"
     )
-    co.add_argument("--encoder-topic", help="default /actuator/encoder (position[0], rad)")
-    co.add_argument("--centroid-topic", help="default /tracker/centroid (point.x, px)")
-    co.add_argument("--command-topic", help="default /control/command (velocity[0])")
-    co.add_argument("--json", metavar="FILE", help="write JSON ('-' for stdout)")
     co.set_defaults(func=cmd_analyze)
+    dg.add_argument("--write-model", metavar="FILE", help="write the improved model file")
+    dg.set_defaults(func=cmd_diagnose)
+
+    si = sub.add_parser("simulate", help="run an experiment on the simulated rig, no ROS")
+    si_sub = si.add_subparsers(dest="experiment", required=True, parser_class=_Parser)
+    sid = si_sub.add_parser("ident", help="the stepped-sine identification, to a bag")
+    sid.add_argument("--record", required=True, metavar="BAG", help="new bag to write")
+    sid.add_argument("--fs", type=positive, default=100.0, help="frame rate, Hz")
+    sid.add_argument(
+        "--effect",
+        action="append",
+        default=[],
+        metavar="EFFECT[:NAME=VALUE,...]",
+        help="a physical effect of the simulated rig (repeatable; hidden from the analysis)",
+    )
+    sid.add_argument("--amplitude", type=positive, action="append", help="rad (repeatable)")
+    sid.add_argument("--frequencies", type=int, default=20, help="number of frequencies")
+    sid.add_argument("--f-min", type=positive, default=0.01, help="fraction of fs")
+    sid.add_argument("--f-max", type=positive, default=0.2, help="fraction of fs")
+    sid.add_argument("--interaction-gain", type=positive, default=100.0, help="K_I, px/rad")
+    sid.add_argument("--seed", type=int, default=0, help="noise seed")
+    sid.set_defaults(func=cmd_simulate, amplitude=None)
 
     m = sub.add_parser("demo", help="the model and controller-design demo (figures and tables)")
     m.add_argument("--out", default="demo_out", help="output directory")

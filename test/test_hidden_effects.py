@@ -1,0 +1,107 @@
+"""The diagnosis on simulated identifications with an effect the `paper` model lacks.
+
+Each run: the offline rig (same SimRig, tracker and encoder loop as `vs launch ident --sim
+--clock lockstep`) with a hidden effect, written to a bag, measured and diagnosed against the
+nominal `paper` model. The diagnosis must name the effect (or a set that contains it, when the
+data cannot tell them apart), fit its parameter within 10 %, and the error on that path must
+fall at least 5 times when it is added.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from vs_analysis.compare import compare, measure
+from vs_analysis.diagnose import diagnose
+from vs_bringup.offline import sim_model, simulate_ident, write_bag
+from vs_control.identification import SteppedSine
+from vs_model.discretize import ContinuousMotion
+from vs_model.effects import Effect, Param, parse_effect
+from vs_model.modelfile import builtin
+
+
+def run_bag(tmp_path, fs: float, effects: list, amplitudes=(0.1,), seed: int = 1):
+    plan = SteppedSine.default(fs, amplitudes=amplitudes)
+    rig = sim_model(fs)
+    for e in effects:
+        rig = rig.with_effect(parse_effect(e) if isinstance(e, str) else e)
+    bag = tmp_path / "ident"
+    write_bag(simulate_ident(rig, plan, seed=seed), bag)
+    return measure(bag)
+
+
+CASES = [
+    # (id, fs, hidden effect, amplitudes, parameter, true value)
+    ("delay", 100.0, "delay:seconds=0.0013", (0.1,), "seconds", 0.0013),
+    ("exposure", 100.0, "exposure:fraction=0.5", (0.1,), "fraction", 0.5),
+    ("motor_lag", 100.0, "motor_lag:tau=0.003", (0.1,), "tau", 0.003),
+    ("dead_zone", 200.0, "dead_zone:width=0.3", (0.05, 0.2), "width", 0.3),
+    ("encoder_quantization", 100.0, "encoder_quantization:counts=200", (0.1,), "counts", 200),
+]
+
+
+@pytest.mark.parametrize("name,fs,hidden,amps,param,true", CASES, ids=[c[0] for c in CASES])
+def test_diagnosis_names_the_hidden_effect(tmp_path, name, fs, hidden, amps, param, true):
+    m = run_bag(tmp_path, fs, [hidden], amps)
+    result, improved = diagnose(m, builtin("paper", fs))
+    best = result["candidates"][0]
+    named = {best["effect"], *result["indistinguishable"]}
+    assert name in named, result["explanation"]
+    found = next(c for c in result["candidates"] if c["effect"] == name)
+    assert found["params"][param] == pytest.approx(true, rel=0.10)
+    path = found["path"]
+    before = result["baseline_error"][path]
+    assert found["error_after"] < before / 5
+    assert result["explained"] and result["final"]["explained"]
+    # the improved model, compared as a user would, shows the same fall
+    assert compare(m, improved)[path]["error"] < before / 5
+
+
+def test_delay_and_rolling_shutter_are_reported_together_with_the_experiment(tmp_path):
+    m = run_bag(tmp_path, 100.0, ["delay:seconds=0.0013"])
+    result, _ = diagnose(m, builtin("paper", 100.0))
+    assert result["candidates"][0]["effect"] == "delay"
+    assert result["indistinguishable"] == ["rolling_shutter"]
+    assert "another image row" in result["explanation"]
+    assert "phase lag growing linearly with frequency" in result["explanation"]
+
+
+def test_a_combination_of_two_is_found_one_at_a_time(tmp_path):
+    m = run_bag(tmp_path, 100.0, ["delay:seconds=0.0015", "motor_lag:tau=0.002"])
+    result, improved = diagnose(m, builtin("paper", 100.0))
+    assert not result["explained"]  # no single effect explains both paths
+    assert sorted(result["final"]["effects"]) == ["delay", "motor_lag"]
+    assert result["final"]["explained"]
+    assert improved.effect("delay")["seconds"] == pytest.approx(0.0015, rel=0.1)
+    assert improved.effect("motor_lag")["tau"] == pytest.approx(0.002, rel=0.1)
+    for path in ("camera", "motor"):
+        assert result["final"]["error"][path] < result["baseline_error"][path] / 5
+
+
+class StructuralResonance(Effect):
+    """Not in the catalogue: the arm's velocity answers through a lightly damped mode."""
+
+    name = "test_structural_resonance"
+    path = "motor"
+    params = (Param("f_hz", "Hz", 30.0), Param("damping", "", 0.2))
+
+    def shape_motion(self, motion: ContinuousMotion) -> ContinuousMotion:
+        w, z = 2 * np.pi * self["f_hz"], self["damping"]
+        a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -w * w, -2 * z * w]])
+        return ContinuousMotion(a, np.array([[0.0], [0.0], [w * w]]), np.array([1.0, 0.0, 0.0]))
+
+
+def test_an_effect_outside_the_catalogue_is_not_explained(tmp_path):
+    m = run_bag(tmp_path, 100.0, [StructuralResonance()])
+    result, _ = diagnose(m, builtin("paper", 100.0))
+    assert result["explained"] is False and result["final"]["explained"] is False
+    assert result["explanation"].startswith("not explained")
+    assert "gain rising" in result["final"]["residual"]  # the symptom is described
+
+
+def test_the_true_model_leaves_only_noise(tmp_path):
+    m = run_bag(tmp_path, 100.0, [])
+    result, improved = diagnose(m, builtin("paper", 100.0))
+    assert result["explained"] and result["candidates"] == [] and result["steps"] == []
+    assert 0.2 < result["baseline_chi2_per_dof"] < 2.0  # the noise model is about right
