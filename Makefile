@@ -21,6 +21,10 @@ $(STAMP): requirements.txt $(addsuffix /setup.py,$(PACKAGES))
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(addprefix -e ,$(PACKAGES))
 	@# setup.cfg puts console scripts in lib/<package>/ (the layout `ros2 run` uses); put them on PATH too.
 	@for exe in $(VENV)/lib/vs_*/*; do ln -sf "$$(realpath $$exe)" $(BIN)/; done
+	@# Headless Chromium renders the HTML report in the tests (Debian package `chromium`).
+	@command -v chromium >/dev/null || { echo "installing chromium (apt) for the report test"; \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium >/dev/null; }
 	@touch $(STAMP)
 
 demo: $(STAMP)

@@ -65,6 +65,13 @@ def read_series(bag: str | Path, wanted: dict[str, str]) -> dict[str, Series]:
             rows[conn.topic].append(
                 (st.sec + st.nanosec * 1e-9, t_ns * 1e-9, _value(msg, wanted[conn.topic]))
             )
+        for conn in conns:  # a damaged chunk can lose messages silently: count them
+            got, expected = len(rows[conn.topic]), conn.msgcount
+            if expected and got < expected:
+                raise BagError(
+                    f"bag {bag} is corrupt: read {got} of {expected} messages on {conn.topic}"
+                    " (re-record it, or repair it with `mcap recover`)"
+                )
     except BagError:
         raise
     except Exception as exc:

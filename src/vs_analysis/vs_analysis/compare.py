@@ -11,7 +11,7 @@ about 6 deg in phase).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -42,6 +42,7 @@ class Measurement:
     centroid: np.ndarray  # px
     command: np.ndarray
     segments: list[Segment]
+    warnings: list[str] = field(default_factory=list)
 
 
 def measure(bag: str, topics: dict[str, str] | None = None) -> Measurement:
@@ -62,6 +63,20 @@ def measure(bag: str, topics: dict[str, str] | None = None) -> Measurement:
                 f"the bag has no {t[role]} messages (the {role}); record it, or "
                 f"name the topic with --{role}-topic"
             )
+    warnings = []
+    counts = {role: len(data[t[role]]) for role in ("encoder", "centroid", "command")}
+    if len(set(counts.values())) > 1:
+        warnings.append(
+            "topics have different lengths ("
+            + ", ".join(f"{r} {n}" for r, n in counts.items())
+            + "): only frames present on all are used"
+        )
+    lost = int(np.count_nonzero(~np.isfinite(data[t["centroid"]].value)))
+    if lost:
+        warnings.append(
+            f"{lost} centroids are NaN (marker lost): those frames are left out; check the "
+            "marker's contrast and the tracker threshold if there are many"
+        )
     enc = data[t["encoder"]]
     grid = Grid.from_stamps(enc.stamp)
     n = int(np.round(enc.stamp.max() * grid.fs)) - grid.k0 + 1
@@ -84,6 +99,7 @@ def measure(bag: str, topics: dict[str, str] | None = None) -> Measurement:
         c,
         u,
         segs,
+        warnings,
     )
 
 

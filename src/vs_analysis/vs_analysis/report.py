@@ -133,6 +133,13 @@ def plot_overlay(m: Measurement, models: list[tuple[str, LoopModel, dict]], out:
     return path
 
 
+# Marks the page with how many figures the browser decoded (the rendering test reads it).
+_CHECK = (
+    "<script>window.addEventListener('load',()=>{document.body.setAttribute('data-images-ok',"
+    "[...document.images].filter(i=>i.complete&&i.naturalWidth>0).length)})</script>"
+)
+
+
 def _img(path: Path) -> str:
     data = base64.b64encode(path.read_bytes()).decode()
     return f'<figure><img alt="{path.stem}" src="data:image/png;base64,{data}"></figure>'
@@ -237,7 +244,7 @@ def write_report(
         "body{font-family:sans-serif;max-width:70em;margin:2em auto;padding:0 1em}"
         "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:.2em .5em}"
         "img{max-width:100%}pre{background:#f4f4f4;padding:1em;overflow:auto;max-height:30em}"
-        "</style></head><body>" + "\n".join(parts) + "</body></html>"
+        "</style></head><body>" + "\n".join(parts) + _CHECK + "</body></html>"
     )
     report = out / "report.html"
     report.write_text(page)

@@ -178,6 +178,8 @@ def _measure(args: argparse.Namespace):  # noqa: ANN202
     from vs_analysis.compare import measure
 
     m = measure(args.bag, _topics(args))
+    for w in m.warnings:
+        print(f"vs: warning: {w}", file=sys.stderr)
     if args.json != "-":
         print(
             f"{args.bag}: {len(m.camera)} frequencies at {m.fs:g} frames/s, excitation from "
