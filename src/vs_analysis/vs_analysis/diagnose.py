@@ -283,7 +283,7 @@ def describe_misfit(path: str, f: np.ndarray, r: np.ndarray, points: list[Point]
         shape = "growing linearly with frequency" if lin > 0.95 else "varying with frequency"
         parts.append(f"phase {kind} {shape} ({p[i]:+.1f} deg at {f[i]:.3g} Hz)")
     j = int(np.argmax(np.abs(g)))
-    if abs(g[j]) >= 0.1:
+    if abs(g[j]) >= 0.2:
         parts.append(
             f"gain {'falling' if g[j] < 0 else 'rising'} by up to {abs(g[j]):.2f} dB "
             f"(at {f[j]:.3g} Hz)"
@@ -308,7 +308,7 @@ def describe_misfit(path: str, f: np.ndarray, r: np.ndarray, points: list[Point]
     if max(h2, h3) >= 0.01:
         parts.append(f"harmonics in the output (2f {100 * h2:.1f} %, 3f {100 * h3:.1f} % of f)")
     if not parts:
-        return f"{path} path: no systematic misfit (within 0.1 dB and 1 deg)"
+        return f"{path} path: no systematic misfit (within 0.2 dB and 1 deg)"
     return f"{path} path: " + ", ".join(parts)
 
 

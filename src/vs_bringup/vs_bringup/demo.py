@@ -7,6 +7,9 @@
    model at 100 frames/s (Fig. 10 and 11), RST with an integrator at 500 frames/s (Fig. 12)
    (DIR/servo_steps.png). The demo runs on its own DDS domain (VS_DEMO_DOMAIN, default 87),
    localhost only, so it never talks to a robot on the network or on the default domain.
+3. The discrepancy workflow: `vs launch ident` with a transport delay hidden in the sim, recorded,
+   compared with the paper model, diagnosed (DIR/report/report.html), the improved model written
+   (DIR/improved.yaml) and the error before and after printed.
 Everything measured goes to DIR/summary.json.
 """
 
@@ -260,6 +263,53 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
     return rows
 
 
+HIDDEN = "delay:seconds=0.0013"  # switched on in the sim; the analysis is not told
+
+
+def _discrepancy(out: Path) -> dict[str, object]:
+    """Identification on the graph with a hidden effect, then compare, diagnose, improve."""
+    import shutil
+
+    from vs_analysis.compare import compare, measure
+    from vs_analysis.diagnose import diagnose
+    from vs_analysis.report import write_report
+    from vs_model.modelfile import save
+
+    from .launch import build_graph, launch
+
+    bag = out / "ident_bag"
+    shutil.rmtree(bag, ignore_errors=True)
+    sets = [f"sim.effects=['{HIDDEN}','encoder_quantization:counts=2000']", "ident.frequencies=12"]
+    nodes = build_graph("ident", True, "lockstep", 100.0, 0.0, str(bag), sets)
+    code = launch(nodes, 0.0, out / "ident_logs", quiet=True)
+    if code != 0 or not bag.exists():
+        raise RuntimeError(f"the identification graph failed (exit {code}): see {out}/ident_logs")
+    m = measure(bag)
+    paper = builtin("paper", m.fs)
+    result, improved = diagnose(m, paper, progress=lambda t: print(f"  {t}"))
+    save(improved, out / "improved.yaml")
+    before, after = compare(m, paper), compare(m, improved)
+    page = write_report(out / "report", str(bag), m, paper, improved, result)
+    print(f"recorded {bag}: {len(m.camera)} frequencies, {m.drops} frames missing")
+    best = result["candidates"][0] if result["candidates"] else None
+    if best:
+        params = ", ".join(f"{k}={v:.4g}" for k, v in best["params"].items())
+        print(f"diagnosis: {best['effect']} ({params}); explained: {result['explained']}")
+    print(result["explanation"])
+    print(f"{'error':8s} {'before (paper)':>15s} {'after (' + improved.name + ')':>22s}")
+    for path in ("camera", "motor"):
+        b, a = before[path]["error"], after[path]["error"]
+        print(f"{path:8s} {b:15.4f} {a:22.4f}   ({b / a:.1f}x lower)")
+    print(f"improved model: {out / 'improved.yaml'}; report: {page}")
+    return {
+        "hidden": HIDDEN,
+        "diagnosis": best,
+        "explained": result["explained"],
+        "error_before": {p: before[p]["error"] for p in ("camera", "motor")},
+        "error_after": {p: after[p]["error"] for p in ("camera", "motor")},
+    }
+
+
 def run_demo(out: Path) -> dict[str, object]:
     """Run the demo, print its tables and write its files; returns the summary."""
     out.mkdir(parents=True, exist_ok=True)
@@ -288,8 +338,25 @@ def run_demo(out: Path) -> dict[str, object]:
     servo = _servo_graph(out)
     if any(row["exit"] != 0 or not row.get("frames") for row in servo):
         raise RuntimeError("a servo graph run failed: see the logs named above")
-    files = ["camera_bode.png", "step_responses.png", "servo_steps.png"]
-    summary = {"camera_bode": tables, "loops": rows, "servo_graph": servo, "files": files}
+    print(
+        "\nThe model-discrepancy workflow: identification (Fig. 5) on the graph with an effect"
+        " hidden in the sim, compared with the paper model, diagnosed, added:"
+    )
+    discrepancy = _discrepancy(out)
+    files = [
+        "camera_bode.png",
+        "step_responses.png",
+        "servo_steps.png",
+        "improved.yaml",
+        "report/report.html",
+    ]
+    summary = {
+        "camera_bode": tables,
+        "loops": rows,
+        "servo_graph": servo,
+        "discrepancy": discrepancy,
+        "files": files,
+    }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     print(f"\nwrote {', '.join(str(out / f) for f in files)}, {out}/summary.json")
     return summary
