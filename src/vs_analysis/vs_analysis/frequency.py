@@ -7,7 +7,8 @@
    consecutive periods of equal length (within 2 %) form a segment of one frequency.
 3. Each segment: the first `settle_periods` periods are dropped; on every remaining period the
    input and output phasors at f are fitted (least squares, vs_model.sine), their ratio gives
-   one estimate; the mean is the measurement, the period-to-period scatter its uncertainty.
+   one estimate (blocks of whole periods when a segment has more than MAX_BLOCKS); the
+   joint fit over the segment is the measurement, the block-to-block scatter its uncertainty.
    Coherence: the share of the output's variance the sinusoid at f explains. Harmonics: the
    output's 2f and 3f amplitudes relative to f (even ones point at asymmetry, odd ones at
    symmetric nonlinearity such as a dead zone or saturation).
@@ -21,6 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from vs_model.sine import phasor
+
+MAX_BLOCKS = 24  # estimates per segment for the scatter (long recordings group periods)
 
 
 class AnalysisError(ValueError):
@@ -182,6 +185,9 @@ def response(
         c = s.crossings[settle_periods:]
         if len(c) < 3:
             continue
+        if len(c) - 1 > MAX_BLOCKS:  # long segments: blocks of whole periods, not each period
+            step = math.ceil((len(c) - 1) / MAX_BLOCKS)
+            c = c[::step] if (len(c) - 1) % step == 0 else (*c[::step], c[-1])
         ratios = []
         for a, b in zip(c[:-1], c[1:]):
             try:

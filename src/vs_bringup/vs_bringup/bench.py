@@ -173,12 +173,88 @@ def bench_servo_latency(seconds: float, domain: int) -> dict[str, float]:
     return {"median_ms": med, "p99_ms": p99, "frames": float(rep.frames)}
 
 
+def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float]:
+    """`vs analyze compare` and `diagnose` on a long recording without images.
+
+    The recording is the encoder-loop identification of a rig with a hidden 0.4 ms delay,
+    simulated sample by sample (integrator motor, 2000-count encoder, camera eq. (1) with the
+    delay, 0.02 px centroid noise) and written as a bag; baseline: reading the bag's series.
+    """
+    import shutil
+    import tempfile
+
+    from scipy.signal import lfilter
+
+    from vs_analysis.bag import read_series
+    from vs_analysis.compare import compare, measure
+    from vs_analysis.diagnose import diagnose
+    from vs_control.identification import SteppedSine, encoder_loop_gain
+    from vs_model.effects import TransportDelay
+    from vs_model.modelfile import builtin
+
+    from .offline import IdentRun, write_bag
+
+    freqs = tuple(float(f) for f in np.linspace(0.01, 0.2, 20) * fs)
+    per = minutes * 60.0 / len(freqs)
+    plan = SteppedSine(fs, freqs, (0.1,), 2.0, 1.0, min_measure_s=per)
+    r = plan.reference()
+    n, q, kp = r.size, 2 * np.pi / 2000, encoder_loop_gain(1.0 / fs)
+    x, enc, u = np.zeros(n), np.zeros(n), np.zeros(n)
+    pos = 0.0
+    for k in range(n):
+        x[k] = pos
+        enc[k] = np.floor(pos / q + 0.5) * q
+        u[k] = kp * (r[k] - enc[k])
+        pos += u[k] / fs
+    cam = builtin("paper", fs).with_effect(TransportDelay(seconds=4e-4)).camera()
+    rng = np.random.default_rng(0)
+    c = 128.0 + 100.0 * lfilter(cam.num, cam.den, x) + rng.normal(0, 0.02, n)
+    tmp = Path(tempfile.mkdtemp(prefix="vs-bench-"))
+    try:
+        t0 = time.perf_counter()
+        write_bag(IdentRun(np.arange(n) / fs, r, enc, u, c), tmp / "bag")
+        t_write = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        read_series(
+            tmp / "bag",
+            {
+                "/actuator/encoder": "position[0]",
+                "/tracker/centroid": "point.x",
+                "/control/command": "velocity[0]",
+                "/ident/reference": "position[0]",
+            },
+        )
+        t_read = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        m = measure(tmp / "bag")
+        compare(m, builtin("paper", fs))
+        t_compare = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        result, _ = diagnose(m, builtin("paper", fs))
+        t_diag = time.perf_counter() - t0
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    best = result["candidates"][0] if result["candidates"] else {"effect": "none", "params": {}}
+    return {
+        "minutes": n / fs / 60.0,
+        "frames": float(n),
+        "write_s": t_write,
+        "read_s": t_read,
+        "compare_s": t_compare,
+        "diagnose_s": t_diag,
+        "compare_vs_read": t_compare / t_read,
+        "diagnose_vs_read": t_diag / t_read,
+        "found": f"{best['effect']} {best['params']}",
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmarks and print their figures; `--json FILE` keeps them."""
     ap = argparse.ArgumentParser(prog="vs-bench")
     ap.add_argument("--seconds", type=float, default=10.0, help="length of each graph run")
     ap.add_argument("--json", help="write the figures to this file")
     ap.add_argument("--no-graph", action="store_true", help="skip the ROS graph runs")
+    ap.add_argument("--minutes", type=float, default=30.0, help="length of the analysed bag")
     args = ap.parse_args(argv)
     results: dict[str, object] = {}
     print("tracker (256x256, blurred marker):")
@@ -195,6 +271,13 @@ def main(argv: list[str] | None = None) -> int:
         f"  frame at 500 fps {s['sim_frame_us_500fps']:.0f} us, at 1000 fps "
         f"{s['sim_frame_us_1000fps']:.0f} us; blank-frame copy {s['blank_frame_copy_us']:.1f} us;"
         f" {100 * s['sim_1000fps_fraction_of_frame']:.0f} % of a 1 ms frame"
+    )
+    print(f"analysis of a {args.minutes:g}-minute recording at 500 frames/s (no images):")
+    results["analysis"] = a = bench_analysis(args.minutes)
+    print(
+        f"  {a['frames']:.0f} frames: read {a['read_s']:.1f} s (baseline), compare "
+        f"{a['compare_s']:.1f} s ({a['compare_vs_read']:.2f}x the read), diagnose "
+        f"{a['diagnose_s']:.1f} s ({a['diagnose_vs_read']:.2f}x); found {a['found']}"
     )
     if not args.no_graph:
         print(f"graph at 500 frames/s, realtime, {args.seconds:g} s per run:")
