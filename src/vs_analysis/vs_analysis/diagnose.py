@@ -43,6 +43,7 @@ from .predict import Prediction, predict
 
 FLOOR_DB = 0.02  # estimator resolution, dB (see module docstring)
 FLOOR_DEG = 0.15  # estimator resolution, deg
+FLOOR_HARMONIC = 0.003  # harmonic amplitude resolution, fraction of the fundamental
 DELTA_BIC = 10.0  # "very strong" evidence (Kass and Raftery 1995)
 P_EXPLAINED = 1e-3
 MAX_STEPS = 3
@@ -59,6 +60,8 @@ class PathData:
     sd_gain: np.ndarray
     sd_phase: np.ndarray
     amplitude: np.ndarray
+    harmonics: np.ndarray  # measured |2f|, |3f| of the output relative to f, (points, 2)
+    sd_harmonic: np.ndarray
 
     @staticmethod
     def of(name: str, points: list[Point]) -> PathData:
@@ -74,6 +77,8 @@ class PathData:
             np.sqrt(clean(g) ** 2 + clean(nz) ** 2 + fg**2),
             np.sqrt(clean(ph) ** 2 + clean(nz) ** 2 + fp**2),
             np.array([p.input_amplitude for p in points]),
+            np.array([(p.harmonic2, p.harmonic3) for p in points]).reshape(-1, 2),
+            np.sqrt(clean(nz) ** 2 + FLOOR_HARMONIC**2),
         )
 
 
@@ -88,7 +93,9 @@ class Fit:
     residuals: dict[str, np.ndarray]  # complex ln(H_meas / (scale H_model)) per point
 
 
-def _path_fit(d: PathData, model_h: np.ndarray, calibrate: bool) -> tuple[float, float, np.ndarray]:
+def _path_fit(
+    d: PathData, model_h: np.ndarray, calibrate: bool, harmonics: np.ndarray | None = None
+) -> tuple[float, float, np.ndarray]:
     ok = np.isfinite(model_h) & (np.abs(model_h) > 0)
     r = np.full(d.h.size, np.nan + 0j)
     r[ok] = np.log(d.h[ok] / model_h[ok])
@@ -98,6 +105,9 @@ def _path_fit(d: PathData, model_h: np.ndarray, calibrate: bool) -> tuple[float,
     r = r - shift
     c2 = float(np.sum((r.real[ok] / d.sd_gain[ok]) ** 2 + (r.imag[ok] / d.sd_phase[ok]) ** 2))
     c2 += 1e6 * np.count_nonzero(~ok)  # a model that cannot predict a point is rejected
+    if harmonics is not None:  # the harmonics' amplitudes: each |.|^2 / sd^2 counts 2 dof
+        dh = np.nan_to_num(d.harmonics - harmonics, nan=1.0)
+        c2 += float(np.sum((dh / d.sd_harmonic[:, None]) ** 2))
     return c2, math.exp(shift), r
 
 
@@ -128,7 +138,7 @@ class Diagnosis:
         self.period = 1.0 / m.fs
         cmd = m.command[np.isfinite(m.command)]
         self.command_peak = float(np.max(np.abs(cmd))) if cmd.size else 1.0
-        self.n = 2 * sum(p.f.size for p in self.paths.values())
+        self.n = 6 * sum(p.f.size for p in self.paths.values())  # gain, phase, 2 x 2 harmonics
         self.nuisance = 2 if self.calibrate else 0
 
     def predict(self, model: LoopModel) -> Prediction:
@@ -140,8 +150,11 @@ class Diagnosis:
     def fit(self, model: LoopModel) -> Fit:
         pred = self.predict(model)
         out = Fit(0.0, self.n, {}, {}, {})
-        for name, h in (("camera", pred.camera), ("motor", pred.motor)):
-            c2, scale, r = _path_fit(self.paths[name], h, self.calibrate)
+        for name, h, harm in (
+            ("camera", pred.camera, pred.camera_harmonics),
+            ("motor", pred.motor, pred.motor_harmonics),
+        ):
+            c2, scale, r = _path_fit(self.paths[name], h, self.calibrate, harm)
             out.chi2 += c2
             out.path_chi2[name], out.scale[name], out.residuals[name] = c2, scale, r
         return out

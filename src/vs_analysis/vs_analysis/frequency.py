@@ -131,6 +131,8 @@ class Point:
     input_amplitude: float
     noise_rel: float = 0.0  # relative sd of h from the fits' residuals (white-noise estimate)
     start: int = 0  # first sample of its segment (identifies the segment)
+    input_harmonic2: float = 0.0  # the input's |2f| / |f|
+    input_harmonic3: float = 0.0
 
     @property
     def gain_db(self) -> float:
@@ -200,7 +202,7 @@ def response(
             continue
         a, b = c[0], c[-1]
         try:
-            pi = phasor(inp[a:b], s.f_hz, fs, a)
+            pi, i2, i3 = _harmonics(inp[a:b], s.f_hz, fs, a)
             po, h2, h3 = _harmonics(out[a:b], s.f_hz, fs, a)
         except ValueError:
             continue
@@ -234,6 +236,8 @@ def response(
                 abs(pi),
                 noise,
                 s.crossings[0],
+                i2 / abs(pi),
+                i3 / abs(pi),
             )
         )
     if not points:

@@ -97,11 +97,34 @@ class Prediction:
 
     camera: np.ndarray
     motor: np.ndarray
+    # 2nd and 3rd harmonics of the output relative to f, shape (points, 2); zero when linear
+    camera_harmonics: np.ndarray | None = None
+    motor_harmonics: np.ndarray | None = None
 
 
-def _match(points: list[Point], predicted: list[Point]) -> np.ndarray:
-    by_segment = {p.start: p.h for p in predicted}
-    return np.array([by_segment.get(p.start, np.nan + 0j) for p in points])
+def _match(points: list[Point], predicted: list[Point]) -> tuple[np.ndarray, np.ndarray]:
+    by_segment = {p.start: p for p in predicted}
+    h = np.array([by_segment[p.start].h if p.start in by_segment else np.nan + 0j for p in points])
+    harm = np.array(
+        [
+            (by_segment[p.start].harmonic2, by_segment[p.start].harmonic3)
+            if p.start in by_segment
+            else (np.nan, np.nan)
+            for p in points
+        ]
+    ).reshape(-1, 2)
+    return h, harm
+
+
+def _linear_harmonics(h: DiscreteTransfer, points: list[Point], fs: float) -> np.ndarray:
+    """A linear path passes the input's harmonics through: |H(nf) / H(f)| times the input's."""
+    f = np.array([p.f_hz for p in points])
+    if f.size == 0:
+        return np.zeros((0, 2))
+    resp = h.frequency_response(np.concatenate([f, 2 * f, 3 * f])).reshape(3, -1)
+    ins = np.array([(p.input_harmonic2, p.input_harmonic3) for p in points]).reshape(-1, 2)
+    ratio = np.abs(resp[1:] / resp[0]).T  # (points, 2)
+    return np.where(np.column_stack([2 * f, 3 * f]) < fs / 2, ratio * ins, 0.0)
 
 
 def predict(
@@ -116,14 +139,17 @@ def predict(
     model = model.with_frame_rate(fs)
     cam = model.camera().frequency_response([p.f_hz for p in camera])
     mot = model.motor().frequency_response([p.f_hz for p in motor])
+    cam_h = _linear_harmonics(model.camera(), camera, fs)
+    mot_h = _linear_harmonics(model.motor(), motor, fs)
     if series is not None:
         enc, _, cmd, segs = series
         if has_maps(model, ("map_command", "map_encoder")):
             x, img = predicted_motion(model, cmd, enc, segs)
-            mot = _match(motor, response(cmd, x, segs, fs))
+            mot, mot_h = _match(motor, response(cmd, x, segs, fs))
             if has_maps(model, ("map_encoder",)):  # the encoder is no longer the true motion
-                cam = _match(camera, response(x, img, segs, fs))
+                cam, cam_h = _match(camera, response(x, img, segs, fs))
         if has_maps(model, ("map_image",)):
             c = predicted_centroid(model, enc)
-            cam = _match(camera, response(enc, c, segs, fs)) / model.small_signal_interaction()
-    return Prediction(np.asarray(cam), np.asarray(mot))
+            cam, cam_h = _match(camera, response(enc, c, segs, fs))
+            cam = cam / model.small_signal_interaction()
+    return Prediction(np.asarray(cam), np.asarray(mot), cam_h, mot_h)
