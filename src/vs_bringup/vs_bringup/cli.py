@@ -321,6 +321,18 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce
+
+    claims = reproduce(Path(args.out), args.quick)
+    bad = [c["id"] for c in claims if not c["agrees"]]
+    print(
+        f"{len(claims)} claims: {len(claims) - len(bad)} agree, {len(bad)} disagree "
+        f"({', '.join(bad)}): see {args.out}/claims.md for why"
+    )
+    return 0
+
+
 def cmd_demo(args: argparse.Namespace) -> int:
     from .demo import run_demo
 
@@ -448,6 +460,13 @@ def build_parser() -> argparse.ArgumentParser:
     sid.add_argument("--interaction-gain", type=positive, default=100.0, help="K_I, px/rad")
     sid.add_argument("--seed", type=int, default=0, help="noise seed")
     sid.set_defaults(func=cmd_simulate, amplitude=None)
+
+    rp = sub.add_parser(
+        "reproduce", help="the paper's experiments in the simulator, claim by claim"
+    )
+    rp.add_argument("--out", default="reproduce_out", help="output directory")
+    rp.add_argument("--quick", action="store_true", help="fewer frequencies (for tests)")
+    rp.set_defaults(func=cmd_reproduce)
 
     m = sub.add_parser("demo", help="the model and controller-design demo (figures and tables)")
     m.add_argument("--out", default="demo_out", help="output directory")

@@ -1,6 +1,6 @@
-"""The identification experiment without ROS: the same rig, tracker and encoder loop as
-`vs launch ident --sim --clock lockstep`, stepped in one process and written to a bag with the
-topics and messages the graph records.
+"""The experiments without ROS: the same rig, tracker, control laws and actuator safety as
+`vs launch ident|servo --sim --clock lockstep`, stepped in one process; the identification is
+written to a bag with the topics and messages the graph records.
 
 Frame k: the rig exposes and samples (SimRig.advance), the tracker measures the image, the
 encoder loop commands u_k = Kp (r_k - encoder_k), applied from t_k + compute_delay (lockstep
@@ -10,6 +10,7 @@ graph's process start-up would cost more than the experiment.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,7 +19,9 @@ import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from vs_actuator.safety import ActuatorSafety, Limits
 from vs_control.identification import SteppedSine, encoder_loop_gain
+from vs_control.servo import ServoSettings, VisualServo, build_controller, reference_schedule
 from vs_model.loop import LoopModel
 from vs_sim.render import SensorConfig
 from vs_sim.rig import SimRig
@@ -134,3 +137,58 @@ def sim_model(
     for spec in effects:
         model = model.with_effect(parse_effect(spec))
     return model
+
+
+@dataclass
+class ServoRun:
+    """Per frame: stamp (s), reference and centroid (px), command, applied drive, true position."""
+
+    fs: float
+    stamp: np.ndarray
+    reference: np.ndarray
+    centroid: np.ndarray
+    command: np.ndarray
+    applied: np.ndarray
+    position: np.ndarray
+    reasons: dict[str, int]
+
+
+def simulate_servo(
+    rig_model: LoopModel,
+    settings: ServoSettings,
+    steps: list[float],
+    duration: float,
+    limits: Limits | None = None,
+    command_limit: float = math.inf,
+    seed: int = 0,
+) -> ServoRun:
+    """The visual loop of `vs launch servo --sim --clock lockstep`, in one process.
+
+    Frame k: the rig exposes and samples, the tracker measures, the servo (designed from
+    `settings`) commands from the centroid against `reference_schedule(steps)` relative to the
+    first centroid, the actuator's safety logic decides the drive, applied from t_k +
+    compute_delay.
+    """
+    rig = SimRig(rig_model, seed=seed)
+    tracker = CentroidTracker()
+    servo = VisualServo(build_controller(settings), settings.threshold, limit=command_limit)
+    safety = ActuatorSafety(limits or Limits(frame_period=1.0 / settings.frame_rate))
+    n = int(round(duration * settings.frame_rate))
+    out = ServoRun(settings.frame_rate, *(np.full(n, np.nan) for _ in range(6)), {})
+    origin = math.nan
+    for k in range(n):
+        frame = rig.advance()
+        c = tracker.update(frame.image).x
+        if not math.isfinite(origin) and math.isfinite(c):
+            origin = c
+        ref = reference_schedule(steps, origin, frame.stamp) if math.isfinite(origin) else c
+        if math.isfinite(ref):
+            servo.set_reference(ref)
+        u = servo.update(c).command
+        safety.encoder(frame.encoder)
+        decision = safety.command(u, frame.stamp, frame.stamp)
+        out.reasons[decision.reason] = out.reasons.get(decision.reason, 0) + 1
+        rig.respond(decision.output)
+        out.stamp[k], out.reference[k], out.centroid[k] = frame.stamp, ref, c
+        out.command[k], out.applied[k], out.position[k] = u, decision.output, frame.true_position
+    return out

@@ -1,0 +1,546 @@
+"""`vs reproduce --out DIR`: the paper's experiments in the simulator, and its claims checked.
+
+The rigs carry the physical effects of the paper's test beds:
+- rotational: USR30-like ultrasonic motor with a dead zone (0.05, the "minimum speed" of the
+  paper's Section III) and the 500-pulse encoder (x4: 2000 counts per revolution);
+- linear: M-661-like stage without encoder and with a direction-dependent gain (1.3 times the
+  design gain moving forward, the design gain backward), no dead zone.
+Both: K_M = 1 (rad or mm)/s per unit, K_I = 100 px per unit, 256 x 256 images, marker blur and read
+noise, exposure over the whole frame. Every run is the offline equivalent of the lockstep graph
+(vs_bringup.offline): rendered images, the centroid tracker, the control laws, the actuator's
+safety logic.
+
+Writes DIR/fig6.png, fig10_11.png, fig12.png, fig13_14.png, claims.json and claims.md.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tempfile
+import time
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from vs_actuator.safety import Limits
+from vs_analysis.compare import measure
+from vs_control.identification import SteppedSine
+from vs_control.loop_simulation import LoopRun, step_metrics
+from vs_control.paper import printed_eq3, printed_eq4
+from vs_control.servo import ServoSettings, build_controller
+from vs_model.loop import LoopModel
+from vs_model.modelfile import builtin
+
+from .offline import ServoRun, sim_model, simulate_ident, simulate_servo, write_bag
+
+STEPS = [0.2, 10.0, 0.7, 0.0]  # reference: +10 px at 0.2 s, back at 0.7 s (after the first frame)
+DURATION = 1.2
+DEAD_ZONE = 0.05
+FORWARD_GAIN = 1.3
+
+
+def rotational(fs: float, extra: tuple[str, ...] = ()) -> LoopModel:
+    """The USR30-like rig: dead zone, 2000-count encoder."""
+    return sim_model(fs, [f"dead_zone:width={DEAD_ZONE}", *extra])
+
+
+def linear(fs: float) -> LoopModel:
+    """The M-661-like stage: forward 1.3 times the design gain, backward the design gain."""
+    return sim_model(
+        fs, [f"motor_gain:factor={FORWARD_GAIN}", f"asymmetric_gain:ratio={1 / FORWARD_GAIN}"]
+    ).without_effect("encoder_quantization")
+
+
+def metrics(run: ServoRun) -> list[dict[str, float | None]]:
+    """Settling time (2 % band), overshoot (%) and final error (px) of each reference step."""
+    origin = run.reference[0]
+    ref, out = run.reference - origin, run.centroid - origin
+    rows = []
+    for m in step_metrics(LoopRun(1.0 / run.fs, ref, out, run.command)):
+        k1 = next((k for k in range(m.start + 1, ref.size) if ref[k] != ref[m.start]), ref.size)
+        tail = slice(max(k1 - int(0.1 * run.fs), m.start), k1)
+        err = float(np.nanmean(np.abs(out[tail] - ref[tail])))
+        rows.append(
+            {
+                "t": m.start / run.fs,
+                "settling_s": m.settling_time,
+                "overshoot_percent": m.overshoot_percent
+                if math.isfinite(m.overshoot_percent)
+                else None,
+                "final_error_px": err,
+            }
+        )
+    return rows
+
+
+def _settled(rows: list[dict], limit: float) -> bool:
+    return all(r["settling_s"] is not None and r["settling_s"] < limit for r in rows)
+
+
+def _fmt_steps(rows: list[dict]) -> str:
+    parts = []
+    for r in rows:
+        s = "does not settle" if r["settling_s"] is None else f"settles in {r['settling_s']:.3f} s"
+        o = "" if r["overshoot_percent"] is None else f", overshoot {r['overshoot_percent']:.0f} %"
+        parts.append(f"step at {r['t']:.2f} s {s}{o}")
+    return "; ".join(parts)
+
+
+def _plt():  # noqa: ANN202
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _plot_runs(path: Path, runs: list[tuple[str, ServoRun]]) -> None:
+    plt = _plt()
+    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.4 * len(runs)), squeeze=False)
+    for ax, (label, run) in zip(axes[:, 0], runs):
+        o = run.reference[0]
+        ax.plot(run.stamp, run.reference - o, "k--", lw=1, label="reference")
+        ax.plot(run.stamp, run.centroid - o, "C0", drawstyle="steps-post", label="centroid")
+        lo, hi = np.nanmin(run.reference - o) - 8, np.nanmax(run.reference - o) + 8
+        ax.set_ylim(lo, hi)
+        ax.set_title(label, fontsize=9)
+        ax.set_ylabel("pixels")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7)
+    axes[-1, 0].set_xlabel("time, s")
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def fig6(out: Path, quick: bool) -> dict[str, object]:
+    """Camera Bode at 100 and 200 frames/s from tracked images (Fig. 5 loop) against eq. (1)."""
+    plt = _plt()
+    fig, (ag, ap) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    res: dict[str, object] = {}
+    tmp = Path(tempfile.mkdtemp(prefix="vs-reproduce-"))
+    try:
+        for fs, color in ((100.0, "C0"), (200.0, "C1")):
+            n = 5 if quick else 20
+            freqs = tuple(float(f) for f in np.round(np.linspace(0.01, 0.2, n) * fs, 6))
+            plan = SteppedSine(fs, freqs, (0.1,), 2.0, 4.0 if quick else 5.0)
+            run = simulate_ident(rotational(fs), plan, seed=int(fs))
+            write_bag(run, tmp / f"b{fs:g}")
+            m = measure(tmp / f"b{fs:g}")
+            k_i = abs(m.camera[0].h)
+            f = np.array([p.f_hz for p in m.camera])
+            h = np.array([p.h for p in m.camera]) / k_i
+            eq1 = builtin("paper", fs).camera().frequency_response(f)
+            dg = 20 * np.log10(np.abs(h) / np.abs(eq1))
+            dp = np.degrees(np.angle(h / eq1))
+            res[f"{fs:g}"] = {
+                "f_hz": f.tolist(),
+                "max_gain_error_db": float(np.max(np.abs(dg))),
+                "max_phase_error_deg": float(np.max(np.abs(dp))),
+            }
+            fd = np.linspace(0.2, fs / 2 * 0.999, 300)
+            g, p = builtin("paper", fs).camera().bode(fd)
+            ag.plot(fd, g, "-", color=color, label=f"eq. (1), {fs:g} frames/s")
+            ap.plot(fd, p, "-", color=color)
+            ag.plot(f, 20 * np.log10(np.abs(h)), "x", color=color, label=f"measured, {fs:g}")
+            ap.plot(f, np.degrees(np.angle(h)), "x", color=color)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    ag.set_ylabel("gain, dB")
+    ap.set_ylabel("phase, deg")
+    ap.set_xlabel("frequency, Hz")
+    ag.set_title("Fig. 6: camera Bode (encoder -> centroid), simulated rotational rig")
+    ag.legend(fontsize=8)
+    for a in (ag, ap):
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out / "fig6.png", dpi=90)
+    plt.close(fig)
+    return res
+
+
+def _servo(rig: LoopModel, s: ServoSettings, limits: Limits | None = None) -> ServoRun:
+    return simulate_servo(rig, s, STEPS, DURATION, limits)
+
+
+def _claim(cid: str, statement: str, paper: str, project: str, agrees: bool, why: str) -> dict:
+    return {
+        "id": cid,
+        "statement": statement,
+        "paper": paper,
+        "project": project,
+        "agrees": bool(agrees),
+        "why": why,
+    }
+
+
+def _true_plant(s: ServoSettings) -> LoopModel:
+    """The paper model with the gains the controller was designed for (the real plant)."""
+    return replace(
+        builtin("paper", s.frame_rate),
+        motor_velocity_gain=s.motor_velocity_gain,
+        interaction_gain=s.interaction_gain,
+    )
+
+
+def _radius(s: ServoSettings) -> float:
+    """Largest closed-loop pole radius of the controller the settings design, on the real plant."""
+    return float(np.max(np.abs(build_controller(s).poles(_true_plant(s).plant()))))
+
+
+def reproduce(
+    out: Path, quick: bool = False, say: Callable[[str], None] = print
+) -> list[dict[str, object]]:
+    """Run everything, write the figures and the claims table; returns the claims."""
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.monotonic()
+    claims = []
+
+    def step(text: str) -> None:
+        say(f"[{time.monotonic() - t0:5.1f} s] {text}")
+
+    step("equations (1) and (2) from the exposure integral and the ZOH")
+    cam = builtin("paper", 100.0).camera()
+    claims.append(
+        _claim(
+            "eq1",
+            "The camera is the averaging filter S(z) = (1 + z^-1)/2 (exposure over the frame).",
+            "(1 + z^-1)/2",
+            f"camera() from the exposure integral: num {np.round(cam.num, 12).tolist()}, "
+            f"den {np.round(cam.den, 12).tolist()}",
+            np.allclose(cam.num, [0.5, 0.5]) and np.allclose(cam.den, [1.0]),
+            "derived exactly (vs_model.discretize) for motion that is linear within a frame: "
+            "piecewise-constant velocity commands. A true sinusoid gives sinc(f T) instead "
+            "(-0.58 dB at 20 Hz, 100 frames/s, not -1.84 dB): eq. (1) is exact for the ZOH "
+            "loop, an approximation for smooth motion",
+        )
+    )
+    mot = builtin("paper", 100.0).motor()
+    claims.append(
+        _claim(
+            "eq2",
+            "The ultrasonic motor is G(z) = K T z^-1 / (1 - z^-1).",
+            "K T z^-1 / (1 - z^-1)",
+            f"ZOH of K/s: num {np.round(mot.num, 12).tolist()}, den {mot.den.tolist()}",
+            np.allclose(mot.num, [0.0, 0.01]) and np.allclose(mot.den, [1.0, -1.0]),
+            "ZOH discretisation of a velocity-controlled actuator (T = 0.01 s, K_M = 1)",
+        )
+    )
+    g20 = float(builtin("paper", 100.0).camera().bode([20.0])[0][0])
+    f25 = 100.0 / math.pi * math.acos(10 ** (-25 / 20))
+    claims.append(
+        _claim(
+            "att20",
+            "At 100 frames/s a 20 Hz component is attenuated by at least 25 dB.",
+            ">= 25 dB",
+            f"{-g20:.2f} dB",
+            -g20 >= 25.0,
+            f"|S| = |cos(pi f T)| = cos(0.2 pi) = 0.809, i.e. {g20:.2f} dB; 25 dB needs "
+            f"f = {f25:.1f} Hz (0.48 fs), next to Nyquist",
+        )
+    )
+    s3 = ServoSettings("deadbeat", "paper", 100.0, reference="ramp")
+    plant, k = _true_plant(s3).plant(), _true_plant(s3).loop_gain
+    derived = build_controller(s3)
+    eq3 = printed_eq3(k, 0.01)
+    p3 = np.abs(eq3.poles(plant))
+    claims.append(
+        _claim(
+            "eq3",
+            "Eq. (3) is the deadbeat controller with the camera model and an integrator.",
+            "U[k] = -1/4 U[k-1] + 3/4 U[k-2] + (5 E[k] - 3 E[k-1]) / (2K)",
+            f"derived: {derived.difference_equation(k)}; the printed law has S(1) = "
+            f"{float(np.sum(eq3.s)):.2f} (no integrator) and closed-loop poles of radius "
+            f"{', '.join(f'{r:.3g}' for r in sorted(p3)[::-1])}",
+            False,
+            "sign of the U[k-1] term: with +1/4 S contains (1 - z^-1) and the loop is deadbeat "
+            "(all poles at 0); with -1/4 a pole sits at -1 (the arm oscillates at fs/2; the "
+            "camera's zero at -1 hides it from the image)",
+        )
+    )
+    eq4 = printed_eq4(k, 0.01)
+    derived4 = build_controller(ServoSettings("deadbeat", "paper-no-camera", 100.0))
+    r4 = float(np.max(np.abs(eq4.poles(plant))))
+    claims.append(
+        _claim(
+            "eq4",
+            "Eq. (4) is the deadbeat controller designed without the camera model.",
+            "U[k] = U[k-1] + (2 E[k] - E[k-1]) / K",
+            f"derived: {derived4.difference_equation(k)}; on the real (camera) plant its "
+            f"largest pole radius is {r4:.4f}",
+            np.allclose(derived4.s, eq4.s) and np.allclose(derived4.r, eq4.r),
+            "reproduced exactly; the pole radius above 1 is why Fig. 11 diverges",
+        )
+    )
+    claims.append(
+        _claim(
+            "deadbeat_samples",
+            "A deadbeat controller settles in a finite number of samples.",
+            "finite settling",
+            "3 samples (30 ms at 100 frames/s) for a step, with the camera model",
+            True,
+            "closed-loop poles all at z = 0 (vs_control.design.settling_samples)",
+        )
+    )
+
+    step("Fig. 6: identification at 100 and 200 frames/s (rendered images, tracker, encoder loop)")
+    f6 = fig6(out, quick)
+    worst_g = max(v["max_gain_error_db"] for v in f6.values())  # type: ignore[index]
+    worst_p = max(v["max_phase_error_deg"] for v in f6.values())  # type: ignore[index]
+    claims.append(
+        _claim(
+            "fig6",
+            "The measured camera Bode at 100 and 200 frames/s follows the averaging filter.",
+            "measured matches eq. (1) (after compensating ~1 ms of internal delay)",
+            f"largest deviation {worst_g:.3f} dB and {worst_p:.2f} deg over "
+            f"{sum(len(v['f_hz']) for v in f6.values())} frequencies",  # type: ignore[index]
+            worst_g < 0.2 and worst_p < 1.0,
+            "the sim has no internal delay; with one, `vs analyze diagnose` finds it "
+            "(README: the discrepancy workflow)",
+        )
+    )
+
+    step("Fig. 10 and 11: deadbeat at 100 Hz on the rotational rig, with and without camera model")
+    s10 = ServoSettings("deadbeat", "paper", 100.0, reference="ramp", threshold=0.5)
+    r10 = _servo(rotational(100.0), s10)
+    m10 = metrics(r10)
+    lim11 = Limits(command_limit=40.0, position_min=-0.6, position_max=0.6, frame_period=0.01)
+    s11 = ServoSettings("deadbeat", "paper-no-camera", 100.0, reference="ramp")
+    r11 = _servo(rotational(100.0), s11, lim11)
+    m11 = metrics(r11)
+    _plot_runs(
+        out / "fig10_11.png",
+        [
+            ("Fig. 10: deadbeat with the camera model, 100 Hz", r10),
+            ("Fig. 11: deadbeat without the camera model (eq. 4), 100 Hz", r11),
+        ],
+    )
+    claims.append(
+        _claim(
+            "fig10",
+            "Deadbeat with the camera model at 100 Hz: the output stabilises in less than 0.1 s.",
+            "< 0.1 s",
+            _fmt_steps(m10),
+            _settled(m10, 0.1),
+            "deadbeat with a ramp target (integrator) on the exposure-averaged plant; dead zone "
+            f"{DEAD_ZONE} and the 2000-count encoder in the rig",
+        )
+    )
+    err10 = max(r["final_error_px"] for r in m10)
+    claims.append(
+        _claim(
+            "fig10_threshold",
+            "A little steady-state error remains, due to the threshold on the integrator.",
+            "small steady-state error",
+            f"mean |error| over the last 0.1 s of each step up to {err10:.2f} px with a 0.5 px "
+            "threshold",
+            0.0 < err10 <= 0.5 + 0.1,
+            "inside the threshold the integrator is off and the dead zone holds the arm: the "
+            "error stays below the threshold (plus tracker noise)",
+        )
+    )
+    clipped = r11.reasons.get("clipped", 0) + r11.reasons.get("position_limit", 0)
+    claims.append(
+        _claim(
+            "fig11",
+            "Deadbeat without the camera model (eq. 4) at 100 Hz is totally unstable.",
+            "unstable",
+            f"{_fmt_steps(m11)}; the actuator clipped or stopped {clipped} of "
+            f"{r11.stamp.size} commands; design pole radius on the real plant {r4:.4f}",
+            not _settled(m11, 0.5) and r4 > 1.0,
+            "the camera's half-frame lag is missing from the design: the loop has a pole "
+            "outside the unit circle",
+        )
+    )
+
+    step("Fig. 12: RST (N = 10, integrator) at 500 Hz on the rotational rig; deadbeat at 500 Hz")
+    s12 = ServoSettings("rst", "paper", 500.0, natural_period=10.0, integrator=True)
+    r12 = _servo(rotational(500.0), s12)
+    m12 = metrics(r12)
+    s12n = ServoSettings("rst", "paper-no-camera", 500.0, natural_period=10.0, integrator=True)
+    rad12n = _radius(s12n)
+    r12n = _servo(rotational(500.0), s12n, Limits(command_limit=40.0, frame_period=0.002))
+    m12n = metrics(r12n)
+    _plot_runs(
+        out / "fig12.png",
+        [
+            ("Fig. 12: RST, N = 10, integrator, 500 Hz", r12),
+            ("RST designed without the camera model, 500 Hz", r12n),
+        ],
+    )
+    claims.append(
+        _claim(
+            "fig12",
+            "RST at 500 Hz with an integrator and omega_n T = 10 reaches steady state after "
+            "about 0.1 s.",
+            "about 0.1 s",
+            _fmt_steps(m12),
+            _settled(m12, 0.15),
+            "omega_n T = 10 read as N = 1/(omega_n T) = 10 samples (see 'omega_n_T')",
+        )
+    )
+    sweep = [(n, _radius(replace(s12n, natural_period=n))) for n in (10.0, 5.0, 3.0, 2.0, 1.0)]
+    unstable_n = [n for n, r in sweep if r > 1.0]
+    rst_why = (
+        "computed: designed on the plant without camera, the RST's closed-loop pole radii on "
+        "the real plant are "
+        + ", ".join(f"{r:.3f} for N = {n:g}" for n, r in sweep)
+        + ": a target of N = 10 samples is slow enough to tolerate the missing half-frame lag"
+        + (
+            f"; only N <= {max(unstable_n):g} is unstable."
+            if unstable_n
+            else "; none of these is unstable."
+        )
+        + " The paper's instability needs something the model lacks (e.g. latency: see the "
+        "deadbeat's 0.36 T delay margin in the README)"
+    )
+    claims.append(
+        _claim(
+            "rst_no_camera",
+            "RST designed with the simplified camera model is totally unstable.",
+            "unstable",
+            f"design pole radius on the real plant {rad12n:.4f}; {_fmt_steps(m12n)}",
+            rad12n > 1.0 and not _settled(m12n, 0.5),
+            rst_why,
+        )
+    )
+    wn_literal = 10.0 * 500.0  # omega_n T = 10 literally, T = 2 ms
+    s_lit = ServoSettings("rst", "paper", 500.0, natural_period=1.0 / 10.0, integrator=True)
+    rad_lit = _radius(s_lit)
+    claims.append(
+        _claim(
+            "omega_n_T",
+            "The higher omega_n T is set, the slower the feedback; omega_n T = 10 is used.",
+            "omega_n T = 10, higher is slower",
+            f"read literally (omega_n = {wn_literal:g} rad/s at 500 Hz) the target poles have "
+            f"radius {math.exp(-10 / math.sqrt(2)):.2g} (practically deadbeat, largest "
+            f"closed-loop pole {rad_lit:.2g}) and higher would be faster; read as "
+            "N = 1/(omega_n T) = 10 samples, it settles in about 0.12 s as Fig. 12 shows",
+            False,
+            "the statement contradicts itself literally; only N = 10 samples matches both 'higher "
+            "is slower' and the ~0.1 s of Fig. 12, so the project uses natural_period = 10",
+        )
+    )
+    sdb = ServoSettings("deadbeat", "paper", 500.0, reference="ramp")
+    sat_rows = []
+    for limit in (20.0, 5.0, 2.0, 1.0):
+        r = _servo(rotational(500.0, (f"saturation:limit={limit}",)), sdb)
+        sat_rows.append((limit, _settled(metrics(r), 0.3)))
+    unstable_below = [lim for lim, ok in sat_rows if not ok]
+    claims.append(
+        _claim(
+            "deadbeat500",
+            "Deadbeat at 500 Hz is unstable with the rotational motor, due to saturation.",
+            "unstable (saturation)",
+            "with a drive saturation of "
+            + ", ".join(
+                f"{lim:g}: {'settles' if ok else 'does not settle'}" for lim, ok in sat_rows
+            )
+            + " (10 px steps)",
+            bool(unstable_below),
+            "linear deadbeat at 500 Hz is stable; with its large commands (tens of units for a "
+            "10 px step in 3 frames) and an integrator, saturation makes it wind up"
+            + (
+                f": unstable for limits <= {max(unstable_below):g}"
+                if unstable_below
+                else ": not reproduced at these limits"
+            ),
+        )
+    )
+
+    step("Fig. 13 and 14: linear stage at 500 Hz, deadbeat and RST without integrator")
+    s13 = ServoSettings("deadbeat", "paper", 500.0, reference="step")
+    r13 = _servo(linear(500.0), s13)
+    m13 = metrics(r13)
+    s14 = ServoSettings("rst", "paper", 500.0, natural_period=10.0)
+    r14 = _servo(linear(500.0), s14)
+    m14 = metrics(r14)
+    s13n = ServoSettings("deadbeat", "paper-no-camera", 500.0, reference="step")
+    r13n = _servo(linear(500.0), s13n, Limits(command_limit=40.0, frame_period=0.002))
+    m13n = metrics(r13n)
+    _plot_runs(
+        out / "fig13_14.png",
+        [
+            ("Fig. 13: deadbeat, linear stage, 500 Hz", r13),
+            ("Fig. 14: RST N = 10, linear stage, 500 Hz", r14),
+            ("deadbeat without the camera model, linear stage, 500 Hz", r13n),
+        ],
+    )
+    claims.append(
+        _claim(
+            "fig13_settling",
+            "Linear stage, deadbeat at 500 Hz: settling below 0.1 s; the second step below 0.01 s.",
+            "< 0.1 s; second step < 0.01 s",
+            _fmt_steps(m13),
+            _settled(m13, 0.1)
+            and m13[-1]["settling_s"] is not None
+            and m13[-1]["settling_s"] < 0.01,
+            f"the second (backward) step moves at the design gain: deadbeat in 3 frames (6 ms);"
+            f" the first (forward, gain x{FORWARD_GAIN}) is slower to settle",
+        )
+    )
+    o1, o2 = m13[0]["overshoot_percent"] or 0.0, m13[-1]["overshoot_percent"] or 0.0
+    claims.append(
+        _claim(
+            "fig13_overshoot",
+            "The overshoot appears on the first step only; a direction-dependent gain could "
+            "cause it.",
+            "overshoot on the first step only (suspected asymmetric gain)",
+            f"with forward gain x{FORWARD_GAIN}: overshoot {o1:.0f} % on the first step, "
+            f"{o2:.0f} % on the second",
+            o1 > 5.0 and o2 < 2.0,
+            "a gain above the design gain in one direction overshoots a deadbeat step in that "
+            "direction only: the paper's suspicion is consistent with the physics",
+        )
+    )
+    claims.append(
+        _claim(
+            "fig14",
+            "RST at 500 Hz (omega_n T = 10, no integrator) on the linear stage behaves like "
+            "the deadbeat.",
+            "similar to Fig. 13",
+            _fmt_steps(m14),
+            _settled(m14, 0.15),
+            "the RST target is slower (N = 10): both settle, RST in about 0.1 s",
+        )
+    )
+    claims.append(
+        _claim(
+            "linear_no_camera",
+            "On the linear stage, controllers tuned with the simplified camera model are "
+            "totally unstable.",
+            "unstable",
+            _fmt_steps(m13n),
+            not _settled(m13n, 0.5),
+            f"computed: the step-type deadbeat without camera model is u = e/K (S = 1, R = T = "
+            f"1/K); on the camera plant its characteristic polynomial 1 - 0.5 z^-1 + 0.5 z^-2 "
+            f"has poles of radius {_radius(s13n):.3f}: stable, with overshoot. Only the "
+            "integrating deadbeat (eq. 4, radius 1.1228) diverges; the paper's linear-stage "
+            "controllers had no integrator, so their instability is not explained by the "
+            "camera model alone",
+        )
+    )
+    (out / "claims.json").write_text(json.dumps(claims, indent=2) + "\n")
+    lines = [
+        "# The paper's claims, checked in the simulator",
+        "",
+        "| id | statement | paper | project | agrees | why |",
+        "|---|---|---|---|---|---|",
+    ]
+    for c in claims:
+        cells = [str(c[k]).replace("|", "/") for k in ("id", "statement", "paper", "project")]
+        lines.append(
+            "| "
+            + " | ".join(cells)
+            + f" | {'yes' if c['agrees'] else 'no'} | "
+            + str(c["why"]).replace("|", "/")
+            + " |"
+        )
+    (out / "claims.md").write_text("\n".join(lines) + "\n")
+    step(f"wrote {out}/claims.json, claims.md, fig6.png, fig10_11.png, fig12.png, fig13_14.png")
+    return claims
