@@ -28,6 +28,7 @@ import numpy as np
 
 from vs_actuator.safety import Limits
 from vs_analysis.compare import measure
+from vs_control.design import settling_samples
 from vs_control.identification import SteppedSine
 from vs_control.loop_simulation import LoopRun, step_metrics
 from vs_control.paper import printed_eq3, printed_eq4
@@ -277,13 +278,17 @@ def reproduce(
             "reproduced exactly; the pole radius above 1 is why Fig. 11 diverges",
         )
     )
+    s_step = ServoSettings("deadbeat", "paper", 100.0, reference="step")
+    n_step = settling_samples(build_controller(s_step), _true_plant(s_step))
+    n_ramp = settling_samples(derived, _true_plant(s3))
     claims.append(
         _claim(
             "deadbeat_samples",
             "A deadbeat controller settles in a finite number of samples.",
             "finite settling",
-            "3 samples (30 ms at 100 frames/s) for a step, with the camera model",
-            True,
+            f"step target: {n_step} samples ({n_step * 10} ms at 100 frames/s); ramp target "
+            f"(integrator, eq. 3 derived): {n_ramp} samples",
+            n_step is not None and n_ramp is not None,
             "closed-loop poles all at z = 0 (vs_control.design.settling_samples)",
         )
     )

@@ -1,0 +1,56 @@
+"""A shortened `vs reproduce`: the verdicts of the claims table, and the numbers behind them."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+BIN = Path(sys.executable).parent
+
+VERDICTS = {
+    "eq1": True,
+    "eq2": True,
+    "att20": False,  # eq. (1) gives 1.84 dB at 20 Hz, not 25
+    "eq3": False,  # printed sign: no integrator, a pole at -1
+    "eq4": True,
+    "deadbeat_samples": True,
+    "fig6": True,
+    "fig10": True,
+    "fig10_threshold": True,
+    "fig11": True,
+    "fig12": True,
+    "rst_no_camera": False,  # a slow RST tolerates the missing half frame
+    "omega_n_T": False,  # literal reading contradicts 'higher is slower'
+    "deadbeat500": True,
+    "fig13_settling": True,
+    "fig13_overshoot": True,
+    "fig14": True,
+    "linear_no_camera": False,  # the step-type deadbeat without camera is stable (0.707)
+}
+
+
+def test_quick_reproduce_gives_the_expected_verdicts(tmp_path):
+    out = tmp_path / "repro"
+    p = subprocess.run(
+        [str(BIN / "vs"), "reproduce", "--quick", "--out", str(out)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert p.returncode == 0, p.stderr
+    assert "[" in p.stdout and "Fig. 6" in p.stdout  # progress is shown
+    claims = {c["id"]: c for c in json.loads((out / "claims.json").read_text())}
+    assert {k: c["agrees"] for k, c in claims.items()} == VERDICTS
+    for c in claims.values():
+        assert set(c) == {"id", "statement", "paper", "project", "agrees", "why"} and c["why"]
+    assert claims["att20"]["project"] == "1.84 dB"
+    assert "1.1228" in claims["eq4"]["project"] and "1.1228" in claims["fig11"]["project"]
+    assert "step target: 2 samples" in claims["deadbeat_samples"]["project"]
+    assert "eq. 3 derived): 3 samples" in claims["deadbeat_samples"]["project"]
+    assert "radius 0.707" in claims["linear_no_camera"]["why"]
+    md = (out / "claims.md").read_text()
+    assert md.count("\n| ") == len(VERDICTS) + 1  # header and one row per claim
+    for fig in ("fig6", "fig10_11", "fig12", "fig13_14"):
+        assert (out / f"{fig}.png").stat().st_size > 20_000
