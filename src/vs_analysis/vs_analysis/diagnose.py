@@ -30,7 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.optimize import minimize_scalar
+from scipy.optimize import minimize, minimize_scalar
 from scipy.stats import chi2 as chi2_dist
 
 from vs_model.effects import EFFECTS, Effect, EncoderQuantization
@@ -204,7 +204,9 @@ class Diagnosis:
             model = base.with_effect(proto)
             f = self.fit(model)
             return Candidate(proto, f, 0, {}, self.bic(f, 0), model)
-        ((name, (lo, hi)),) = bounds.items()  # every catalogue effect has one free parameter
+        if len(bounds) > 1:
+            return self._candidate_many(base, proto, bounds)
+        ((name, (lo, hi)),) = bounds.items()
         param = next(p for p in cls.params if p.name == name)
 
         def model_at(v: float) -> LoopModel:
@@ -239,6 +241,57 @@ class Diagnosis:
         if sd and math.isfinite(sd):
             sd *= math.sqrt(max(1.0, f.chi2 / self.dof(k)))
         return Candidate(model.effect(cls.name), f, k, {name: sd}, self.bic(f, k), model)
+
+    def _candidate_many(
+        self, base: LoopModel, proto: Effect, bounds: dict[str, tuple[float, float]]
+    ) -> Candidate:
+        """Several free parameters: a coarse grid, then bounded Powell; sd from the Hessian."""
+        names = list(bounds)
+        lo = np.array([bounds[n][0] for n in names])
+        hi = np.array([bounds[n][1] for n in names])
+        span = hi - lo
+
+        def model_at(x: np.ndarray) -> LoopModel:
+            v = lo + np.clip(x, 0.0, 1.0) * span
+            return base.with_effect(proto.with_values(**dict(zip(names, map(float, v)))))
+
+        def cost(x: np.ndarray) -> float:
+            try:
+                return self.fit(model_at(x)).chi2
+            except (ModelError, ValueError, np.linalg.LinAlgError):
+                return math.inf
+
+        axes = [np.linspace(0.02, 0.98, 6)] * len(names)
+        grid = np.array(np.meshgrid(*axes)).reshape(len(names), -1).T
+        x0 = min(grid, key=cost)
+        res = minimize(
+            cost,
+            x0,
+            method="Powell",
+            bounds=[(0.0, 1.0)] * len(names),
+            options={"xtol": 1e-5, "ftol": 1e-9},
+        )
+        x = res.x if res.fun <= cost(x0) else x0
+        model = model_at(x)
+        f = self.fit(model)
+        k = len(names)
+        h = 1e-4
+        hess = np.zeros((k, k))
+        for i in range(k):
+            for j in range(k):
+                ei, ej = np.eye(k)[i] * h, np.eye(k)[j] * h
+                hess[i, j] = (
+                    cost(x + ei + ej) - cost(x + ei - ej) - cost(x - ei + ej) + cost(x - ei - ej)
+                ) / (4 * h * h)
+        try:
+            cov = np.linalg.inv(hess / 2.0) * max(1.0, f.chi2 / self.dof(k))
+            sd = {
+                n: float(math.sqrt(cov[i, i]) * span[i]) if cov[i, i] > 0 else math.inf
+                for i, n in enumerate(names)
+            }
+        except np.linalg.LinAlgError:
+            sd = dict.fromkeys(names, math.inf)
+        return Candidate(model.effect(proto.name), f, k, sd, self.bic(f, k), model)
 
     @staticmethod
     def _curvature_sd(cost: Callable[[float], float], x: float, lo: float, hi: float) -> float:

@@ -460,6 +460,7 @@ def reproduce(
 
     step("Fig. 13 and 14: linear stage at 500 Hz, deadbeat and RST without integrator")
     s13 = ServoSettings("deadbeat", "paper", 500.0, reference="step")
+    n_step_500 = settling_samples(build_controller(s13), _true_plant(s13))
     r13 = _servo(linear(500.0), s13)
     m13 = metrics(r13)
     s14 = ServoSettings("rst", "paper", 500.0, natural_period=10.0)
@@ -485,8 +486,9 @@ def reproduce(
             _settled(m13, 0.1)
             and m13[-1]["settling_s"] is not None
             and m13[-1]["settling_s"] < 0.01,
-            f"the second (backward) step moves at the design gain: deadbeat in 3 frames (6 ms);"
-            f" the first (forward, gain x{FORWARD_GAIN}) is slower to settle",
+            f"the second (backward) step moves at the design gain: a step deadbeat settles in "
+            f"{n_step_500} frames ({n_step_500 * 2} ms at 500 Hz); the first (forward, gain "
+            f"x{FORWARD_GAIN}) overshoots and takes longer",
         )
     )
     o1, o2 = m13[0]["overshoot_percent"] or 0.0, m13[-1]["overshoot_percent"] or 0.0

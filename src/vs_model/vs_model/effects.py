@@ -529,3 +529,34 @@ def parse_effect(spec: str) -> Effect:
             key, value = cls.params[0].name, item
         values[key.strip()] = value.strip()
     return make_effect(name.strip(), **values)
+
+
+PLUGIN_GROUP = "vs_model.effects"
+
+
+def load_plugins() -> list[str]:
+    """Register user effects: modules named in VS_EFFECT_MODULES (comma-separated, imported; they
+    call `register`) and entry points of the group `vs_model.effects`. Returns the names
+    registered; a plugin that fails to load is reported on stderr and skipped."""
+    import importlib
+    import os
+    import sys
+    from importlib.metadata import entry_points
+
+    names = []
+    for module in filter(None, os.environ.get("VS_EFFECT_MODULES", "").split(",")):
+        before = set(EFFECTS)
+        try:
+            importlib.import_module(module.strip())  # the module registers its effects
+        except Exception as exc:
+            print(f"vs: warning: effect module {module} not loaded: {exc}", file=sys.stderr)
+        names += sorted(set(EFFECTS) - before)
+    for ep in entry_points(group=PLUGIN_GROUP):
+        try:
+            names.append(register(ep.load()).name)
+        except Exception as exc:  # a broken plugin must not break the toolkit
+            print(f"vs: warning: effect plugin {ep.name} not loaded: {exc}", file=sys.stderr)
+    return names
+
+
+load_plugins()
