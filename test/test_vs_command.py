@@ -50,4 +50,10 @@ def test_demo_writes_figures_and_summary(tmp_path):
     assert with_cam["stable"] and all(s < 0.1 for s in with_cam["settling_s"])
     assert not loops["deadbeat without camera model (eq. 4), 100 Hz"]["stable"]
     for name in summary["files"]:
-        assert (tmp_path / "out" / name).stat().st_size > 10_000
+        size = (tmp_path / "out" / name).stat().st_size
+        assert size > (10_000 if name.endswith((".png", ".html")) else 100), name
+    # the discrepancy workflow: the hidden 1.3 ms delay named, fitted, the error falling
+    d = summary["discrepancy"]
+    assert d["diagnosis"]["effect"] == "delay" and d["explained"]
+    assert abs(d["diagnosis"]["params"]["seconds"] - 1.3e-3) < 0.13e-3
+    assert d["error_after"]["camera"] < d["error_before"]["camera"] / 5

@@ -10,6 +10,8 @@ autostart:=false and drives the transitions. Inactive, it drives zero.
 from __future__ import annotations
 
 import math
+import threading
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
@@ -87,7 +89,12 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.create_subscription(Bool, "/actuator/estop", self.on_estop, 10)
         self.create_service(Trigger, "/actuator/emergency_stop", self.srv_estop)
         self.create_service(Trigger, "/actuator/reset", self.srv_reset)
-        self.create_timer(self.limits.frame_period, self.on_tick)
+        # The watchdog runs on its own thread at absolute deadlines (half a frame period): an
+        # executor busy with other callbacks, or starved under load, must not delay it.
+        self.lock = threading.Lock()
+        self.stopping = threading.Event()
+        self.watchdog = threading.Thread(target=self.watchdog_loop, name="watchdog", daemon=True)
+        self.watchdog.start()
         self.create_timer(0.5, self.publish_status)
         self.last_reason = "idle"
         if self.autostart:
@@ -140,7 +147,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
 
     def on_encoder(self, msg: JointState) -> None:
         if msg.position:
-            self.safety.encoder(msg.position[0])
+            with self.lock:
+                self.safety.encoder(msg.position[0])
 
     def on_command(self, msg: JointState) -> None:
         if not self.active:
@@ -148,18 +156,38 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             return
         u = msg.velocity[0] if msg.velocity else math.nan
         stamp = from_stamp(msg.header.stamp)
-        decision = self.safety.command(u, stamp, self.now())
+        with self.lock:
+            decision = self.safety.command(u, stamp, self.now())
+            self.apply(decision, stamp)
         if decision.reason not in ("ok", "clipped", "rate"):
             self.report("warn", f"command {u!r} stamped {stamp:.6f} s: {decision.reason}, drive 0")
-        self.apply(decision, stamp)
 
     def on_tick(self) -> None:
-        d = self.safety.tick(self.now())
+        """One watchdog check: drive zero when commands stopped for watchdog_periods frames."""
+        with self.lock:
+            d = self.safety.tick(self.now())
+            if d is not None:
+                self.apply(d, self.now())
         if d is not None:
             self.get_logger().warn(
                 f"watchdog: no command for {self.limits.watchdog_periods} frame periods: drive 0"
             )
-            self.apply(d, self.now())
+
+    def watchdog_loop(self) -> None:
+        period = self.limits.frame_period / 2.0
+        deadline = time.monotonic()
+        while not self.stopping.is_set():
+            deadline += period
+            delay = deadline - time.monotonic()
+            if delay < 0:  # fell behind (suspended process): check now, resynchronise
+                deadline = time.monotonic()
+            elif self.stopping.wait(delay):
+                break
+            try:
+                self.on_tick()
+            except Exception as exc:  # noqa: BLE001 - the context may be shutting down
+                if not self.stopping.is_set():
+                    print(f"actuator: watchdog check failed: {exc}", flush=True)
 
     def apply(self, decision: Decision, stamp: float) -> None:
         try:
@@ -182,7 +210,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             self.safety.reset()
 
     def estop(self, source: str) -> None:
-        self.apply(self.safety.emergency_stop(), self.now())
+        with self.lock:
+            self.apply(self.safety.emergency_stop(), self.now())
         try:
             self.driver.stop()
         except DriverError as exc:
@@ -220,6 +249,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.pub_diag.publish(arr)
 
     def destroy_node(self) -> None:
+        self.stopping.set()
+        self.watchdog.join(timeout=1.0)
         try:
             self.driver.close()  # zero drive; best effort once the context is shut down
         except Exception as exc:  # noqa: BLE001 - the graph may already be gone
