@@ -71,6 +71,7 @@ def test_calibrate_graph_writes_the_identified_gains(ros_domain, tmp_path):
     assert p.returncode == 0, p.stdout + p.stderr
     model = yaml.safe_load(out.read_text())
     assert abs(model["interaction_gain"] - 120.0) < 0.5
-    # 0.1 % from the sim's 2000-count encoder; graph runs under load gave up to 2.6 % (open:
-    # see the session note), the pure-code test pins the method to 1e-9
-    assert abs(model["motor_velocity_gain"] - 1.0) < 0.03
+    # 0.1 % from the sim's 2000-count encoder (0.99903 in 5 of 5 runs with both cores
+    # saturated, since commands are aligned by frame stamp); the pure-code test pins the
+    # method to 1e-9
+    assert abs(model["motor_velocity_gain"] - 1.0) < 0.005

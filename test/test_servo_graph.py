@@ -148,9 +148,11 @@ def test_killing_the_controller_trips_the_watchdog(processes, peer, tmp_path):
     after_kill = [t for t in trips if t > cmd.received[-1]]  # earlier trips: gaps in the run
     assert after_kill, log
     gap = after_kill[0] - cmd.received[-1]
-    # watchdog: 5 frame periods (50 ms) is the design; measured 0.05-0.1 s, but once (1 run in
-    # 7, machine loaded) 1.0 s: a known open defect (issue 4 note). This bound checks it fires.
-    assert 0.0 < gap < 1.5, f"watchdog {gap:.3f} s after the last command"
+    print(f"watchdog tripped {gap:.3f} s after the last recorded command")
+    # watchdog: 5 frame periods (50 ms), checked every half period on its own thread; measured
+    # 0.046-0.055 s with both cores saturated by other processes. The bound leaves 0.2 s for
+    # the recorder's and the logger's own scheduling.
+    assert 0.0 < gap < 0.25, f"watchdog {gap:.3f} s after the last command"
     assert "watchdog: no command for 5 frame periods" in log
 
 
