@@ -141,3 +141,41 @@ def test_lost_marker_and_short_topics_are_warnings(tmp_path, short_run):
     assert p.returncode == 0
     assert "100 centroids are NaN (marker lost)" in p.stderr
     assert len(json.loads(p.stdout)["camera"]["points"]) == 3  # the rest still measured
+
+
+def test_other_topic_names_and_a_recorder_that_lost_the_end(tmp_path, short_run):
+    run = short_run
+    cut = IdentRun(
+        *(x.copy() for x in (run.stamp, run.reference, run.encoder, run.command, run.centroid))
+    )
+    cut.centroid[-87:] = np.nan  # the centroid topic stops 0.87 s before the others (8 Hz)
+    names = {
+        "encoder": "/rig/joint",
+        "centroid": "/vision/marker",
+        "command": "/rig/cmd",
+        "reference": "/rig/ref",
+    }
+    write_bag(cut, tmp_path / "other", topics=names, skip_nan=True)
+    p = vs("analyze", "compare", str(tmp_path / "other"), "--json", "-")
+    assert p.returncode == 2 and "no /actuator/encoder messages" in p.stderr
+    p = vs(
+        "analyze",
+        "compare",
+        str(tmp_path / "other"),
+        "--encoder-topic",
+        "/rig/joint",
+        "--centroid-topic",
+        "/vision/marker",
+        "--command-topic",
+        "/rig/cmd",
+        "--reference-topic",
+        "/rig/ref",
+        "--json",
+        "-",
+    )
+    assert p.returncode == 0, p.stderr
+    assert "topics have different lengths (encoder 577, centroid 490, command 577)" in p.stderr
+    data = json.loads(p.stdout)
+    assert data["excitation"] == "/rig/ref"
+    assert [round(pt["f_hz"]) for pt in data["camera"]["points"]] == [2, 5]  # 8 Hz was cut
+    assert len(data["motor"]["points"]) == 3

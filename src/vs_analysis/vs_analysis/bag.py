@@ -59,7 +59,8 @@ def read_series(bag: str | Path, wanted: dict[str, str]) -> dict[str, Series]:
     try:
         rows: dict[str, list[tuple[float, float, float]]] = {t: [] for t in wanted}
         conns = [c for c in reader.connections if c.topic in wanted]
-        for conn, t_ns, raw in reader.messages(connections=conns):
+        # (an empty list would make rosbags read every topic)
+        for conn, t_ns, raw in reader.messages(connections=conns) if conns else ():
             msg = store.deserialize_cdr(raw, conn.msgtype)
             st = msg.header.stamp
             rows[conn.topic].append(

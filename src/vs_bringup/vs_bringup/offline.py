@@ -78,8 +78,18 @@ TOPICS = {
 }
 
 
-def write_bag(run: IdentRun, bag: str | Path, origin: float = 1000.0) -> None:
-    """The run as an MCAP bag with the graph's topics (stamps offset by `origin` s)."""
+def write_bag(
+    run: IdentRun,
+    bag: str | Path,
+    origin: float = 1000.0,
+    topics: dict[str, str] | None = None,
+    skip_nan: bool = False,
+) -> None:
+    """The run as an MCAP bag with the graph's topics (stamps offset by `origin` s).
+
+    `topics` renames roles (as another rig's recorder would); with `skip_nan`, NaN samples are
+    not written at all (as a recorder that lost those messages)."""
+    names = {role: (topics or {}).get(role, topic) for role, (topic, _) in TOPICS.items()}
     store = get_typestore(Stores.ROS2_JAZZY)
     t = store.types
     header = t["std_msgs/msg/Header"]
@@ -99,8 +109,8 @@ def write_bag(run: IdentRun, bag: str | Path, origin: float = 1000.0) -> None:
     writer.open()
     try:
         conns = {
-            role: writer.add_connection(topic, msgtype, typestore=store)
-            for role, (topic, msgtype) in TOPICS.items()
+            role: writer.add_connection(names[role], msgtype, typestore=store)
+            for role, (_, msgtype) in TOPICS.items()
         }
         for k in range(run.stamp.size):
             s = origin + float(run.stamp[k])
@@ -117,6 +127,8 @@ def write_bag(run: IdentRun, bag: str | Path, origin: float = 1000.0) -> None:
                 ),
             }
             for role, msg in msgs.items():
+                if skip_nan and not np.isfinite(getattr(run, role)[k]):
+                    continue
                 writer.write(conns[role], ns, store.serialize_cdr(msg, TOPICS[role][1]))
     finally:
         writer.close()
