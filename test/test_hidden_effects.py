@@ -105,3 +105,22 @@ def test_the_true_model_leaves_only_noise(tmp_path):
     result, improved = diagnose(m, builtin("paper", 100.0))
     assert result["explained"] and result["candidates"] == [] and result["steps"] == []
     assert 0.2 < result["baseline_chi2_per_dof"] < 2.0  # the noise model is about right
+
+
+def test_saturation_is_judged_from_the_amplitude_dependence(tmp_path):
+    m = run_bag(tmp_path, 100.0, ["saturation:limit=1.5"], amplitudes=(0.1, 0.4))
+    result, _ = diagnose(m, builtin("paper", 100.0))
+    best = result["candidates"][0]
+    assert best["effect"] == "saturation" and result["explained"]
+    assert best["params"]["limit"] == pytest.approx(1.5, rel=0.1)
+    assert best["error_after"] < result["baseline_error"]["motor"] / 5
+    assert "changes by" in result["explanation"]  # the amplitude dependence is the evidence
+
+
+def test_projection_is_judged_from_the_amplitude_dependence(tmp_path):
+    """No free parameter (the radius is the calibrated K_I): the gain falls as 2 J1(A)/A."""
+    m = run_bag(tmp_path, 100.0, ["projection:radius=100"], amplitudes=(0.1, 0.6))
+    result, _ = diagnose(m, builtin("paper", 100.0))
+    assert result["candidates"][0]["effect"] == "projection" and result["explained"]
+    before = result["baseline_error"]["camera"]
+    assert result["candidates"][0]["error_after"] < before / 3  # small to begin with: 0.018
