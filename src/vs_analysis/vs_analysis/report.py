@@ -41,6 +41,20 @@ def _points(data: dict, path: str) -> tuple[np.ndarray, ...]:
     return f, mg, mp, np.nan_to_num(sg), np.nan_to_num(sp), og, op
 
 
+def finish_bode(fig, ag, ap, title: str, path: Path) -> None:  # noqa: ANN001
+    """Label a gain/phase pair of axes, save the figure to `path` and close it."""
+    ag.set_title(title)
+    ag.set_ylabel("gain, dB")
+    ap.set_ylabel("phase, deg")
+    ap.set_xlabel("frequency, Hz")
+    ag.legend(fontsize=8)
+    for a in (ag, ap):
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    _plt().close(fig)
+
+
 def plot_bode(runs: list[tuple[str, dict]], out: Path) -> list[Path]:
     """Per path: measured points with 2-sd bars and each model's response; then the error Bode."""
     plt = _plt()
@@ -58,17 +72,8 @@ def plot_bode(runs: list[tuple[str, dict]], out: Path) -> list[Path]:
         title = (
             "camera: encoder -> centroid / K_I" if path == "camera" else "motor: command -> encoder"
         )
-        ag.set_title(title)
-        ag.set_ylabel("gain, dB")
-        ap.set_ylabel("phase, deg")
-        ap.set_xlabel("frequency, Hz")
-        ag.legend(fontsize=8)
-        for a in (ag, ap):
-            a.grid(alpha=0.3)
-        fig.tight_layout()
         files.append(out / f"bode_{path}.png")
-        fig.savefig(files[-1], dpi=90)
-        plt.close(fig)
+        finish_bode(fig, ag, ap, title, files[-1])
     fig, axes = plt.subplots(2, 2, figsize=(10, 6), sharex="col")
     for col, path in enumerate(("camera", "motor")):
         for (label, data), color in zip(runs, ("C3", "C0", "C2")):

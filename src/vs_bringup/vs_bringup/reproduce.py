@@ -28,6 +28,7 @@ import numpy as np
 
 from vs_actuator.safety import Limits
 from vs_analysis.compare import measure
+from vs_analysis.report import finish_bode
 from vs_control.design import settling_samples
 from vs_control.identification import SteppedSine
 from vs_control.loop_simulation import LoopRun, step_metrics
@@ -152,16 +153,8 @@ def fig6(out: Path, quick: bool) -> dict[str, object]:
             ap.plot(f, np.degrees(np.angle(h)), "x", color=color)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    ag.set_ylabel("gain, dB")
-    ap.set_ylabel("phase, deg")
-    ap.set_xlabel("frequency, Hz")
-    ag.set_title("Fig. 6: camera Bode (encoder -> centroid), simulated rotational rig")
-    ag.legend(fontsize=8)
-    for a in (ag, ap):
-        a.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out / "fig6.png", dpi=90)
-    plt.close(fig)
+    title = "Fig. 6: camera Bode (encoder -> centroid), simulated rotational rig"
+    finish_bode(fig, ag, ap, title, out / "fig6.png")
     return res
 
 
