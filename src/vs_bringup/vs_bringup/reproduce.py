@@ -65,7 +65,8 @@ def metrics(run: ServoRun) -> list[dict[str, float | None]]:
     for m in step_metrics(LoopRun(1.0 / run.fs, ref, out, run.command)):
         k1 = next((k for k in range(m.start + 1, ref.size) if ref[k] != ref[m.start]), ref.size)
         tail = slice(max(k1 - int(0.1 * run.fs), m.start), k1)
-        err = float(np.nanmean(np.abs(out[tail] - ref[tail])))
+        dev = np.abs(out[tail] - ref[tail])
+        err = float(np.mean(dev[np.isfinite(dev)])) if np.isfinite(dev).any() else math.nan
         rows.append(
             {
                 "t": m.start / run.fs,
