@@ -391,6 +391,7 @@ def _effect_json(c: Candidate, d: Diagnosis) -> dict[str, object]:
         "error_after_both": c.error_after,
         "chi2_per_dof": c.fit.chi2 / d.dof(c.k),
         "bic": c.bic,
+        "at_bound": _at_bound(c, d),
     }
 
 
@@ -572,4 +573,11 @@ def diagnose(
     if not final_explained:
         result["final"]["residual"] = describe_misfit_after(d, fit, k)  # type: ignore[index]
     improved = replace(current, name=f"{model.name}+{'+'.join(accepted)}") if accepted else current
+    if d.calibrate:  # the gains the data calibrated travel with the improved model
+        gains = {
+            "interaction_gain": improved.interaction_gain * fit.scale["camera"],
+            "motor_velocity_gain": improved.motor_velocity_gain * fit.scale["motor"],
+        }
+        improved = replace(improved, **gains)
+        result["calibrated"] = gains
     return result, improved

@@ -109,7 +109,7 @@ def plot_overlay(m: Measurement, models: list[tuple[str, LoopModel, dict]], out:
     b = min(b, a + int(round(4 * m.fs / seg.f_hz)) + 1)  # four periods
     t = np.arange(a, b) / m.fs
     fig, (ae, ac, ar) = plt.subplots(
-        3, 1, figsize=(8, 8), sharex=True, gridspec_kw={"height_ratios": [2, 2, 1.3]}
+        3, 1, figsize=(11, 8), sharex=True, gridspec_kw={"height_ratios": [2, 2, 1.3]}
     )
     ae.plot(t, m.encoder[a:b], "k.", ms=5, label="measured encoder")
     cen = m.centroid[a:b] - np.nanmean(m.centroid[a:b])
@@ -129,7 +129,7 @@ def plot_overlay(m: Measurement, models: list[tuple[str, LoopModel, dict]], out:
     ar.set_ylabel("measured - model, px")
     ar.set_xlabel("time, s")
     for ax in (ae, ac, ar):
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
         ax.grid(alpha=0.3)
     fig.tight_layout()
     path = out / "overlay.png"
@@ -187,6 +187,9 @@ def write_report(
         f"{html.escape(m.excitation)}, {m.drops} frames missing.</p>",
         "<h2>Error before and after</h2>",
         _table(["", "model", "camera error", "motor error"], rows),
+        "<p>error: rms over a path's points of |H_measured / H_model - 1| (0.1 is about 10 % "
+        "in gain or 6 deg in phase), the gains calibrated at the lowest frequency. Error bars in "
+        "the figures: 2 standard deviations of the mean from the period-to-period scatter.</p>",
     ]
     if diagnosis is not None:
         verdict = "explained" if diagnosis.get("explained") else "not explained"
@@ -200,7 +203,7 @@ def write_report(
         if final.get("effects"):
             parts.append(
                 f"<p><b>Accepted effects:</b> {html.escape(', '.join(final['effects']))} "
-                f"(explained: {final.get('explained')})</p>"
+                f"(explained: {'yes' if final.get('explained') else 'no'})</p>"
             )
         ranking = [
             [
@@ -211,10 +214,12 @@ def write_report(
                 ", ".join(
                     f"{k} +/- {v:.2g}" if v is not None else f"{k}: not identifiable"
                     for k, v in c["uncertainty"].items()
-                ),
-                f"{c['error_after']:.4g}",
+                )
+                + (" (at its bound)" if c.get("at_bound") else ""),
+                f"{c['error_after_both']['camera']:.4g}",
+                f"{c['error_after_both']['motor']:.4g}",
                 f"{c['chi2_per_dof']:.3g}",
-                f"{c['delta_bic']:.3g}",
+                f"{c['delta_bic']:.1f}",
                 "yes" if c["indistinguishable"] else "",
             ]
             for i, c in enumerate(diagnosis.get("candidates", []))
@@ -228,7 +233,8 @@ def write_report(
                     "path",
                     "fitted",
                     "1 sd",
-                    "error after",
+                    "camera error after",
+                    "motor error after",
                     "chi2/dof",
                     "delta BIC",
                     "indistinguishable",

@@ -155,18 +155,54 @@ def cmd_launch(args: argparse.Namespace) -> int:
         f"vs launch {args.graph}: "
         + ", ".join(n.name for n in nodes)
         + f" at {args.fs:g} frames/s, {args.clock} clock"
-        + (f", {args.duration:g} s" if args.duration else ", until Ctrl-C")
+        + (
+            f", {args.duration:g} s"
+            if args.duration
+            else (
+                ", until the experiment ends"
+                if args.graph in ("ident", "calibrate")
+                else ", until Ctrl-C"
+            )
+        )
     )
-    logs = Path(args.logs) if args.logs else None
+    import tempfile
+
+    logs = Path(args.logs) if args.logs else Path(tempfile.mkdtemp(prefix="vs-launch-"))
     if args.composed:
         code = launch_composed(nodes, args.duration, logs)
     else:
         code = launch(nodes, args.duration, logs)
+    if args.graph in ("ident", "calibrate"):
+        _print_result(logs / f"{args.graph}.log")
     if record and Path(record).exists() and args.graph == "servo":
         report = servo_report(record)
         print(report.text())
         write_json(report.to_json(), args.json)
+        expected = int(args.duration * args.fs) if args.duration else 0
+        if code == 0 and (report.commands == 0 or report.frames < 0.9 * expected):
+            print(
+                f"vs launch: the loop did not run: {report.frames} of {expected} frames and "
+                f"{report.commands} commands recorded; see the logs in {logs}"
+            )
+            code = 1
     return code
+
+
+def _print_result(log: Path) -> None:
+    """The experiment node's final table, from its log, on the terminal."""
+    if not log.is_file():
+        return
+    lines = log.read_text().splitlines()
+    start = next(
+        (
+            i
+            for i, ln in enumerate(lines)
+            if "camera Bode" in ln or "K_M = " in ln or "failed" in ln
+        ),
+        None,
+    )
+    if start is not None:
+        print("\n".join(lines[start:]))
 
 
 def _topics(args: argparse.Namespace) -> dict[str, str]:
@@ -203,8 +239,9 @@ def _print_points(d: dict) -> None:
 def cmd_analyze(args: argparse.Namespace) -> int:
     from vs_analysis.compare import compare
 
+    model = model_from_args(args)  # a bad model is reported before the bag is read
     m = _measure(args)
-    model = model_from_args(args)
+    model = model.with_frame_rate(m.fs) if args.fs is None else model
     data = compare(m, model, args.fixed_gains)
     changed = args.add or args.model != args.baseline or args.gain
     before = load(args.baseline, m.fs) if changed else None
@@ -236,8 +273,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     from vs_analysis.diagnose import diagnose
     from vs_model.modelfile import save
 
-    m = _measure(args)
     model = model_from_args(args)
+    m = _measure(args)
     quiet = args.json == "-"
     result, improved = diagnose(
         m, model, args.fixed_gains, progress=None if quiet else lambda t: print(f"  {t}")
@@ -248,16 +285,25 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         print(f"baseline error: camera {base['camera']:.4f}, motor {base['motor']:.4f}")
         if result["candidates"]:
             print(
-                " rank  effect                path    fitted                          error_after"
-                "  dBIC"
+                " rank  effect                path    fitted                        "
+                "err_camera  err_motor    dBIC"
             )
-            for i, c in enumerate(result["candidates"][:8]):
+            for i, c in enumerate(result["candidates"]):
                 params = ", ".join(f"{k}={c['params'][k]:.4g}" for k in c["fitted"]) or "-"
+                if any(v is None for v in c["uncertainty"].values()):
+                    params += " (not identifiable)"
+                elif c["at_bound"]:
+                    params += " (at its bound)"
                 twin = "  (indistinguishable)" if c["indistinguishable"] else ""
+                both = c["error_after_both"]
                 print(
-                    f" {i + 1:4d}  {c['effect']:20s}  {c['path']:6s}  {params:30s} "
-                    f"{c['error_after']:11.4f} {c['delta_bic']:7.1f}{twin}"
+                    f" {i + 1:4d}  {c['effect']:20s}  {c['path']:6s}  {params:29s} "
+                    f"{both['camera']:10.4f} {both['motor']:10.4f} {c['delta_bic']:7.1f}{twin}"
                 )
+            print(
+                " (err: rms of |H_measured / H_model - 1| over the path's points, 0.1 = 10 % in "
+                "gain or 6 deg in phase; dBIC: penalised misfit above the best)"
+            )
         print(f"explained: {str(result['explained']).lower()}")
         print(result["explanation"])
         if result.get("residual"):

@@ -43,6 +43,19 @@ class NodeSpec:
         return out
 
 
+NODE_NAMES = (
+    "sim",
+    "camera",
+    "tracker",
+    "controller",
+    "actuator",
+    "recorder",
+    "ident",
+    "calibrate",
+)
+COMMON_PREFIXES = ("qos",)  # dotted parameters every node declares (qos.<topic>)
+
+
 def parse_sets(sets: list[str]) -> tuple[dict[str, str], dict[str, dict[str, str]]]:
     """--set NAME=VALUE (every node) and --set NODE.NAME=VALUE (one node)."""
     common: dict[str, str] = {}
@@ -52,17 +65,13 @@ def parse_sets(sets: list[str]) -> tuple[dict[str, str], dict[str, dict[str, str
         if not eq or not key:
             raise ModelError(f"--set expects NAME=VALUE or NODE.NAME=VALUE, got '{item}'")
         node, dot, name = key.partition(".")
-        if dot and node in (
-            "sim",
-            "camera",
-            "tracker",
-            "controller",
-            "actuator",
-            "recorder",
-            "ident",
-            "calibrate",
-        ):
+        if dot and node in NODE_NAMES:
             per.setdefault(node, {})[name] = value
+        elif dot and node not in COMMON_PREFIXES:
+            raise ModelError(
+                f"--set {item}: no node '{node}' (nodes: {', '.join(NODE_NAMES)}; a parameter "
+                f"of every node: NAME=VALUE or {'/'.join(COMMON_PREFIXES)}.NAME=VALUE)"
+            )
         else:
             common[key] = value
     return common, per
@@ -129,6 +138,12 @@ def build_graph(
     for f in params_files or []:
         if not Path(f).is_file():
             raise ModelError(f"parameter file {f} not found")
+    absent = sorted(set(per) - {n.name for n in nodes})
+    if absent:
+        raise ModelError(
+            f"--set names node '{absent[0]}', which graph {graph} does not run "
+            f"(it runs: {', '.join(n.name for n in nodes)})"
+        )
     for n in nodes:
         n.params.update({k: v for k, v in common.items()})
         n.params.update(per.get(n.name, {}))
@@ -184,7 +199,7 @@ def launch(
     log_dir.mkdir(parents=True, exist_ok=True)
     procs = Processes(env)
     started: dict[str, subprocess.Popen] = {}
-    interrupted = False
+    interrupted = timed_out = False
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         for i, n in enumerate(nodes):
@@ -194,7 +209,10 @@ def launch(
         # the run ends with the frame source, or with the experiment when there is one
         source = started.get("ident") or started.get("calibrate") or started[nodes[-1].name]
         deadline = time.monotonic() + (duration + 10.0 if duration > 0 else float("inf"))
-        while time.monotonic() < deadline:
+        while True:
+            if time.monotonic() >= deadline:
+                timed_out = True
+                break
             if source.poll() is not None:
                 break
             died = [k for k, p in started.items() if p.poll() not in (None, 0)]
@@ -214,6 +232,11 @@ def launch(
             tail = (log_dir / f"{k}.log").read_text().strip().splitlines()[-1:] or [""]
             print(f"vs launch: {k} exited with status {c}: {tail[0]}")
         print(f"vs launch: logs in {log_dir}")
-    if failed:
+    if timed_out and not quiet:
+        print(
+            f"vs launch: the graph did not finish {duration:g} s of run within {duration + 10:g} s"
+            " of wall time (a stalled frame source or a node that never connected): stopped it"
+        )
+    if failed or timed_out:
         return 1
     return 130 if interrupted else 0

@@ -30,9 +30,13 @@ class ServoReport:
     max_command: float
     latency_ms: tuple[float, float] | None
     frames: int
+    commands: int = 0
 
     def text(self) -> str:
-        lines = [f"servo: {self.frames} frames, max |command| {self.max_command:.4g}"]
+        lines = [
+            f"servo: {self.frames} frames, {self.commands} commands, max |command| "
+            f"{self.max_command:.4g}"
+        ]
         for s in self.steps:
             settle = f"{s.settling * 1e3:.0f} ms" if s.settling is not None else "did not settle"
             lines.append(
@@ -49,6 +53,7 @@ class ServoReport:
     def to_json(self) -> dict[str, object]:
         return {
             "frames": self.frames,
+            "commands": self.commands,
             "max_command": self.max_command,
             "steps": [s.__dict__ for s in self.steps],
             "latency_ms": list(self.latency_ms) if self.latency_ms else None,
@@ -98,4 +103,6 @@ def servo_report(bag: str) -> ServoReport:
         delays = applied.received - applied.stamp
         if np.all(np.abs(delays) < 10.0):  # wall-clock stamps (realtime runs) only
             lat = (float(np.median(delays) * 1e3), float(np.percentile(delays, 99) * 1e3))
-    return ServoReport(steps, float(np.nanmax(np.abs(u))) if u.size else 0.0, lat, len(y))
+    return ServoReport(
+        steps, float(np.nanmax(np.abs(u))) if u.size else 0.0, lat, len(y), int(u.size)
+    )
