@@ -52,5 +52,5 @@ def test_quick_reproduce_gives_the_expected_verdicts(tmp_path):
     assert "radius 0.707" in claims["linear_no_camera"]["why"]
     md = (out / "claims.md").read_text()
     assert md.count("\n| ") == len(VERDICTS) + 1  # header and one row per claim
-    for fig in ("fig6", "fig10_11", "fig12", "fig13_14"):
+    for fig in ("fig6", "fig10_11", "fig12", "deadbeat500", "fig13_14"):
         assert (out / f"{fig}.png").stat().st_size > 20_000

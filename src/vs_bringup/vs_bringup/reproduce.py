@@ -10,7 +10,8 @@ noise, exposure over the whole frame. Every run is the offline equivalent of the
 (vs_bringup.offline): rendered images, the centroid tracker, the control laws, the actuator's
 safety logic.
 
-Writes DIR/fig6.png, fig10_11.png, fig12.png, fig13_14.png, claims.json and claims.md.
+Writes DIR/fig6.png, fig10_11.png, fig12.png, deadbeat500.png, fig13_14.png, claims.json and
+claims.md.
 """
 
 from __future__ import annotations
@@ -103,21 +104,44 @@ def _plt():  # noqa: ANN202
 
 
 def _plot_runs(path: Path, runs: list[tuple[str, ServoRun]]) -> None:
+    """Each run: the whole run with the applied drive, and each step zoomed (0.1 s)."""
     plt = _plt()
-    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.4 * len(runs)), squeeze=False)
-    for ax, (label, run) in zip(axes[:, 0], runs):
+    fig, axes = plt.subplots(
+        len(runs),
+        3,
+        figsize=(12, 2.5 * len(runs)),
+        squeeze=False,
+        gridspec_kw={"width_ratios": [2.2, 1, 1]},
+    )
+    for row, (label, run) in zip(axes, runs):
         o = run.reference[0]
-        ax.plot(run.stamp, run.reference - o, "k--", lw=1, label="reference")
-        ax.plot(run.stamp, run.centroid - o, "C0", drawstyle="steps-post", label="centroid")
-        lo, hi = np.nanmin(run.reference - o) - 8, np.nanmax(run.reference - o) + 8
-        ax.set_ylim(lo, hi)
+        ref, cen = run.reference - o, run.centroid - o
+        span = np.nanmax(np.abs(ref)) + 8
+        finite = cen[np.isfinite(cen)]
+        lim = min(max(span, float(np.max(np.abs(finite))) * 1.1 if finite.size else span), 6 * span)
+        ax = row[0]
+        ax.plot(run.stamp, ref, "k--", lw=1, label="reference")
+        ax.plot(run.stamp, cen, "C0", drawstyle="steps-post", label="centroid")
+        ax.set_ylim(-lim, lim)
         ax.set_title(label, fontsize=9)
         ax.set_ylabel("pixels")
-        ax.grid(alpha=0.3)
-    axes[0, 0].legend(fontsize=7)
-    axes[-1, 0].set_xlabel("time, s")
+        drive = ax.twinx()
+        drive.plot(run.stamp, run.applied, "C3", lw=0.7, alpha=0.6, drawstyle="steps-post")
+        drive.set_ylabel("applied drive", color="C3", fontsize=8)
+        drive.tick_params(axis="y", labelcolor="C3", labelsize=7)
+        for ax_z, t0 in zip(row[1:], STEPS[0::2]):
+            sel = (run.stamp >= t0 - 0.01) & (run.stamp <= t0 + 0.1)
+            ax_z.plot(run.stamp[sel], ref[sel], "k--", lw=1)
+            ax_z.plot(run.stamp[sel], cen[sel], "C0.-", ms=3, drawstyle="steps-post")
+            ax_z.set_ylim(-lim, lim)
+            ax_z.set_title(f"step at {t0:g} s, zoomed", fontsize=8)
+        for ax_ in row:
+            ax_.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=7, loc="lower right")
+    for ax_ in axes[-1]:
+        ax_.set_xlabel("time, s")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    fig.savefig(path, dpi=85)
     plt.close(fig)
 
 
@@ -426,10 +450,12 @@ def reproduce(
         )
     )
     sdb = ServoSettings("deadbeat", "paper", 500.0, reference="ramp")
-    sat_rows = []
+    sat_rows, sat_runs = [], []
     for limit in (20.0, 5.0, 2.0, 1.0):
         r = _servo(rotational(500.0, (f"saturation:limit={limit}",)), sdb)
         sat_rows.append((limit, _settled(metrics(r), 0.3)))
+        sat_runs.append((f"deadbeat at 500 Hz, rotational rig, drive saturated at {limit:g}", r))
+    _plot_runs(out / "deadbeat500.png", sat_runs[1:3])
     unstable_below = [lim for lim, ok in sat_rows if not ok]
     claims.append(
         _claim(
@@ -506,8 +532,11 @@ def reproduce(
             "the deadbeat.",
             "similar to Fig. 13",
             _fmt_steps(m14),
-            _settled(m14, 0.15),
-            "the RST target is slower (N = 10): both settle, RST in about 0.1 s",
+            _settled(m14, 0.15)
+            and (m14[0]["overshoot_percent"] or 0) > (m14[-1]["overshoot_percent"] or 0),
+            "similar in shape: both settle and the forward step overshoots more (the "
+            "direction-dependent gain); the RST is slower by design, its target taking "
+            "N = 10 samples, so 0.11 s against the deadbeat's 0.008 s",
         )
     )
     claims.append(
@@ -543,5 +572,8 @@ def reproduce(
             + " |"
         )
     (out / "claims.md").write_text("\n".join(lines) + "\n")
-    step(f"wrote {out}/claims.json, claims.md, fig6.png, fig10_11.png, fig12.png, fig13_14.png")
+    step(
+        f"wrote {out}/claims.json, claims.md, fig6.png, fig10_11.png, fig12.png, "
+        "deadbeat500.png, fig13_14.png"
+    )
     return claims
