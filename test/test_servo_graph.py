@@ -102,13 +102,14 @@ def test_recorded_bag_is_complete_for_the_independent_mcap_reader(ros_domain, tm
     frames = 101  # frames 0..100 at 200 frames/s for 0.5 s
     sim_log = (tmp_path / "logs" / "sim.log").read_text()
     assert f"duration reached: {frames} frames" in sim_log
-    for topic in (
-        "/actuator/encoder",
-        "/tracker/centroid",
-        "/control/command",
-        "/sim/true_position",
-    ):
-        assert counts[topic] == frames, (topic, counts)
+    assert counts["/sim/true_position"] == frames, counts
+    # the loop's topics: one message per frame, plus any frame the lockstep sim had to resend
+    # (same stamp) because a message was lost; every frame is there
+    loop = ("/actuator/encoder", "/tracker/centroid", "/control/command")
+    series = read_series(tmp_path / "bag", dict.fromkeys(loop, "header.stamp.sec"))
+    for topic in loop:
+        assert np.unique(series[topic].stamp).size == frames, (topic, counts)
+        assert frames <= counts[topic] <= frames + sim_log.count("resent"), (topic, counts)
 
 
 def test_killing_the_controller_trips_the_watchdog(processes, peer, tmp_path):

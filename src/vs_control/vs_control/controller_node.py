@@ -55,6 +55,7 @@ class ControllerNode(VsNode):
         if self.fixed_reference:
             self.servo.set_reference(ref)
         self.origin: tuple[float, float] | None = None
+        self.last_stamp, self.last_command = math.nan, None  # for frames the sim resends
         self.get_logger().info(f"{s.kind}: {self.controller.difference_equation()}")
         self.pub = self.create_publisher(
             JointState, "/control/command", declare_qos(self, "command", "best_effort")
@@ -86,6 +87,9 @@ class ControllerNode(VsNode):
 
     def on_centroid(self, msg: PointStamped) -> None:
         t = from_stamp(msg.header.stamp)
+        if self.last_command is not None and t == self.last_stamp:
+            self.pub.publish(self.last_command)  # a resent frame: answer again, law unchanged
+            return
         x = msg.point.x
         if not self.fixed_reference and math.isfinite(x):
             if self.origin is None:
@@ -103,6 +107,7 @@ class ControllerNode(VsNode):
         cmd.name = ["arm"]
         cmd.velocity = [out.command]
         self.pub.publish(cmd)
+        self.last_stamp, self.last_command = t, cmd
         ref = PointStamped()
         ref.header = msg.header
         ref.point.x = self.servo.reference

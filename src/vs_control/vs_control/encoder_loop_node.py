@@ -49,6 +49,8 @@ class EncoderLoopNode(VsNode):
         self.stamps: list[float] = []
         self.encoder: list[float] = []
         self.centroids: dict[int, float] = {}
+        self.last_stamp = math.nan
+        self.last_command: JointState | None = None
 
     def frame_of(self, stamp: float) -> int:
         return round(stamp * self.fs)
@@ -62,6 +64,16 @@ class EncoderLoopNode(VsNode):
         out.name = ["arm"]
         out.velocity = [float(u)]
         self.pub.publish(out)
+        self.last_command = out
+
+    def resent(self, msg: JointState) -> bool:
+        """A frame the lockstep sim sent again (its command was lost): answer it again."""
+        t = from_stamp(msg.header.stamp)
+        if self.last_command is not None and t == self.last_stamp:
+            self.pub.publish(self.last_command)
+            return True
+        self.last_stamp = t
+        return False
 
     def centroid_series(self) -> np.ndarray:
         return np.array([self.centroids.get(self.frame_of(t), math.nan) for t in self.stamps])
@@ -104,7 +116,7 @@ class IdentNode(EncoderLoopNode):
         )
 
     def on_encoder(self, msg: JointState) -> None:
-        if self.finished or not msg.position:
+        if self.finished or not msg.position or self.resent(msg):
             return
         if self.k >= self.reference.size:
             self.done()
@@ -170,7 +182,7 @@ class CalibrateNode(EncoderLoopNode):
             raise StartupError(str(exc)) from None
 
     def on_encoder(self, msg: JointState) -> None:
-        if self.finished or not msg.position:
+        if self.finished or not msg.position or self.resent(msg):
             return
         if self.k >= self.plan.size + 2:
             self.done()

@@ -9,7 +9,10 @@ Clock modes:
   drifts: each period counts from the previous callback); a command takes effect when it
   arrives (plus any `compute_delay` effect), so the graph's real latency is part of the physics;
 - lockstep: sim time, published on /clock; frame k+1 is produced as soon as the command stamped
-  with frame k's stamp arrives, or after `lockstep_timeout` s of wall time without it.
+  with frame k's stamp arrives. Without it for RESEND_AFTER s (a message lost, e.g. while DDS
+  discovery completes), frame k's image and encoder are sent again with the same stamp (the
+  nodes answer a repeated stamp with their previous command); after `lockstep_timeout` s the
+  sim advances without it and says so.
 """
 
 from __future__ import annotations
@@ -30,6 +33,8 @@ from vs_model.modelfile import load
 
 from .render import SensorConfig
 from .rig import Frame, SimRig
+
+RESEND_AFTER = 0.2  # lockstep: wall s without the frame's command before the frame is resent
 
 
 class SimNode(VsNode):
@@ -121,6 +126,8 @@ class SimNode(VsNode):
                 self.wait_for.append((topic, int(count)))
         self.frames = 0
         self.late_frames = 0
+        self.current: Frame | None = None
+        self.resends = 0
         self.lock = threading.Lock()
         if self.clock_mode == "lockstep":
             self.pub_clock = self.create_publisher(Clock, "/clock", 10)
@@ -214,22 +221,46 @@ class SimNode(VsNode):
             if ready or now - self.created > self.start_timeout:
                 self.step()
             return
-        if now - self.waiting_since > self.timeout:
+        waited = now - self.waiting_since
+        if waited > self.timeout:
             self.late_frames += 1
+            self.report(
+                "warn",
+                f"lockstep: no command for frame {self.rig.k} after {self.timeout:g} s:"
+                " advancing without it (the run is no longer deterministic)",
+            )
             if self.duration_reached():
                 self._report_end()
             else:
                 self.step()
+        elif waited > RESEND_AFTER * (self.resends + 1) and self.current is not None:
+            # a message of the loop was lost (DDS discovery is asymmetric at start-up): send
+            # the frame again, stamped as before; the nodes answer a repeated stamp again
+            self.resends += 1
+            self.get_logger().warning(
+                f"lockstep: frame {self.rig.k} resent: no command {waited:.2f} s after it"
+            )
+            self.publish_loop(self.current)
 
     def step(self) -> None:
         frame = self.rig.advance()
         self.pub_clock.publish(Clock(clock=to_stamp(frame.stamp)))
         self.publish(frame, 0.0)
+        self.current, self.resends = frame, 0
         self.waiting_since = time.monotonic()
 
-    def publish(self, frame: Frame, origin: float) -> None:
-        """Send the frame's image, encoder and ground truth, all stamped at its instant."""
-        stamp = to_stamp(origin + frame.stamp)
+    def publish_loop(self, frame: Frame) -> None:
+        """Send the frame's image and encoder again (the loop's inputs), stamps unchanged."""
+        stamp = to_stamp(frame.stamp)
+        img = self._image(frame, stamp)
+        self.pub_image.publish(img)
+        enc = JointState()
+        enc.header.stamp = stamp
+        enc.name = ["arm"]
+        enc.position = [frame.encoder]
+        self.pub_encoder.publish(enc)
+
+    def _image(self, frame: Frame, stamp: object) -> Image:
         img = Image()
         img.header.stamp = stamp
         img.header.frame_id = self.frame_id
@@ -238,7 +269,12 @@ class SimNode(VsNode):
         img.is_bigendian = 0
         img.step = img.width
         img.data = frame.image.tobytes()
-        self.pub_image.publish(img)
+        return img
+
+    def publish(self, frame: Frame, origin: float) -> None:
+        """Send the frame's image, encoder and ground truth, all stamped at its instant."""
+        stamp = to_stamp(origin + frame.stamp)
+        self.pub_image.publish(self._image(frame, stamp))
         enc = JointState()
         enc.header.stamp = stamp
         enc.name = ["arm"]
