@@ -116,7 +116,26 @@ def build_graph(
     if record:
         if Path(record).exists():
             raise ModelError(f"bag {record} already exists: choose a new name")
-        nodes.insert(0, NodeSpec("recorder", "recorder_node", {"bag": record}))
+        loop = {
+            "servo": [
+                "/tracker/centroid",
+                "/control/command",
+                "/actuator/encoder",
+                "/actuator/applied",
+            ],
+            "ident": [
+                "/tracker/centroid",
+                "/control/command",
+                "/actuator/encoder",
+                "/ident/reference",
+            ],
+            "calibrate": ["/tracker/centroid", "/control/command", "/actuator/encoder"],
+            "sense": ["/tracker/centroid"],
+        }[graph]
+        params = {"bag": record}
+        if sim and lock:  # the sim waits until the recorder hears every loop topic
+            params["ready_when_matched"] = "[" + ",".join(f"'{t}'" for t in loop) + "]"
+        nodes.insert(0, NodeSpec("recorder", "recorder_node", params))
     if sim:
         src = NodeSpec("sim", "sim_node", {"frame_rate": str(fs), "clock": clock})
         if lock:  # a frame that times out breaks determinism: wait long for each command
@@ -127,6 +146,8 @@ def build_graph(
         if graph != "sense":
             wait.append(f"/control/command:{1 + extra}")
             wait.append(f"/actuator/encoder:{1 + (0 if graph == 'servo' else 1) + extra}")
+        if record and lock:
+            wait.append("/vs/recorder_ready:1")
         src.params["wait_for"] = "[" + ",".join(f"'{w}'" for w in wait) + "]"
         if duration > 0:
             src.params["duration"] = str(duration)

@@ -13,6 +13,7 @@ from pathlib import Path
 
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+from std_msgs.msg import Empty
 
 from vs_common.node import StartupError, VsNode, declare, run
 from vs_common.qos import profile
@@ -42,6 +43,9 @@ def message_class(msgtype: str) -> type:
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
+READY_TOPIC = "/vs/recorder_ready"
+
+
 class RecorderNode(VsNode):
     """Writes what it receives."""
 
@@ -50,6 +54,17 @@ class RecorderNode(VsNode):
         bag = str(declare(self, "bag", "", "output bag folder (must not exist)"))
         topics = list(declare(self, "topics", DEFAULT_TOPICS, "topics to record"))
         self.duration = float(declare(self, "duration", 0.0, "stop after s (0: never)", 0.0, 1e7))
+        self.required = [
+            t
+            for t in declare(
+                self,
+                "ready_when_matched",
+                [""],
+                "topics whose publishers must be matched before the recorder announces "
+                f"itself ready (a subscription on {READY_TOPIC})",
+            )
+            if t
+        ]
         if not bag:
             raise StartupError("parameter 'bag' is required (the output folder)")
         if Path(bag).exists():
@@ -64,24 +79,41 @@ class RecorderNode(VsNode):
         self.writer.open()
         self.counts: dict[str, int] = {}
         self.connections = {}
+        self.subscriptions_by_topic: dict[str, object] = {}
         for topic in topics:
             msgtype, qos = KNOWN_TOPICS[topic]
             self.connections[topic] = self.writer.add_connection(
                 topic, msgtype, typestore=self.typestore
             )
             self.counts[topic] = 0
-            self.create_subscription(
+            self.subscriptions_by_topic[topic] = self.create_subscription(
                 message_class(msgtype),
                 topic,
                 lambda data, t=topic: self.on_message(t, data),
                 profile(qos),
                 raw=True,
             )
+        missing = [t for t in self.required if t not in self.subscriptions_by_topic]
+        if missing:
+            raise StartupError(f"ready_when_matched names {missing[0]}, which is not recorded")
+        self.ready = None
+        if self.required:
+            self.ready_timer = self.create_timer(0.02, self.check_ready)
         self.started = time.monotonic()
         self.closed = False
         if self.duration > 0:
             self.create_timer(0.05, self.check_duration)
         self.get_logger().info(f"recording {len(topics)} topics to {bag}")
+
+    def check_ready(self) -> None:
+        """Announce readiness once every required topic's publisher is matched: a lockstep sim
+        waits for it, so no frame goes out before the recorder can hear the whole loop."""
+        if self.ready is not None:
+            return
+        if all(self.subscriptions_by_topic[t].get_publisher_count() > 0 for t in self.required):
+            self.ready = self.create_subscription(Empty, READY_TOPIC, lambda _m: None, 1)
+            self.destroy_timer(self.ready_timer)
+            self.get_logger().info(f"matched the publishers of {', '.join(self.required)}")
 
     def on_message(self, topic: str, data: bytes) -> None:
         if self.closed:
