@@ -156,9 +156,9 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             return
         u = msg.velocity[0] if msg.velocity else math.nan
         stamp = from_stamp(msg.header.stamp)
-        with self.lock:
+        with self.lock:  # the decision under the lock; publishing outside it
             decision = self.safety.command(u, stamp, self.now())
-            self.apply(decision, stamp)
+        self.apply(decision, stamp)
         if decision.reason not in ("ok", "clipped", "rate"):
             self.report("warn", f"command {u!r} stamped {stamp:.6f} s: {decision.reason}, drive 0")
 
@@ -166,9 +166,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         """One watchdog check: drive zero when commands stopped for watchdog_periods frames."""
         with self.lock:
             d = self.safety.tick(self.now())
-            if d is not None:
-                self.apply(d, self.now())
         if d is not None:
+            self.apply(d, self.now())
             self.get_logger().warn(
                 f"watchdog: no command for {self.limits.watchdog_periods} frame periods: drive 0"
             )

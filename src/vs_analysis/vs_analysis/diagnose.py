@@ -39,7 +39,7 @@ from vs_model.loop import LoopModel
 
 from .compare import Measurement
 from .frequency import Point
-from .predict import Prediction, predict
+from .predict import Prediction, has_maps, predict
 
 FLOOR_DB = 0.02  # estimator resolution, dB (see module docstring)
 FLOOR_DEG = 0.15  # estimator resolution, deg
@@ -574,10 +574,11 @@ def diagnose(
         result["final"]["residual"] = describe_misfit_after(d, fit, k)  # type: ignore[index]
     improved = replace(current, name=f"{model.name}+{'+'.join(accepted)}") if accepted else current
     if d.calibrate:  # the gains the data calibrated travel with the improved model
-        gains = {
-            "interaction_gain": improved.interaction_gain * fit.scale["camera"],
-            "motor_velocity_gain": improved.motor_velocity_gain * fit.scale["motor"],
-        }
+        gains = {"interaction_gain": improved.interaction_gain * fit.scale["camera"]}
+        # K_M too, unless a static map was fitted at the nominal K_M (its parameters and the
+        # motion it predicts belong to that gain)
+        if not has_maps(improved, ("map_command", "map_encoder")):
+            gains["motor_velocity_gain"] = improved.motor_velocity_gain * fit.scale["motor"]
         improved = replace(improved, **gains)
         result["calibrated"] = gains
     return result, improved

@@ -211,10 +211,13 @@ def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None
     return 0 if p.returncode == 0 else 1
 
 
+GRACE = 30.0  # wall s beyond --duration before a run counts as stalled
+
+
 def launch(
     nodes: list[NodeSpec], duration: float, log_dir: Path | None = None, quiet: bool = False
 ) -> int:
-    """Run the graph until the frame source ends, a node dies, Ctrl-C or duration + 10 s."""
+    """Run the graph until the frame source ends, a node dies, Ctrl-C or duration + GRACE."""
     env = ros_environment()
     log_dir = log_dir or Path(tempfile.mkdtemp(prefix="vs-launch-"))
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -229,7 +232,8 @@ def launch(
             started[n.name] = procs.start(n.exe, *n.args(), log=log_dir / f"{n.name}.log")
         # the run ends with the frame source, or with the experiment when there is one
         source = started.get("ident") or started.get("calibrate") or started[nodes[-1].name]
-        deadline = time.monotonic() + (duration + 10.0 if duration > 0 else float("inf"))
+        # the sim may wait up to its start_timeout (10 s) for the graph before frame 0
+        deadline = time.monotonic() + (duration + GRACE if duration > 0 else float("inf"))
         while True:
             if time.monotonic() >= deadline:
                 timed_out = True
@@ -255,8 +259,9 @@ def launch(
         print(f"vs launch: logs in {log_dir}")
     if timed_out and not quiet:
         print(
-            f"vs launch: the graph did not finish {duration:g} s of run within {duration + 10:g} s"
-            " of wall time (a stalled frame source or a node that never connected): stopped it"
+            f"vs launch: the graph did not finish {duration:g} s of run within "
+            f"{duration + GRACE:g} s of wall time (a stalled frame source or a node that never "
+            "connected): stopped it"
         )
     if failed or timed_out:
         return 1
