@@ -219,7 +219,7 @@ def write_report(
                 f"{c['error_after_both']['camera']:.4g}",
                 f"{c['error_after_both']['motor']:.4g}",
                 f"{c['chi2_per_dof']:.3g}",
-                f"{c['delta_bic']:.1f}",
+                f"{max(c['delta_bic'], 0.0):.1f}",  # ties can round below 0
                 "yes" if c["indistinguishable"] else "",
             ]
             for i, c in enumerate(diagnosis.get("candidates", []))

@@ -298,7 +298,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
                 both = c["error_after_both"]
                 print(
                     f" {i + 1:4d}  {c['effect']:20s}  {c['path']:6s}  {params:29s} "
-                    f"{both['camera']:10.4f} {both['motor']:10.4f} {c['delta_bic']:7.1f}{twin}"
+                    f"{both['camera']:10.4f} {both['motor']:10.4f} "
+                    f"{max(c['delta_bic'], 0.0):7.1f}{twin}"
                 )
             print(
                 " (err: rms of |H_measured / H_model - 1| over the path's points, 0.1 = 10 % in "
