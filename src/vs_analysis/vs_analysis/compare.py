@@ -103,11 +103,17 @@ def measure(bag: str, topics: dict[str, str] | None = None) -> Measurement:
     )
 
 
-def _path(points: list[Point], model_h: np.ndarray, fixed: bool) -> tuple[dict, float]:
-    h = np.array([p.h for p in points])
+def relative_error(h: np.ndarray, model_h: np.ndarray, fixed: bool) -> tuple[float, float]:
+    """(rms of |H / (scale H_model) - 1|, scale): the error figure of a path, its gain
+    calibrated at the first (lowest) point unless `fixed`."""
     scale = 1.0 if fixed else abs(h[0] / model_h[0])
     rel = (h / scale) / model_h
-    err = float(np.sqrt(np.mean(np.abs(rel - 1.0) ** 2)))
+    return float(np.sqrt(np.nanmean(np.abs(rel - 1.0) ** 2))), scale
+
+
+def _path(points: list[Point], model_h: np.ndarray, fixed: bool) -> tuple[dict, float]:
+    h = np.array([p.h for p in points])
+    err, scale = relative_error(h, model_h, fixed)
     rows = []
     for p, hm, hx in zip(points, model_h, h / scale):
         rows.append(

@@ -37,7 +37,7 @@ from vs_model.effects import EFFECTS, Effect, EncoderQuantization
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
 
-from .compare import Measurement
+from .compare import Measurement, relative_error
 from .frequency import Point
 from .predict import Prediction, has_maps, predict
 
@@ -91,6 +91,7 @@ class Fit:
     path_chi2: dict[str, float]
     scale: dict[str, float]
     residuals: dict[str, np.ndarray]  # complex ln(H_meas / (scale H_model)) per point
+    prediction: Prediction | None = None
 
 
 def _path_fit(
@@ -149,7 +150,7 @@ class Diagnosis:
 
     def fit(self, model: LoopModel) -> Fit:
         pred = self.predict(model)
-        out = Fit(0.0, self.n, {}, {}, {})
+        out = Fit(0.0, self.n, {}, {}, {}, pred)
         for name, h, harm in (
             ("camera", pred.camera, pred.camera_harmonics),
             ("motor", pred.motor, pred.motor_harmonics),
@@ -178,17 +179,13 @@ class Diagnosis:
     def p_value(self, fit: Fit, k: int) -> float:
         return float(chi2_dist.sf(fit.chi2, self.dof(k)))
 
-    def error(self, model: LoopModel) -> dict[str, float]:
-        """The compare error figure (rms |H_meas / H_model - 1|, calibrated at the lowest
-        frequency unless the gains are fixed) for both paths."""
-        pred = self.predict(model)
-        out = {}
-        for name, h in (("camera", pred.camera), ("motor", pred.motor)):
-            d = self.paths[name]
-            scale = abs(d.h[0] / h[0]) if self.calibrate else 1.0
-            rel = (d.h / scale) / h
-            out[name] = float(np.sqrt(np.nanmean(np.abs(rel - 1.0) ** 2)))
-        return out
+    def error(self, model: LoopModel, pred: Prediction | None = None) -> dict[str, float]:
+        """The compare error figure of both paths (compare.relative_error)."""
+        pred = pred or self.predict(model)
+        return {
+            name: relative_error(self.paths[name].h, h, not self.calibrate)[0]
+            for name, h in (("camera", pred.camera), ("motor", pred.motor))
+        }
 
     # Fitting one effect.
     def candidate(self, base: LoopModel, cls: type[Effect]) -> Candidate | None:
@@ -309,7 +306,7 @@ class Diagnosis:
         for cls in EFFECTS.values():
             c = self.candidate(base, cls)
             if c is not None:
-                c.error_after = self.error(c.model)
+                c.error_after = self.error(c.model, c.fit.prediction)
                 out.append(c)
         order = list(EFFECTS)  # ties (effects this data cannot tell apart) in catalogue order
         out.sort(key=lambda c: (round(c.bic, 2), order.index(c.effect.name)))
@@ -416,10 +413,9 @@ def _at_bound(c: Candidate, d: Diagnosis) -> bool:
     bounds = c.effect.fit_bounds(d.period, d.command_peak)
     for name in c.sd:
         lo, hi = bounds[name]
-        v = c.effect[name]
-        if min(abs(v - lo), abs(hi - v)) < 1e-3 * (hi - lo) and lo > 0:
-            return True
-        if abs(hi - v) < 1e-3 * (hi - lo):
+        v, tol = c.effect[name], 1e-3 * (hi - lo)
+        # a lower bound of zero is "no effect", not a stretch
+        if hi - v < tol or (lo > 0 and v - lo < tol):
             return True
     return False
 

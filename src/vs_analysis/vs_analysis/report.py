@@ -20,7 +20,8 @@ from .compare import Measurement, compare
 from .predict import predicted_centroid, predicted_motion
 
 
-def _plt():  # noqa: ANN202
+def pyplot():  # noqa: ANN201
+    """matplotlib.pyplot on the file-only Agg backend."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -52,12 +53,12 @@ def finish_bode(fig, ag, ap, title: str, path: Path) -> None:  # noqa: ANN001
         a.grid(alpha=0.3)
     fig.tight_layout()
     fig.savefig(path, dpi=90)
-    _plt().close(fig)
+    pyplot().close(fig)
 
 
 def plot_bode(runs: list[tuple[str, dict]], out: Path) -> list[Path]:
     """Per path: measured points with 2-sd bars and each model's response; then the error Bode."""
-    plt = _plt()
+    plt = pyplot()
     files = []
     for path in ("camera", "motor"):
         fig, (ag, ap) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
@@ -103,7 +104,7 @@ def plot_bode(runs: list[tuple[str, dict]], out: Path) -> list[Path]:
 
 def plot_overlay(m: Measurement, models: list[tuple[str, LoopModel, dict]], out: Path) -> Path:
     """Measured encoder and centroid on the middle segment, and each model's prediction."""
-    plt = _plt()
+    plt = pyplot()
     seg = m.segments[len(m.segments) // 2]
     a, b = seg.crossings[0], seg.crossings[-1]
     b = min(b, a + int(round(4 * m.fs / seg.f_hz)) + 1)  # four periods

@@ -29,7 +29,7 @@ import numpy as np
 
 from vs_actuator.safety import Limits
 from vs_analysis.compare import measure
-from vs_analysis.report import finish_bode
+from vs_analysis.report import finish_bode, pyplot
 from vs_control.design import settling_samples
 from vs_control.identification import SteppedSine
 from vs_control.loop_simulation import LoopRun, step_metrics
@@ -94,18 +94,9 @@ def _fmt_steps(rows: list[dict]) -> str:
     return "; ".join(parts)
 
 
-def _plt():  # noqa: ANN202
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _plot_runs(path: Path, runs: list[tuple[str, ServoRun]]) -> None:
     """Each run: the whole run with the applied drive, and each step zoomed (0.1 s)."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(
         len(runs),
         3,
@@ -147,7 +138,7 @@ def _plot_runs(path: Path, runs: list[tuple[str, ServoRun]]) -> None:
 
 def fig6(out: Path, quick: bool) -> dict[str, object]:
     """Camera Bode at 100 and 200 frames/s from tracked images (Fig. 5 loop) against eq. (1)."""
-    plt = _plt()
+    plt = pyplot()
     fig, (ag, ap) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     res: dict[str, object] = {}
     tmp = Path(tempfile.mkdtemp(prefix="vs-reproduce-"))

@@ -249,16 +249,16 @@ class SimNode(VsNode):
         self.current, self.resends = frame, 0
         self.waiting_since = time.monotonic()
 
-    def publish_loop(self, frame: Frame) -> None:
-        """Send the frame's image and encoder again (the loop's inputs), stamps unchanged."""
-        stamp = to_stamp(frame.stamp)
-        img = self._image(frame, stamp)
-        self.pub_image.publish(img)
+    def publish_loop(self, frame: Frame, origin: float = 0.0) -> object:
+        """Send the frame's image and encoder (the loop's inputs); returns their stamp."""
+        stamp = to_stamp(origin + frame.stamp)
+        self.pub_image.publish(self._image(frame, stamp))
         enc = JointState()
         enc.header.stamp = stamp
         enc.name = ["arm"]
         enc.position = [frame.encoder]
         self.pub_encoder.publish(enc)
+        return stamp
 
     def _image(self, frame: Frame, stamp: object) -> Image:
         img = Image()
@@ -273,13 +273,7 @@ class SimNode(VsNode):
 
     def publish(self, frame: Frame, origin: float) -> None:
         """Send the frame's image, encoder and ground truth, all stamped at its instant."""
-        stamp = to_stamp(origin + frame.stamp)
-        self.pub_image.publish(self._image(frame, stamp))
-        enc = JointState()
-        enc.header.stamp = stamp
-        enc.name = ["arm"]
-        enc.position = [frame.encoder]
-        self.pub_encoder.publish(enc)
+        stamp = self.publish_loop(frame, origin)
         true = JointState()
         true.header.stamp = stamp
         true.name = ["arm"]
