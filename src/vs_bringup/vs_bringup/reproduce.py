@@ -169,6 +169,7 @@ def fig6(out: Path, quick: bool) -> dict[str, object]:
             ap.plot(f, np.degrees(np.angle(h)), "x", color=color)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
+    ag.set_ylim(-6.0, 0.5)  # the measured range; eq. (1) falls to -inf at Nyquist
     title = "Fig. 6: camera Bode (encoder -> centroid), simulated rotational rig"
     finish_bode(fig, ag, ap, title, out / "fig6.png")
     return res
