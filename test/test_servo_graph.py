@@ -150,12 +150,80 @@ def test_killing_the_controller_trips_the_watchdog(processes, peer, tmp_path):
     assert after_kill, log
     gap = after_kill[0] - cmd.received[-1]
     print(f"watchdog tripped {gap:.3f} s after the last recorded command")
-    # watchdog: 5 frame periods (50 ms), checked every half period on its own thread; measured
-    # 0.046-0.055 s with both cores saturated by other processes (9 runs). But once in about
-    # ten runs of this file the trip came 1.01 s late, at the moment the test stops the graph:
-    # an open defect (issue 4), so this bound only proves that the watchdog fires.
-    assert 0.0 < gap < 1.5, f"watchdog {gap:.3f} s after the last command"
+    # watchdog: 5 frame periods (50 ms), checked every half period on its own thread: measured
+    # 0.043-0.066 s in 32 runs with the actuator publishing asynchronously. Synchronously, a
+    # publish blocked in Fast DDS held the whole process 0.11-0.33 s in 12 of 57 runs, and once
+    # 1.0 s (README, "Stalls in the DDS layer"); the bound leaves room for one 0.3 s stall. The
+    # actuator reports late checks, and the board's own watchdog is the backstop (next test).
+    assert 0.0 < gap < 0.5, f"watchdog {gap:.3f} s after the last command"
     assert "watchdog: no command for 5 frame periods" in log
+
+
+def test_killing_the_actuator_the_motor_boards_own_watchdog_stops_the_motor(
+    processes, peer, tmp_path
+):
+    """The backstop: the actuator process dies with a drive applied; the (simulated) motor
+    board zeroes it after board_watchdog_periods = 10 frame periods (0.1 s at 100 frames/s)."""
+    from rclpy.qos import QoSProfile, qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+
+    from vs_common.node import to_stamp
+
+    processes.start(
+        "sim_node",
+        *("--ros-args", "-p", "frame_rate:=100.0", "-p", "wait_image_subscribers:=0"),
+        log=tmp_path / "sim.log",
+    )
+    actuator = processes.start(
+        "actuator_node",
+        # its own watchdog and staleness check out of the way: only the board can stop it
+        *("--ros-args", "-p", "frame_rate:=100.0", "-p", "driver:=sim"),
+        *("-p", "watchdog_periods:=1000", "-p", "max_command_age:=1000.0"),
+        log=tmp_path / "actuator.log",
+    )
+    truth: list[tuple[float, float]] = []  # (frame stamp, true position), wall s
+    drives: list[float] = []  # wall s of each drive the actuator sent
+    node = peer.node
+    node.create_subscription(
+        JointState,
+        "/sim/true_position",
+        lambda m: truth.append((m.header.stamp.sec + m.header.stamp.nanosec * 1e-9, m.position[0])),
+        QoSProfile(depth=100),
+    )
+    node.create_subscription(
+        JointState, "/sim/drive", lambda m: drives.append(time.time()), qos_profile_sensor_data
+    )
+    pub = node.create_publisher(JointState, "/control/command", qos_profile_sensor_data)
+
+    def command() -> None:
+        msg = JointState()
+        msg.header.stamp = to_stamp(time.time())
+        msg.velocity = [0.5]  # K_M = 1 rad/s per unit: the arm turns at 0.5 rad/s
+        pub.publish(msg)
+
+    timer = node.create_timer(0.01, command)
+    # the arm turning, not only messages flowing (the sim may match the actuator last)
+    assert peer.spin_until(lambda: len(drives) > 50 and truth and truth[-1][1] > 0.05, 60.0)
+    killed_at = time.time()
+    actuator.send_signal(signal.SIGKILL)
+    peer.spin_until(lambda: False, 0.6)
+    timer.cancel()
+    stamps, pos = np.array(truth).T
+    assert pos[-1] > pos[0] + 0.02  # it was turning
+    moving = np.nonzero(np.abs(np.diff(pos)) > 1e-12)[0]
+    stopped_at = stamps[moving[-1] + 1]  # first frame of the final standstill
+    print(
+        f"motor stopped {stopped_at - killed_at:.3f} s after the kill,"
+        f" {stopped_at - drives[-1]:.3f} s after the last drive seen here"
+    )
+    # 0.1 s of board watchdog after the actuator's last drive (sent at most a frame before the
+    # kill), then the first still frame: measured 0.09-0.11 s after the last drive this
+    # process saw in most runs, 0.29-0.30 s in a few (the sim's last command arrived 0.2 s
+    # after the last one seen here); the board's exact timing is pinned in vs_sim's test_rig
+    assert 0.0 < stopped_at - killed_at < 0.5
+    processes.stop_all()
+    log = (tmp_path / "sim.log").read_text()
+    assert "motor board watchdog: no drive command for 10 frame periods" in log
 
 
 def test_bad_launch_input(ros_domain, tmp_path):

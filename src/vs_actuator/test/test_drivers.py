@@ -9,11 +9,14 @@ import pytest
 from vs_actuator.drivers import DriverError, NullDriver, SerialDriver, SimDriver
 
 
-def board(master: int, lines: list[str], answer: bytes | None) -> threading.Thread:
+def board(master: int, lines: list[str], answer: bytes | None, count: int = 3) -> threading.Thread:
     def serve() -> None:
         buf = b""
-        while len(lines) < 3:
-            chunk = os.read(master, 64)
+        while len(lines) < count:
+            try:
+                chunk = os.read(master, 64)
+            except OSError:  # the host closed its end (EIO on a pty)
+                return
             if not chunk:
                 return
             buf += chunk
@@ -61,3 +64,25 @@ def test_missing_port_and_other_drivers():
     n = NullDriver()
     n.apply(4.0, 0.0)
     assert n.last == 4.0
+
+
+def test_serial_driver_sets_the_boards_own_watchdog_first():
+    master, slave = pty.openpty()
+    lines: list[str] = []
+    t = board(master, lines, b"OK\n", count=3)
+    d = SerialDriver(os.ttyname(slave), expect_ack=True, board_watchdog=0.05)
+    d.apply(2.0, 0.0)
+    d.close()
+    t.join(timeout=2)
+    assert lines == ["W 0.05", "V 2", "S"]
+    os.close(master)
+    os.close(slave)
+
+
+def test_board_without_a_watchdog_command_fails_at_open_with_the_fix():
+    master, slave = pty.openpty()
+    board(master, [], b"ERR unknown command\n")
+    with pytest.raises(DriverError, match="unknown command.*board_watchdog_periods to 0"):
+        SerialDriver(os.ttyname(slave), expect_ack=True, board_watchdog=0.1)
+    os.close(master)
+    os.close(slave)

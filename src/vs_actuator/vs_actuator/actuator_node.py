@@ -10,6 +10,7 @@ autostart:=false and drives the transitions. Inactive, it drives zero.
 from __future__ import annotations
 
 import math
+import os
 import threading
 import time
 
@@ -62,6 +63,15 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             )
         except ValueError as exc:
             raise StartupError(str(exc)) from None
+        self.board_periods = int(
+            d(
+                "board_watchdog_periods",
+                10,
+                "serial: the board's own watchdog, frame periods (0: the board has none)",
+                0,
+                100000,
+            )
+        )
         self.autostart = bool(d("autostart", True, "configure and activate at start"))
         self.safety = ActuatorSafety(self.limits)
         self.driver: Driver = NullDriver()
@@ -93,6 +103,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         # executor busy with other callbacks, or starved under load, must not delay it.
         self.lock = threading.Lock()
         self.stopping = threading.Event()
+        self.watchdog_late_max = 0.0  # s, the latest a check ran after its deadline
         self.watchdog = threading.Thread(target=self.watchdog_loop, name="watchdog", daemon=True)
         self.watchdog.start()
         self.create_timer(0.5, self.publish_status)
@@ -107,7 +118,11 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             if self.driver_name == "sim":
                 self.driver = SimDriver(self.send_sim)
             elif self.driver_name == "serial":
-                self.driver = SerialDriver(self.port, self.expect_ack)
+                self.driver = SerialDriver(
+                    self.port,
+                    self.expect_ack,
+                    board_watchdog=self.board_periods * self.limits.frame_period,
+                )
             else:
                 self.driver = NullDriver()
         except DriverError as exc:
@@ -182,11 +197,28 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
                 deadline = time.monotonic()
             elif self.stopping.wait(delay):
                 break
+            self.check_lateness(time.monotonic() - deadline - min(delay, 0.0))
             try:
                 self.on_tick()
             except Exception as exc:  # noqa: BLE001 - the context may be shutting down
                 if not self.stopping.is_set():
                     print(f"actuator: watchdog check failed: {exc}", flush=True)
+
+    def check_lateness(self, late: float) -> None:
+        """Record how late a watchdog check ran; warn when over a frame period.
+
+        A Python thread cannot run while another holds the interpreter lock, and rclpy holds it
+        through a DDS publish that blocks (Fast DDS shared-memory port checks can take
+        hundreds of ms). Such a stall delays the watchdog: it is measured and reported here,
+        and the motor board's own watchdog (board_watchdog_periods) is the backstop.
+        """
+        self.watchdog_late_max = max(self.watchdog_late_max, late)
+        if late > self.limits.frame_period:
+            self.report(
+                "warn",
+                f"watchdog check ran {late * 1e3:.0f} ms late: this process was held"
+                " (the motor board's own watchdog is the backstop)",
+            )
 
     def apply(self, decision: Decision, stamp: float) -> None:
         try:
@@ -242,6 +274,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             st.level, st.message = DiagnosticStatus.OK, self.last_reason
         st.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())]
         st.values.append(KeyValue(key="drive", value=f"{self.safety.output:.6g}"))
+        st.values.append(KeyValue(key="watchdog_late_max_s", value=f"{self.watchdog_late_max:.6f}"))
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [st]
@@ -254,12 +287,26 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             self.driver.close()  # zero drive; best effort once the context is shut down
         except Exception as exc:  # noqa: BLE001 - the graph may already be gone
             print(f"actuator: final stop not delivered ({type(exc).__name__})", flush=True)
-        print(f"actuator stopped; decisions: {self.counts}", flush=True)
+        print(
+            f"actuator stopped; decisions: {self.counts};"
+            f" watchdog checks at most {self.watchdog_late_max * 1e3:.1f} ms late",
+            flush=True,
+        )
         super().destroy_node()
 
 
+PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"
+
+
 def main(args: list[str] | None = None) -> int:
-    """Console script `actuator_node`."""
+    """Console script `actuator_node`.
+
+    Publishes asynchronously (Fast DDS's own thread sends) unless the environment chooses
+    otherwise: a synchronous publish runs the transport under the interpreter lock, and Fast
+    DDS can block in it for ~0.3 s while it opens a shared-memory port to a newly discovered
+    process; the watchdog thread cannot run meanwhile (measured, see the README).
+    """
+    os.environ.setdefault(PUBLICATION_MODE, "ASYNCHRONOUS")
     return run(ActuatorNode, args, name="actuator_node")
 
 

@@ -3,10 +3,14 @@
 - `null`: keeps the last drive (dry runs, tests);
 - `sim`: hands the drive to a callback (the node publishes it on /sim/drive for vs_sim);
 - `serial`: a line protocol to a motor board over a serial port:
-      host -> board:  "V <drive>\\n"  (drive as a decimal float, command units)
-                      "S\\n"          (stop: zero drive, sent on estop, watchdog and close)
+      host -> board:  "W <seconds>\\n" (once, at open: the board's own watchdog; the board
+                                     must zero its drive when no line came for that long)
+                      "V <drive>\\n"   (drive as a decimal float, command units)
+                      "S\\n"           (stop: zero drive, sent on estop, watchdog and close)
       board -> host:  "OK\\n" after each line (read if `expect_ack`), anything else is an error.
-  115200 baud, 8N1, raw mode.
+  115200 baud, 8N1, raw mode. The board's watchdog is the backstop of the actuator node's:
+  it holds when the host process dies or stalls (a Python process can be held for hundreds of
+  ms by a blocking call in its DDS layer; see the README).
 """
 
 from __future__ import annotations
@@ -56,7 +60,13 @@ class SimDriver(Driver):
 class SerialDriver(Driver):
     """The line protocol above on a tty."""
 
-    def __init__(self, port: str, expect_ack: bool = False, timeout: float = 0.05) -> None:
+    def __init__(
+        self,
+        port: str,
+        expect_ack: bool = False,
+        timeout: float = 0.05,
+        board_watchdog: float = 0.0,
+    ) -> None:
         try:
             self.fd = os.open(port, os.O_RDWR | os.O_NOCTTY)
         except OSError as exc:
@@ -71,6 +81,14 @@ class SerialDriver(Driver):
         attrs[6][termios.VTIME] = max(1, int(timeout * 10))
         termios.tcsetattr(self.fd, termios.TCSANOW, attrs)
         self.expect_ack = expect_ack
+        if board_watchdog > 0.0:
+            try:
+                self._send(f"W {board_watchdog:.6g}\n")
+            except DriverError as exc:
+                os.close(self.fd)
+                raise DriverError(
+                    f"{exc} (a board without its own watchdog: set board_watchdog_periods to 0)"
+                ) from None
 
     def _send(self, line: str) -> None:
         try:

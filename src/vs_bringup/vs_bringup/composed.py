@@ -12,7 +12,7 @@ import sys
 
 import rclpy
 
-from vs_common.node import StartupError, warn_unknown_parameters
+from vs_common.node import StartupError, init_ros, warn_unknown_parameters
 
 CLASSES = {
     "sim_node": "vs_sim.sim_node:SimNode",
@@ -47,7 +47,7 @@ def main(argv: list[str] | None = None) -> int:
             ros_args += ["-p", f"{name}:{k}:={v}"]
         for f in spec.get("params_files", []):
             ros_args += ["--params-file", f]
-    rclpy.init(args=["composed", *ros_args])
+    stop = init_ros(["composed", *ros_args])
     from rclpy.experimental import EventsExecutor
 
     nodes = []
@@ -62,7 +62,11 @@ def main(argv: list[str] | None = None) -> int:
         for n in nodes:
             executor.add_node(n)
         ends = [n for n in nodes if n.get_name() in spec["ends_with"]]
-        while rclpy.ok() and not any(getattr(n, "finished", False) for n in ends):
+        while (
+            rclpy.ok()
+            and not stop.requested.is_set()
+            and not any(getattr(n, "finished", False) for n in ends)
+        ):
             executor.spin_once(timeout_sec=0.05)
     except StartupError as exc:
         print(f"composed: error: {exc}", file=sys.stderr)

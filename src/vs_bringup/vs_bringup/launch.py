@@ -21,6 +21,7 @@ from pathlib import Path
 from vs_model.errors import ModelError
 
 from .processes import Processes, ros_environment
+from .shm import remove_stale
 
 GRAPHS = ("servo", "sense", "ident", "calibrate")
 
@@ -207,6 +208,8 @@ def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+    if p.returncode < 0:  # killed: its DDS shared-memory files stay behind
+        remove_stale()
     print(f"vs launch: composed process exited {p.returncode}; log {log_dir / 'composed.log'}")
     return 0 if p.returncode == 0 else 1
 

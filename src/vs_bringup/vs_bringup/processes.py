@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+from .shm import remove_stale
+
 BIN = Path(sys.executable).parent
 
 
@@ -51,4 +53,6 @@ class Processes:
                 p.wait(timeout=5.0)
         codes = [p.returncode for p in self.procs]
         self.procs.clear()
+        if any(c is not None and c < 0 for c in codes):  # killed: its DDS files stay behind
+            remove_stale()
         return codes

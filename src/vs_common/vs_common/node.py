@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable, Sequence
 
 import rclpy
@@ -161,6 +163,43 @@ class VsNode(GuardedCallbacks, Node):
         self.finished = True
 
 
+class StopSignals:
+    """SIGINT and SIGTERM end the spin loop instead of shutting the ROS context down.
+
+    rclpy's own handlers shut the context down inside the signal, so a node's last messages
+    (the actuator's final zero drive) could not be sent any more. Here the first signal only
+    sets `requested`: the loop returns, the nodes are destroyed with the context still up, then
+    the context is shut down. A second signal raises KeyboardInterrupt (a node stuck in a
+    callback); the launcher's SIGKILL after its grace period is the last resort.
+    """
+
+    def __init__(self) -> None:
+        self.requested = threading.Event()
+
+    def install(self) -> None:
+        """Take SIGINT and SIGTERM (main thread only)."""
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, self._handle)
+
+    def _handle(self, signum: int, frame: object) -> None:
+        if self.requested.is_set():
+            raise KeyboardInterrupt
+        self.requested.set()
+
+
+def init_ros(args: Sequence[str] | None) -> StopSignals:
+    """rclpy.init without rclpy's signal handlers; returns the installed StopSignals."""
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(
+        args=list(args) if args is not None else sys.argv,
+        signal_handler_options=SignalHandlerOptions.NO,
+    )
+    stop = StopSignals()
+    stop.install()
+    return stop
+
+
 def run(
     make: Callable[[], Node],
     args: Sequence[str] | None = None,
@@ -174,7 +213,7 @@ def run(
     loop uses spin_once: EventsExecutor's spin() and spin_until_future_complete() (rclpy 7.1)
     do not return when a callback raises SystemExit or completes the future.
     """
-    rclpy.init(args=list(args) if args is not None else sys.argv)
+    stop = init_ros(args)
     node = None
     code = 0
     try:
@@ -187,7 +226,7 @@ def run(
         else:
             executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not getattr(node, "finished", False):
+        while rclpy.ok() and not stop.requested.is_set() and not getattr(node, "finished", False):
             executor.spin_once(timeout_sec=0.05)
         code = int(getattr(node, "exit_code", 0))
     except StartupError as exc:

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from vs_model.effects import make_effect
+from vs_model.errors import ModelError
 from vs_model.modelfile import builtin
 from vs_sim.rig import SimRig
 
@@ -105,3 +106,28 @@ def test_same_seed_same_images():
     a = drive(SimRig(model(), seed=5), np.ones(5))
     b = drive(SimRig(model(), seed=5), np.ones(5))
     assert all(np.array_equal(x.image, y.image) for x, y in zip(a, b))
+
+
+def test_board_watchdog_zeroes_a_drive_nobody_renews():
+    # 100 frames/s, K_M = 1 rad/s per unit: a drive of 1 held from t = 0 moves the arm 1 rad/s;
+    # the board's own watchdog (10 frame periods, 0.1 s) stops it at 0.1 rad
+    m = model()
+    rig = SimRig(m, board_watchdog=0.1)
+    rig.advance()
+    rig.command(1.0, 0.0)
+    true = np.array([rig.advance().true_position for _ in range(30)])
+    t = np.arange(1, 31) * m.period
+    assert np.allclose(true, np.minimum(t, 0.1) * m.motor_velocity_gain, atol=1e-12)
+    assert rig.board_stops == 1
+    # renewed every frame, the drive is never cut; a zero drive is not a trip
+    renewed = SimRig(m, board_watchdog=0.1)
+    frames = drive(renewed, [1.0] * 29 + [0.0] * 20)
+    assert renewed.board_stops == 0
+    assert frames[29].true_position == pytest.approx(0.29, abs=1e-12)
+    # without a board watchdog the drive is held for ever
+    free = SimRig(m)
+    free.advance()
+    free.command(1.0, 0.0)
+    assert [free.advance() for _ in range(30)][-1].true_position == pytest.approx(0.3)
+    with pytest.raises(ModelError, match="board_watchdog"):
+        SimRig(m, board_watchdog=-1.0)

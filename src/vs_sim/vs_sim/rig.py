@@ -51,8 +51,14 @@ class SimRig:
         centre: tuple[float, float] | None = None,
         seed: int = 0,
         samples_per_sigma: float = 5.0,
+        board_watchdog: float = 0.0,
     ) -> None:
+        if not board_watchdog >= 0.0:
+            raise ModelError(f"board_watchdog must be >= 0 s, got {board_watchdog}")
         self.model = model
+        self.board_watchdog = float(board_watchdog)
+        self.board_stops = 0  # times the motor board's own watchdog zeroed the drive
+        self.last_board_stop: tuple[float, float] | None = None  # (last command, stop), s
         self.sensor = Sensor(sensor or SensorConfig(), seed)
         c = self.sensor.config
         self.centre = centre or ((c.width - 1) / 2.0, (c.height - 1) / 2.0)
@@ -75,6 +81,7 @@ class SimRig:
         self._seg_x: list[np.ndarray] = [x0]
         self._seg_u: list[float] = [0.0]
         self._pending: list[tuple[float, float]] = []
+        self._held = (-math.inf, 0.0)  # (time, command) of the last command the board applied
         self._frames: deque[np.ndarray] = deque()
         self.k = -1
 
@@ -98,9 +105,26 @@ class SimRig:
         from t_k + compute_delay on."""
         self.command(u, self.k * self.period + self.model.command_lag())
 
+    def _board_expiry(self) -> float:
+        """When the board's watchdog zeroes a non-zero drive nobody renewed (inf: never)."""
+        t, u = self._held
+        return t + self.board_watchdog if self.board_watchdog > 0.0 and u != 0.0 else math.inf
+
     def _apply_pending(self, until: float) -> None:
-        while self._pending and self._pending[0][0] <= until:
-            t, u = self._pending.pop(0)
+        while True:
+            due = self._pending[0][0] if self._pending else math.inf
+            expiry = self._board_expiry()
+            if expiry <= until and expiry < due:
+                # the motor board's own watchdog: no command line for board_watchdog s
+                self.last_board_stop = (self._held[0], expiry)
+                self._held = (expiry, 0.0)
+                self.board_stops += 1
+                t, u = expiry, 0.0
+            elif due <= until:
+                t, u = self._pending.pop(0)
+                self._held = (max(t, self._seg_t[-1]), u)
+            else:
+                return
             t = max(t, self._seg_t[-1])
             x = self._state_at(t)
             self._seg_t.append(t)

@@ -2,7 +2,9 @@
 
 Publishes /camera/image_raw (mono8), /actuator/encoder, ground truth (/sim/true_position,
 /sim/true_pixel, /sim/exposure_mean) and, in lockstep, /clock. Drives the motor from
-/sim/drive (sensor_msgs/JointState, velocity[0]), held until the next command.
+/sim/drive (sensor_msgs/JointState, velocity[0]), held until the next command, or until the
+simulated motor board's own watchdog zeroes it (`board_watchdog_periods` frame periods without
+a command: the backstop when the actuator process dies or stalls).
 
 Clock modes:
 - realtime: a frame-clock thread sleeps to absolute wall-clock deadlines k T (an rclpy timer
@@ -70,6 +72,16 @@ class SimNode(VsNode):
             spot_peak=float(p("spot_peak", 200.0, "still-marker peak, DN", 1.0, 1e5)),
             read_noise=float(p("read_noise", 1.5, "read noise, DN", 0.0, 100.0)),
         )
+        board_periods = int(
+            p(
+                "board_watchdog_periods",
+                10,
+                "the motor board zeroes its drive after this many frame periods without a"
+                " command (0: no board watchdog)",
+                0,
+                100000,
+            )
+        )
         initial = float(p("initial_position", 0.0, "arm position at start, rad", -1e3, 1e3))
         seed = int(p("seed", 0, "noise seed", 0, 2**31 - 1))
         self.frame_id = str(p("frame_id", "camera", "frame_id of the images"))
@@ -83,7 +95,15 @@ class SimNode(VsNode):
         except ModelError as exc:
             raise StartupError(str(exc)) from None
         self.model = model
-        self.rig = SimRig(model, sensor, initial_position=initial, seed=seed)
+        self.rig = SimRig(
+            model,
+            sensor,
+            initial_position=initial,
+            seed=seed,
+            board_watchdog=board_periods * model.period,
+        )
+        self.board_periods = board_periods
+        self.board_stops = 0
         self.get_logger().info(f"simulating {model.describe()}, clock {self.clock_mode}")
 
         self.pub_image = self.create_publisher(
@@ -166,6 +186,7 @@ class SimNode(VsNode):
                 self.late_frames += 1
             with self.lock:
                 frame = self.rig.advance()
+            self._report_board_stop()
             try:
                 self.publish(frame, self.start)
             except Exception as exc:  # noqa: BLE001 - the context ends under this thread
@@ -242,8 +263,20 @@ class SimNode(VsNode):
             )
             self.publish_loop(self.current)
 
+    def _report_board_stop(self) -> None:
+        """Log each time the simulated motor board's own watchdog zeroed the drive."""
+        if self.rig.board_stops != self.board_stops and self.rig.last_board_stop is not None:
+            self.board_stops = self.rig.board_stops
+            origin = self.start if self.clock_mode == "realtime" else 0.0
+            last, stop = (origin + t for t in self.rig.last_board_stop)
+            self.get_logger().warning(
+                f"motor board watchdog: no drive command for {self.board_periods} frame"
+                f" periods: drive 0 from {stop:.6f} s (last command at {last:.6f} s)"
+            )
+
     def step(self) -> None:
         frame = self.rig.advance()
+        self._report_board_stop()
         self.pub_clock.publish(Clock(clock=to_stamp(frame.stamp)))
         self.publish(frame, 0.0)
         self.current, self.resends = frame, 0
@@ -301,7 +334,10 @@ class SimNode(VsNode):
         return self.duration > 0.0 and self.rig.k * self.model.period >= self.duration - 1e-12
 
     def _report_end(self) -> None:
-        self.get_logger().info(f"duration reached: {self.frames} frames, {self.late_frames} late")
+        self.get_logger().info(
+            f"duration reached: {self.frames} frames, {self.late_frames} late,"
+            f" {self.board_stops} board watchdog stops"
+        )
         self.finish(0)
 
     def _check_duration(self) -> None:
