@@ -303,6 +303,31 @@ def test_recorder_stopped_by_sigterm_leaves_a_complete_bag(processes, peer, tmp_
     assert np.allclose(series["/actuator/encoder"].value, 0.01 * np.arange(50))
 
 
+def test_a_recorder_that_falls_behind_loses_nothing(processes, peer, tmp_path):
+    """A burst it cannot write as fast as it comes (a stall of the recorder's process looks
+    the same): its subscription queue (2000 per topic) holds the backlog."""
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+
+    rec = processes.start(
+        "recorder_node", "-p", f"bag:={tmp_path / 'bag'}", log=tmp_path / "recorder.log"
+    )
+    pub = peer.node.create_publisher(JointState, "/actuator/encoder", qos_profile_sensor_data)
+    assert peer.spin_until(lambda: pub.get_subscription_count() > 0, 30.0)
+    peer.spin_until(lambda: False, 0.5)  # both sides matched
+    n = 1500
+    for k in range(n):  # back to back: much faster than the recorder writes
+        msg = JointState()
+        msg.header.stamp.sec = k
+        msg.position = [float(k)]
+        pub.publish(msg)
+    peer.spin_until(lambda: False, 3.0)
+    rec.send_signal(signal.SIGINT)
+    assert rec.wait(timeout=20) == 0
+    series = read_series(tmp_path / "bag", {"/actuator/encoder": "position[0]"})
+    assert np.array_equal(series["/actuator/encoder"].value, np.arange(n, dtype=float))
+
+
 def test_launch_exits_non_zero_when_a_node_dies(ros_domain, tmp_path):
     p = vs(
         "launch",

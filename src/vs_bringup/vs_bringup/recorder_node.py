@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from rclpy.qos import HistoryPolicy, QoSProfile
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from std_msgs.msg import Empty
@@ -44,6 +45,21 @@ def message_class(msgtype: str) -> type:
 
 
 READY_TOPIC = "/vs/recorder_ready"
+# Messages the recorder's queue holds per topic while it falls behind (a stalled process, a
+# slow disk): 4 s of a 500 frames/s loop. The publishers' QoS is matched (best effort stays
+# best effort); only the depth of this side's queue changes. Images: 100 (6.5 MB at 256x256).
+DEPTH = 2000
+IMAGE_DEPTH = 100
+
+
+def deep(qos: QoSProfile, depth: int) -> QoSProfile:
+    """`qos` with a keep-last queue of at least `depth` messages (a copy)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=max(qos.depth, depth),
+        reliability=qos.reliability,
+        durability=qos.durability,
+    )
 
 
 class RecorderNode(VsNode):
@@ -90,7 +106,7 @@ class RecorderNode(VsNode):
                 message_class(msgtype),
                 topic,
                 lambda data, t=topic: self.on_message(t, data),
-                profile(qos),
+                deep(profile(qos), IMAGE_DEPTH if msgtype.endswith("/Image") else DEPTH),
                 raw=True,
             )
         missing = [t for t in self.required if t not in self.subscriptions_by_topic]

@@ -90,3 +90,18 @@ def test_command_limit_bounds_the_law_and_its_memory():
     assert abs(bounded.update(0.0, 0.0)) < 2.0 + 1e-12
     with pytest.raises(ModelError, match="command limit"):
         ControlLaw(c, limit=0.0)
+
+
+@pytest.mark.parametrize("centre", [127.5, 600.0])
+def test_thresholded_law_starts_bumplessly_and_agrees_with_the_linear_law(centre):
+    # RST at 500 frames/s with integrator (Fig. 12): Q_T(1) != Q_R(1), so a primed split law
+    # that ignored the branch's rest value commanded -87 units at r = y = 127.5 px
+    c = rst(builtin("paper", 500.0).with_loop_gain(1.0).plant(), integrator=True)
+    split, linear = ControlLaw(c, threshold=0.5), ControlLaw(c)
+    split.prime(centre, centre)
+    linear.prime(centre, centre)
+    assert split.update(centre, centre) == pytest.approx(0.0, abs=1e-9)
+    # and a step large enough to keep |e| over the threshold: the two laws are the same law
+    ua = [split.update(centre + 20.0, centre - k * 0.01) for k in range(20)]
+    ub = [linear.update(centre + 20.0, centre - k * 0.01) for k in range(20)]
+    assert np.allclose(ua, ub, rtol=1e-9, atol=1e-9 * centre)

@@ -91,7 +91,9 @@ class ControlLaw:
         """Start bumplessly: as if r and y had held these values with u = 0 for ever.
 
         (T(1) r = R(1) y then gives u = 0 when r = y.) Otherwise a 2-DOF law starting from
-        zero histories kicks the arm when signals are absolute pixel positions.
+        zero histories kicks the arm when signals are absolute pixel positions. Split for the
+        thresholded integrator, the branch (Q_T r - Q_R y) / S'' rests at a value of its own,
+        since Q_T(1) != Q_R(1) in general; the integrator starts at its opposite.
         """
         self.reset()
         self._t.x[:] = reference
@@ -99,6 +101,11 @@ class ControlLaw:
         if self.threshold > 0.0:
             self._qt.x[:] = reference
             self._qr.x[:] = measurement
+            rest = (
+                float(np.sum(self._qt.c)) * reference - float(np.sum(self._qr.c)) * measurement
+            ) / float(np.sum(self._s_rest))
+            self._v_hist[:] = rest
+            self._x = -rest
 
     def update(self, reference: float, measurement: float) -> float:
         """The command for this sample."""
