@@ -10,7 +10,6 @@ autostart:=false and drives the transitions. Inactive, it drives zero.
 from __future__ import annotations
 
 import math
-import os
 import threading
 import time
 
@@ -295,18 +294,13 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         super().destroy_node()
 
 
-PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"
-
-
 def main(args: list[str] | None = None) -> int:
     """Console script `actuator_node`.
 
-    Publishes asynchronously (Fast DDS's own thread sends) unless the environment chooses
-    otherwise: a synchronous publish runs the transport under the interpreter lock, and Fast
-    DDS can block in it for ~0.3 s while it opens a shared-memory port to a newly discovered
-    process; the watchdog thread cannot run meanwhile (measured, see the README).
+    Publication stays synchronous (the rmw default, the lowest latency). With
+    RMW_FASTRTPS_PUBLICATION_MODE=ASYNCHRONOUS in its environment the watchdog no longer
+    waits out Fast DDS's blocking sends (measured in the README, "Stalls in the DDS layer").
     """
-    os.environ.setdefault(PUBLICATION_MODE, "ASYNCHRONOUS")
     return run(ActuatorNode, args, name="actuator_node")
 
 

@@ -11,6 +11,7 @@ ROS_AUTOMATIC_DISCOVERY_RANGE is set otherwise. Ctrl-C or --duration stops every
 
 from __future__ import annotations
 
+import os
 import signal
 import subprocess
 import tempfile
@@ -34,6 +35,7 @@ class NodeSpec:
     exe: str
     params: dict[str, str] = field(default_factory=dict)
     params_files: list[str] = field(default_factory=list)
+    env: dict[str, str] = field(default_factory=dict)  # added to the process's environment
 
     def args(self) -> list[str]:
         out = []
@@ -107,11 +109,18 @@ def build_graph(
     if graph in ("ident", "calibrate"):
         nodes.append(NodeSpec(graph, f"{graph}_node", {"frame_rate": str(fs), **time_params}))
     if graph != "sense":
+        # on a rig the drive leaves by the serial write, before any publish: asynchronous
+        # publication then costs the motor nothing and keeps Fast DDS's blocking sends from
+        # holding the watchdog (README, "Stalls in the DDS layer"); the sim's drive is a
+        # publish, so simulated graphs stay synchronous (lower latency)
+        mode = "RMW_FASTRTPS_PUBLICATION_MODE"
+        env = {} if sim else {mode: os.environ.get(mode, "ASYNCHRONOUS")}
         nodes.append(
             NodeSpec(
                 "actuator",
                 "actuator_node",
                 {"frame_rate": str(fs), "driver": driver, **time_params},
+                env=env,
             )
         )
     if record:
@@ -232,7 +241,9 @@ def launch(
         for i, n in enumerate(nodes):
             if i == len(nodes) - 1:
                 time.sleep(1.5)  # the others subscribe before the first frame
-            started[n.name] = procs.start(n.exe, *n.args(), log=log_dir / f"{n.name}.log")
+            started[n.name] = procs.start(
+                n.exe, *n.args(), log=log_dir / f"{n.name}.log", env=n.env
+            )
         # the run ends with the frame source, or with the experiment when there is one
         source = started.get("ident") or started.get("calibrate") or started[nodes[-1].name]
         # the sim may wait up to its start_timeout (10 s) for the graph before frame 0

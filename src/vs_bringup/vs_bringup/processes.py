@@ -31,11 +31,19 @@ class Processes:
         self.env = env
         self.procs: list[subprocess.Popen] = []
 
-    def start(self, exe: str, *ros_args: str, log: Path | None = None) -> subprocess.Popen:
-        """Start `exe` (a console script beside this Python) with --ros-args."""
+    def start(
+        self,
+        exe: str,
+        *ros_args: str,
+        log: Path | None = None,
+        env: dict[str, str] | None = None,
+    ) -> subprocess.Popen:
+        """Start `exe` (a console script beside this Python) with --ros-args; `env` is added to
+        the environment."""
         cmd = [str(BIN / exe), "--ros-args", *ros_args]
         out = open(log, "w") if log else subprocess.DEVNULL  # noqa: SIM115
-        p = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, text=True, env=self.env)
+        full = {**(self.env if self.env is not None else os.environ), **(env or {})}
+        p = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, text=True, env=full)
         self.procs.append(p)
         return p
 
