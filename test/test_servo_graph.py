@@ -206,7 +206,8 @@ def test_killing_the_actuator_the_motor_boards_own_watchdog_stops_the_motor(
     assert peer.spin_until(lambda: len(drives) > 50 and truth and truth[-1][1] > 0.05, 60.0)
     killed_at = time.time()
     actuator.send_signal(signal.SIGKILL)
-    peer.spin_until(lambda: False, 0.6)
+    # frames well past the kill (a held sim process delivers them late, with their stamps)
+    assert peer.spin_until(lambda: truth[-1][0] > killed_at + 0.5, 20.0)
     timer.cancel()
     stamps, pos = np.array(truth).T
     assert pos[-1] > pos[0] + 0.02  # it was turning

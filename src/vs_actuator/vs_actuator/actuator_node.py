@@ -100,7 +100,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.create_service(Trigger, "/actuator/reset", self.srv_reset)
         # The watchdog runs on its own thread at absolute deadlines (half a frame period): an
         # executor busy with other callbacks, or starved under load, must not delay it.
-        self.lock = threading.Lock()
+        self.lock = threading.Lock()  # the safety decisions
+        self.output_lock = threading.Lock()  # the driver and /actuator/applied, in order
         self.stopping = threading.Event()
         self.watchdog_late_max = 0.0  # s, the latest a check ran after its deadline
         self.watchdog = threading.Thread(target=self.watchdog_loop, name="watchdog", daemon=True)
@@ -212,14 +213,21 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         and the motor board's own watchdog (board_watchdog_periods) is the backstop.
         """
         self.watchdog_late_max = max(self.watchdog_late_max, late)
-        if late > self.limits.frame_period:
+        if late > self.limits.watchdog_periods * self.limits.frame_period:  # a whole window
             self.report(
                 "warn",
                 f"watchdog check ran {late * 1e3:.0f} ms late: this process was held"
                 " (the motor board's own watchdog is the backstop)",
+                key="late",
             )
 
     def apply(self, decision: Decision, stamp: float) -> None:
+        """Send to the driver and publish; one thread at a time (a serial board answers each
+        line, and two threads must not read its replies at once)."""
+        with self.output_lock:
+            self._apply(decision, stamp)
+
+    def _apply(self, decision: Decision, stamp: float) -> None:
         try:
             self.driver.apply(decision.output, stamp)
         except DriverError as exc:
@@ -243,7 +251,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         with self.lock:
             self.apply(self.safety.emergency_stop(), self.now())
         try:
-            self.driver.stop()
+            with self.output_lock:
+                self.driver.stop()
         except DriverError as exc:
             self.report("warn", f"driver: {exc}")
         self.get_logger().error(f"EMERGENCY STOP ({source}): drive 0 until reset")

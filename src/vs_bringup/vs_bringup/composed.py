@@ -74,7 +74,9 @@ def main(argv: list[str] | None = None) -> int:
     except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
         pass
     finally:
-        for n in reversed(nodes):
+        stop.closing = True
+        # the actuator first, while the sim and the recorder still receive its final zero
+        for n in sorted(reversed(nodes), key=lambda n: n.get_name() != "actuator"):
             n.destroy_node()
         rclpy.try_shutdown()
     return code

@@ -206,7 +206,8 @@ def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None
             [sys.executable, "-m", "vs_bringup.composed", str(log_dir / "composed.json")],
             stdout=log,
             stderr=subprocess.STDOUT,
-            env=ros_environment(),
+            # one process: every node's extra environment applies to all of them
+            env={**ros_environment(), **{k: v for n in nodes for k, v in n.env.items()}},
         )
         try:
             p.wait(timeout=duration + 30.0 if duration > 0 else None)

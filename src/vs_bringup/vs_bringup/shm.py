@@ -30,33 +30,56 @@ def _mapped() -> set[str]:
     return names
 
 
-def _locked(path: Path) -> bool:
-    try:
-        with open(path, "ab") as f:
+def _lock_all(paths: list[Path]) -> list | None:
+    """Open files holding an exclusive lock on every path, or None if one is locked."""
+    held = []
+    for path in paths:
+        f = open(path, "ab")  # noqa: SIM115 - kept open: the lock lasts while it is
+        try:
             fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        return False
-    except OSError:
-        return True
+        except OSError:
+            f.close()
+            for g in held:
+                g.close()
+            return None
+        held.append(f)
+    return held
 
 
 def remove_stale(directory: Path = SHM) -> int:
-    """Remove the stale Fast DDS files in `directory`; returns how many were removed."""
+    """Remove the stale Fast DDS files in `directory`; returns how many were removed.
+
+    As Fast DDS's own cleaner: only a segment or port that has a lock file, every lock free.
+    The locks are held while the files go, and the mappings are read again just before, so a
+    participant that opens the same port meanwhile keeps it.
+    """
     try:
         present = set(os.listdir(directory))
     except OSError:
         return 0
-    mapped = _mapped() if directory == SHM else set()
     removed = 0
     for base in sorted(n for n in present if _NAME.match(n)):
-        locks = [f"{base}_el", f"{base}_sl"]
-        if base in mapped or any(n in present and _locked(directory / n) for n in locks):
+        locks = [directory / n for n in (f"{base}_el", f"{base}_sl") if n in present]
+        if not locks:
             continue
-        for name in (base, *locks, f"sem.{base}_mutex"):
-            try:
-                (directory / name).unlink()
-                removed += 1
-            except FileNotFoundError:
-                pass
-            except OSError:  # another user's file: not ours to remove
-                break
+        try:
+            held = _lock_all(locks)
+        except OSError:  # vanished, or not ours to open
+            continue
+        if held is None:
+            continue
+        try:
+            if directory == SHM and base in _mapped():
+                continue
+            for path in (directory / base, directory / f"sem.{base}_mutex", *locks):
+                try:
+                    path.unlink()
+                    removed += 1
+                except FileNotFoundError:
+                    pass
+        except OSError:  # another user's file: not ours to remove
+            continue
+        finally:
+            for f in held:
+                f.close()
     return removed

@@ -140,14 +140,15 @@ class GuardedCallbacks:
             srv_type, name, self._guard(callback, f"service {name}"), *args, **kw
         )
 
-    def report(self, level: str, text: str, period: float = 1.0) -> None:
-        """Log `text` at most once per `period` s for each distinct text (others still appear)."""
+    def report(self, level: str, text: str, period: float = 1.0, key: str | None = None) -> None:
+        """Log `text` at most once per `period` s for each distinct `key` (default: the text)."""
         import time
 
         last = self.__dict__.setdefault("_reported", {})
         now = time.monotonic()
-        if now - last.get(text, -math.inf) >= period:
-            last[text] = now
+        key = text if key is None else key
+        if now - last.get(key, -math.inf) >= period:
+            last[key] = now
             getattr(self.get_logger(), level)(text)  # type: ignore[attr-defined]
 
 
@@ -169,12 +170,16 @@ class StopSignals:
     rclpy's own handlers shut the context down inside the signal, so a node's last messages
     (the actuator's final zero drive) could not be sent any more. Here the first signal only
     sets `requested`: the loop returns, the nodes are destroyed with the context still up, then
-    the context is shut down. A second signal raises KeyboardInterrupt (a node stuck in a
-    callback); the launcher's SIGKILL after its grace period is the last resort.
+    the context is shut down. A second signal while spinning raises KeyboardInterrupt (a node
+    stuck in a callback); once `closing` is set (the nodes are being destroyed) signals are
+    ignored, so a Ctrl-C that reaches a node twice (from the terminal and from the launcher)
+    cannot cut its final stop short. The launcher's SIGKILL after its grace period is the last
+    resort.
     """
 
     def __init__(self) -> None:
         self.requested = threading.Event()
+        self.closing = False
 
     def install(self) -> None:
         """Take SIGINT and SIGTERM (main thread only)."""
@@ -182,21 +187,21 @@ class StopSignals:
             signal.signal(sig, self._handle)
 
     def _handle(self, signum: int, frame: object) -> None:
-        if self.requested.is_set():
+        if self.requested.is_set() and not self.closing:
             raise KeyboardInterrupt
         self.requested.set()
 
 
 def init_ros(args: Sequence[str] | None) -> StopSignals:
-    """rclpy.init without rclpy's signal handlers; returns the installed StopSignals."""
+    """rclpy.init without rclpy's signal handlers (ours are installed first); returns them."""
     from rclpy.signals import SignalHandlerOptions
 
+    stop = StopSignals()
+    stop.install()
     rclpy.init(
         args=list(args) if args is not None else sys.argv,
         signal_handler_options=SignalHandlerOptions.NO,
     )
-    stop = StopSignals()
-    stop.install()
     return stop
 
 
@@ -238,6 +243,7 @@ def run(
         print(f"{name}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         code = 1
     finally:
+        stop.closing = True
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

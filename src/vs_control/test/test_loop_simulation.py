@@ -105,3 +105,16 @@ def test_thresholded_law_starts_bumplessly_and_agrees_with_the_linear_law(centre
     ua = [split.update(centre + 20.0, centre - k * 0.01) for k in range(20)]
     ub = [linear.update(centre + 20.0, centre - k * 0.01) for k in range(20)]
     assert np.allclose(ua, ub, rtol=1e-9, atol=1e-9 * centre)
+
+
+def test_saturated_thresholded_law_keeps_the_sign_of_the_linear_law():
+    # primed at 600 px the integrator holds about +78 against the rest branch; clamping it to
+    # the command limit (2) once reversed the drive: +2 became -2 for ever
+    c = rst(builtin("paper", 500.0).with_loop_gain(1.0).plant(), integrator=True)
+    split, linear = ControlLaw(c, threshold=0.5, limit=2.0), ControlLaw(c, limit=2.0)
+    split.prime(600.0, 600.0)
+    linear.prime(600.0, 600.0)
+    us = [split.update(700.0, 600.0) for _ in range(10)]
+    ul = [linear.update(700.0, 600.0) for _ in range(10)]
+    assert np.allclose(us, ul, atol=1e-9)  # 0.93, 1.8, then +2 at the limit
+    assert us[2:] == [2.0] * 8

@@ -125,8 +125,8 @@ class ControlLaw:
             u = self._x + v
         if abs(u) > self.limit:
             u = math.copysign(self.limit, u)
-            if self.threshold > 0.0:  # keep the integrator from winding up past the limit
-                self._x = min(max(self._x, -self.limit), self.limit)
+            if self.threshold > 0.0:  # back-calculation: the integrator holds what u allows
+                self._x = u - v
         self._u_hist = np.roll(self._u_hist, 1)
         self._u_hist[0] = u
         return u
