@@ -383,3 +383,26 @@ def test_emergency_stop_service_latches_zero_until_reset(processes, peer, tmp_pa
     assert peer.spin_until(fut.done, 10.0)
     assert send(2.0).velocity[0] == 2.0
     assert "EMERGENCY STOP (service)" in (tmp_path / "actuator.log").read_text()
+
+
+def test_an_orphaned_node_stops_instead_of_publishing_for_ever(ros_domain, tmp_path):
+    """A node whose starter died (a crashed test run, a SIGKILLed launcher) once kept
+    publishing on its domain and polluted a later run's bag; with VS_STOP_WITH_PARENT=1 (set
+    by Processes for every node) it stops by itself."""
+    import os
+
+    pid_file, log = tmp_path / "pid", tmp_path / "sim.log"
+    starter = (
+        f"VS_STOP_WITH_PARENT=1 {BIN / 'sim_node'} --ros-args -p wait_image_subscribers:=0"
+        f" > {log} 2>&1 & echo $! > {pid_file}; sleep 3"
+    )
+    subprocess.run(["bash", "-c", starter], timeout=30)  # the starter exits; its node lives on
+    pid = int(pid_file.read_text())
+    deadline = time.monotonic() + 20.0
+    while time.monotonic() < deadline and os.path.exists(f"/proc/{pid}"):
+        time.sleep(0.1)
+    alive = os.path.exists(f"/proc/{pid}")
+    if alive:  # never leave it running, whatever the verdict
+        os.kill(pid, signal.SIGKILL)
+    assert not alive, log.read_text()
+    assert "the process that started this one is gone: stopping" in log.read_text()

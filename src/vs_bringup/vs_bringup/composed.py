@@ -12,7 +12,7 @@ import sys
 
 import rclpy
 
-from vs_common.node import StartupError, init_ros, warn_unknown_parameters
+from vs_common.node import StartupError, init_ros, spin_until_stopped, warn_unknown_parameters
 
 CLASSES = {
     "sim_node": "vs_sim.sim_node:SimNode",
@@ -62,12 +62,12 @@ def main(argv: list[str] | None = None) -> int:
         for n in nodes:
             executor.add_node(n)
         ends = [n for n in nodes if n.get_name() in spec["ends_with"]]
-        while (
-            rclpy.ok()
-            and not stop.requested.is_set()
-            and not any(getattr(n, "finished", False) for n in ends)
-        ):
-            executor.spin_once(timeout_sec=0.05)
+        spin_until_stopped(
+            executor,
+            stop,
+            lambda: any(getattr(n, "finished", False) for n in ends),
+            lambda text: print(f"composed: {text}", flush=True),
+        )
     except StartupError as exc:
         print(f"composed: error: {exc}", file=sys.stderr)
         code = 2

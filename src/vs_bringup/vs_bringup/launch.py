@@ -207,7 +207,11 @@ def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None
             stdout=log,
             stderr=subprocess.STDOUT,
             # one process: every node's extra environment applies to all of them
-            env={**ros_environment(), **{k: v for n in nodes for k, v in n.env.items()}},
+            env={
+                **ros_environment(),
+                "VS_STOP_WITH_PARENT": "1",
+                **{k: v for n in nodes for k, v in n.env.items()},
+            },
         )
         try:
             p.wait(timeout=duration + 30.0 if duration > 0 else None)

@@ -43,6 +43,7 @@ class Processes:
         cmd = [str(BIN / exe), "--ros-args", *ros_args]
         out = open(log, "w") if log else subprocess.DEVNULL  # noqa: SIM115
         full = {**(self.env if self.env is not None else os.environ), **(env or {})}
+        full.setdefault("VS_STOP_WITH_PARENT", "1")  # no orphans if this process dies
         p = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, text=True, env=full)
         self.procs.append(p)
         return p

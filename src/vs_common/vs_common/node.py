@@ -205,6 +205,38 @@ def init_ros(args: Sequence[str] | None) -> StopSignals:
     return stop
 
 
+STOP_WITH_PARENT = "VS_STOP_WITH_PARENT"
+
+
+class ParentWatch:
+    """With VS_STOP_WITH_PARENT=1 (set by the launcher and the tests for their nodes), `gone()`
+    turns true once the process that started this one has died: an orphaned node stops
+    instead of publishing on its DDS domain for ever."""
+
+    def __init__(self) -> None:
+        on = os.environ.get(STOP_WITH_PARENT, "") not in ("", "0")
+        self.parent = os.getppid() if on else None
+
+    def gone(self) -> bool:
+        """The parent died (this process was re-parented)."""
+        return self.parent is not None and os.getppid() != self.parent
+
+
+def spin_until_stopped(
+    executor: rclpy.executors.Executor,
+    stop: StopSignals,
+    finished: Callable[[], bool],
+    log: Callable[[str], None],
+) -> None:
+    """Spin until a node finishes, a stop signal, the context ends or the parent dies."""
+    parent = ParentWatch()
+    while rclpy.ok() and not stop.requested.is_set() and not finished():
+        executor.spin_once(timeout_sec=0.05)
+        if parent.gone():
+            log("the process that started this one is gone: stopping")
+            return
+
+
 def run(
     make: Callable[[], Node],
     args: Sequence[str] | None = None,
@@ -231,8 +263,12 @@ def run(
         else:
             executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
-        while rclpy.ok() and not stop.requested.is_set() and not getattr(node, "finished", False):
-            executor.spin_once(timeout_sec=0.05)
+        spin_until_stopped(
+            executor,
+            stop,
+            lambda: bool(getattr(node, "finished", False)),
+            node.get_logger().warning,
+        )
         code = int(getattr(node, "exit_code", 0))
     except StartupError as exc:
         print(f"{name}: error: {exc}", file=sys.stderr)
