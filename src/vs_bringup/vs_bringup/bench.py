@@ -148,8 +148,11 @@ def bench_graph(
     }
 
 
-def bench_servo_latency(seconds: float, domain: int) -> dict[str, float]:
-    """Latency from the image stamp to the actuator's applied drive, from a recorded run."""
+def bench_servo_latency(
+    seconds: float, domain: int, actuator_publication: str | None = None
+) -> dict[str, float]:
+    """Latency from the image stamp to the actuator's applied drive, from a recorded run;
+    `actuator_publication` (SYNCHRONOUS, ASYNCHRONOUS) sets the actuator's Fast DDS mode."""
     import os
     import tempfile
 
@@ -167,6 +170,10 @@ def bench_servo_latency(seconds: float, domain: int) -> dict[str, float]:
         str(bag),
         ["controller.kind=rst", "controller.integrator=true"],
     )
+    if actuator_publication:
+        for n in nodes:
+            if n.name == "actuator":
+                n.env["RMW_FASTRTPS_PUBLICATION_MODE"] = actuator_publication
     launch(nodes, seconds, bag.parent / "logs", quiet=True)
     rep = servo_report(str(bag))
     med, p99 = rep.latency_ms or (math.nan, math.nan)
@@ -308,6 +315,20 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"  image stamp to applied drive: median {lat['median_ms']:.2f} ms, "
             f"p99 {lat['p99_ms']:.2f} ms ({lat['frames']:.0f} frames)"
+        )
+        # the actuator's publication mode (README, "Stalls in the DDS layer"): alternate runs,
+        # synchronous the baseline; the run-to-run scatter here is large, hence three each
+        print("actuator publication, servo loop at 500 frames/s (3 alternating runs each):")
+        medians: dict[str, list[float]] = {"SYNCHRONOUS": [], "ASYNCHRONOUS": []}
+        for i in range(3):
+            for j, mode in enumerate(medians):
+                r = bench_servo_latency(args.seconds, 171 + 2 * i + j, mode)
+                medians[mode].append(r["median_ms"])
+        sync, asyn = (float(np.median(v)) for v in medians.values())
+        results["actuator_publication"] = {"runs_median_ms": medians, "ratio": asyn / sync}
+        print(
+            f"  median of run medians: synchronous {sync:.2f} ms (baseline), asynchronous"
+            f" {asyn:.2f} ms ({asyn / sync:.2f}x)"
         )
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
