@@ -31,28 +31,33 @@ def board(master: int, lines: list[str], answer: bytes | None, count: int = 3) -
     return t
 
 
-def test_serial_protocol_with_acknowledgements():
+@pytest.fixture
+def tty():
+    """A pseudo-terminal: (the board's end, the device path the driver opens)."""
     master, slave = pty.openpty()
+    yield master, os.ttyname(slave)
+    os.close(master)
+    os.close(slave)
+
+
+def test_serial_protocol_with_acknowledgements(tty):
+    master, port = tty
     lines: list[str] = []
     t = board(master, lines, b"OK\n")
-    d = SerialDriver(os.ttyname(slave), expect_ack=True)
+    d = SerialDriver(port, expect_ack=True)
     d.apply(1.5, 0.0)
     d.apply(-0.25, 0.0)
     d.close()
     t.join(timeout=2)
     assert lines == ["V 1.5", "V -0.25", "S"]
-    os.close(master)
-    os.close(slave)
 
 
-def test_serial_board_that_refuses_is_a_driver_error():
-    master, slave = pty.openpty()
+def test_serial_board_that_refuses_is_a_driver_error(tty):
+    master, port = tty
     board(master, [], b"ERR overcurrent\n")
-    d = SerialDriver(os.ttyname(slave), expect_ack=True)
+    d = SerialDriver(port, expect_ack=True)
     with pytest.raises(DriverError, match="overcurrent"):
         d.apply(1.0, 0.0)
-    os.close(master)
-    os.close(slave)
 
 
 def test_missing_port_and_other_drivers():
@@ -66,23 +71,19 @@ def test_missing_port_and_other_drivers():
     assert n.last == 4.0
 
 
-def test_serial_driver_sets_the_boards_own_watchdog_first():
-    master, slave = pty.openpty()
+def test_serial_driver_sets_the_boards_own_watchdog_first(tty):
+    master, port = tty
     lines: list[str] = []
     t = board(master, lines, b"OK\n", count=3)
-    d = SerialDriver(os.ttyname(slave), expect_ack=True, board_watchdog=0.05)
+    d = SerialDriver(port, expect_ack=True, board_watchdog=0.05)
     d.apply(2.0, 0.0)
     d.close()
     t.join(timeout=2)
     assert lines == ["W 0.05", "V 2", "S"]
-    os.close(master)
-    os.close(slave)
 
 
-def test_board_without_a_watchdog_command_fails_at_open_with_the_fix():
-    master, slave = pty.openpty()
+def test_board_without_a_watchdog_command_fails_at_open_with_the_fix(tty):
+    master, port = tty
     board(master, [], b"ERR unknown command\n")
     with pytest.raises(DriverError, match="unknown command.*board_watchdog_periods to 0"):
-        SerialDriver(os.ttyname(slave), expect_ack=True, board_watchdog=0.1)
-    os.close(master)
-    os.close(slave)
+        SerialDriver(port, expect_ack=True, board_watchdog=0.1)

@@ -205,7 +205,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
                     print(f"actuator: watchdog check failed: {exc}", flush=True)
 
     def check_lateness(self, late: float) -> None:
-        """Record how late a watchdog check ran; warn when over a frame period.
+        """Record how late a watchdog check ran; warn when a whole watchdog window late.
 
         A Python thread cannot run while another holds the interpreter lock, and rclpy holds it
         through a DDS publish that blocks (Fast DDS shared-memory port checks can take
@@ -225,21 +225,18 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         """Send to the driver and publish; one thread at a time (a serial board answers each
         line, and two threads must not read its replies at once)."""
         with self.output_lock:
-            self._apply(decision, stamp)
-
-    def _apply(self, decision: Decision, stamp: float) -> None:
-        try:
-            self.driver.apply(decision.output, stamp)
-        except DriverError as exc:
-            self.report("warn", f"driver: {exc}")
-            decision = Decision(0.0, "driver_error")
-        self.counts[decision.reason] = self.counts.get(decision.reason, 0) + 1
-        self.last_reason = decision.reason
-        out = JointState()
-        out.header.stamp = to_stamp(stamp)
-        out.name = [decision.reason]
-        out.velocity = [decision.output]
-        self.pub_applied.publish(out)
+            try:
+                self.driver.apply(decision.output, stamp)
+            except DriverError as exc:
+                self.report("warn", f"driver: {exc}")
+                decision = Decision(0.0, "driver_error")
+            self.counts[decision.reason] = self.counts.get(decision.reason, 0) + 1
+            self.last_reason = decision.reason
+            out = JointState()
+            out.header.stamp = to_stamp(stamp)
+            out.name = [decision.reason]
+            out.velocity = [decision.output]
+            self.pub_applied.publish(out)
 
     def on_estop(self, msg: Bool) -> None:
         if msg.data:

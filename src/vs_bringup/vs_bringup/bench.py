@@ -156,7 +156,7 @@ def bench_servo_latency(
     import os
     import tempfile
 
-    from .launch import build_graph, launch
+    from .launch import PUBLICATION_MODE, build_graph, launch
     from .servo_report import servo_report
 
     os.environ["ROS_DOMAIN_ID"] = str(domain)
@@ -173,7 +173,7 @@ def bench_servo_latency(
     if actuator_publication:
         for n in nodes:
             if n.name == "actuator":
-                n.env["RMW_FASTRTPS_PUBLICATION_MODE"] = actuator_publication
+                n.env[PUBLICATION_MODE] = actuator_publication
     launch(nodes, seconds, bag.parent / "logs", quiet=True)
     rep = servo_report(str(bag))
     med, p99 = rep.latency_ms or (math.nan, math.nan)

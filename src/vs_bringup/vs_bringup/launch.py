@@ -21,10 +21,11 @@ from pathlib import Path
 
 from vs_model.errors import ModelError
 
-from .processes import Processes, ros_environment
+from .processes import Processes, node_environment, ros_environment
 from .shm import remove_stale
 
 GRAPHS = ("servo", "sense", "ident", "calibrate")
+PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"  # Fast DDS: SYNCHRONOUS or ASYNCHRONOUS
 
 
 @dataclass
@@ -113,8 +114,7 @@ def build_graph(
         # publication then costs the motor nothing and keeps Fast DDS's blocking sends from
         # holding the watchdog (README, "Stalls in the DDS layer"); the sim's drive is a
         # publish, so simulated graphs stay synchronous (lower latency)
-        mode = "RMW_FASTRTPS_PUBLICATION_MODE"
-        env = {} if sim else {mode: os.environ.get(mode, "ASYNCHRONOUS")}
+        env = {} if sim else {PUBLICATION_MODE: os.environ.get(PUBLICATION_MODE, "ASYNCHRONOUS")}
         nodes.append(
             NodeSpec(
                 "actuator",
@@ -207,11 +207,9 @@ def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None
             stdout=log,
             stderr=subprocess.STDOUT,
             # one process: every node's extra environment applies to all of them
-            env={
-                **ros_environment(),
-                "VS_STOP_WITH_PARENT": "1",
-                **{k: v for n in nodes for k, v in n.env.items()},
-            },
+            env=node_environment(
+                ros_environment(), {k: v for n in nodes for k, v in n.env.items()}
+            ),
         )
         try:
             p.wait(timeout=duration + 30.0 if duration > 0 else None)

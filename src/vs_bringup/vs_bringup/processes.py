@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+from vs_common.node import STOP_WITH_PARENT
+
 from .shm import remove_stale
 
 BIN = Path(sys.executable).parent
@@ -21,6 +23,16 @@ def ros_environment(domain: int | None = None) -> dict[str, str]:
     env.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     if domain is not None:
         env["ROS_DOMAIN_ID"] = str(domain)
+    return env
+
+
+def node_environment(
+    base: dict[str, str] | None = None, extra: dict[str, str] | None = None
+) -> dict[str, str]:
+    """The environment of a node process: `base` (default os.environ) plus `extra`, and the
+    node stops if its starter dies (no orphans on the DDS domain)."""
+    env = {**(base if base is not None else os.environ), **(extra or {})}
+    env.setdefault(STOP_WITH_PARENT, "1")
     return env
 
 
@@ -42,9 +54,13 @@ class Processes:
         the environment."""
         cmd = [str(BIN / exe), "--ros-args", *ros_args]
         out = open(log, "w") if log else subprocess.DEVNULL  # noqa: SIM115
-        full = {**(self.env if self.env is not None else os.environ), **(env or {})}
-        full.setdefault("VS_STOP_WITH_PARENT", "1")  # no orphans if this process dies
-        p = subprocess.Popen(cmd, stdout=out, stderr=subprocess.STDOUT, text=True, env=full)
+        p = subprocess.Popen(
+            cmd,
+            stdout=out,
+            stderr=subprocess.STDOUT,
+            text=True,
+            env=node_environment(self.env, env),
+        )
         self.procs.append(p)
         return p
 

@@ -152,6 +152,27 @@ class GuardedCallbacks:
             getattr(self.get_logger(), level)(text)  # type: ignore[attr-defined]
 
 
+class CommandAnswer:
+    """Publishes commands stamped with their frame, and answers a frame the lockstep sim
+    resends (same stamp: its command was lost) with the command already sent for it."""
+
+    def __init__(self, publisher: object) -> None:
+        self.publisher = publisher
+        self.last: object | None = None
+
+    def send(self, msg: object) -> None:
+        """Publish `msg` (header.stamp = its frame's) and remember it."""
+        self.publisher.publish(msg)  # type: ignore[attr-defined]
+        self.last = msg
+
+    def repeated(self, stamp: float) -> bool:
+        """True, and the command sent again, when `stamp` is the last command's frame."""
+        if self.last is None or from_stamp(self.last.header.stamp) != stamp:  # type: ignore[attr-defined]
+            return False
+        self.publisher.publish(self.last)  # type: ignore[attr-defined]
+        return True
+
+
 class VsNode(GuardedCallbacks, Node):
     """A node that can end its own run: call `finish(code)` from any callback."""
 

@@ -13,7 +13,15 @@ import math
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 
-from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run
+from vs_common.node import (
+    CommandAnswer,
+    StartupError,
+    VsNode,
+    declare,
+    declare_qos,
+    from_stamp,
+    run,
+)
 from vs_model.errors import ModelError
 
 from .servo import ServoSettings, VisualServo, build_controller, reference_schedule
@@ -55,11 +63,11 @@ class ControllerNode(VsNode):
         if self.fixed_reference:
             self.servo.set_reference(ref)
         self.origin: tuple[float, float] | None = None
-        self.last_stamp, self.last_command = math.nan, None  # for frames the sim resends
         self.get_logger().info(f"{s.kind}: {self.controller.difference_equation()}")
         self.pub = self.create_publisher(
             JointState, "/control/command", declare_qos(self, "command", "best_effort")
         )
+        self.answer = CommandAnswer(self.pub)
         self.pub_ref = self.create_publisher(
             PointStamped,
             "/control/reference_active",
@@ -87,8 +95,7 @@ class ControllerNode(VsNode):
 
     def on_centroid(self, msg: PointStamped) -> None:
         t = from_stamp(msg.header.stamp)
-        if self.last_command is not None and t == self.last_stamp:
-            self.pub.publish(self.last_command)  # a resent frame: answer again, law unchanged
+        if self.answer.repeated(t):  # a resent frame: answered again, the law unchanged
             return
         x = msg.point.x
         if not self.fixed_reference and math.isfinite(x):
@@ -106,8 +113,7 @@ class ControllerNode(VsNode):
         cmd.header = msg.header
         cmd.name = ["arm"]
         cmd.velocity = [out.command]
-        self.pub.publish(cmd)
-        self.last_stamp, self.last_command = t, cmd
+        self.answer.send(cmd)
         ref = PointStamped()
         ref.header = msg.header
         ref.point.x = self.servo.reference

@@ -13,7 +13,15 @@ import yaml
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 
-from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run
+from vs_common.node import (
+    CommandAnswer,
+    StartupError,
+    VsNode,
+    declare,
+    declare_qos,
+    from_stamp,
+    run,
+)
 from vs_model.errors import ModelError
 from vs_model.sine import phasor, ratio_db_deg
 
@@ -33,6 +41,7 @@ class EncoderLoopNode(VsNode):
         self.pub = self.create_publisher(
             JointState, "/control/command", declare_qos(self, "command", "best_effort")
         )
+        self.answer = CommandAnswer(self.pub)
         self.create_subscription(
             JointState,
             "/actuator/encoder",
@@ -49,8 +58,6 @@ class EncoderLoopNode(VsNode):
         self.stamps: list[float] = []
         self.encoder: list[float] = []
         self.centroids: dict[int, float] = {}
-        self.last_stamp = math.nan
-        self.last_command: JointState | None = None
 
     def frame_of(self, stamp: float) -> int:
         return round(stamp * self.fs)
@@ -63,17 +70,11 @@ class EncoderLoopNode(VsNode):
         out.header = header
         out.name = ["arm"]
         out.velocity = [float(u)]
-        self.pub.publish(out)
-        self.last_command = out
+        self.answer.send(out)
 
     def resent(self, msg: JointState) -> bool:
-        """A frame the lockstep sim sent again (its command was lost): answer it again."""
-        t = from_stamp(msg.header.stamp)
-        if self.last_command is not None and t == self.last_stamp:
-            self.pub.publish(self.last_command)
-            return True
-        self.last_stamp = t
-        return False
+        """A frame the lockstep sim sent again (its command was lost): answered again."""
+        return self.answer.repeated(from_stamp(msg.header.stamp))
 
     def centroid_series(self) -> np.ndarray:
         return np.array([self.centroids.get(self.frame_of(t), math.nan) for t in self.stamps])

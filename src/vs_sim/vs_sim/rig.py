@@ -81,7 +81,7 @@ class SimRig:
         self._seg_x: list[np.ndarray] = [x0]
         self._seg_u: list[float] = [0.0]
         self._pending: list[tuple[float, float]] = []
-        self._held = (-math.inf, 0.0)  # (time, command) of the last command the board applied
+        self._held = 0.0  # the command the board applied last (from _seg_t[-1] on)
         self._frames: deque[np.ndarray] = deque()
         self.k = -1
 
@@ -107,8 +107,8 @@ class SimRig:
 
     def _board_expiry(self) -> float:
         """When the board's watchdog zeroes a non-zero drive nobody renewed (inf: never)."""
-        t, u = self._held
-        return t + self.board_watchdog if self.board_watchdog > 0.0 and u != 0.0 else math.inf
+        on = self.board_watchdog > 0.0 and self._held != 0.0
+        return self._seg_t[-1] + self.board_watchdog if on else math.inf
 
     def _apply_pending(self, until: float) -> None:
         while True:
@@ -116,15 +116,14 @@ class SimRig:
             expiry = self._board_expiry()
             if expiry <= until and expiry < due:
                 # the motor board's own watchdog: no command line for board_watchdog s
-                self.last_board_stop = (self._held[0], expiry)
-                self._held = (expiry, 0.0)
+                self.last_board_stop = (self._seg_t[-1], expiry)
                 self.board_stops += 1
                 t, u = expiry, 0.0
             elif due <= until:
                 t, u = self._pending.pop(0)
-                self._held = (max(t, self._seg_t[-1]), u)
             else:
                 return
+            self._held = u
             t = max(t, self._seg_t[-1])
             x = self._state_at(t)
             self._seg_t.append(t)
