@@ -272,7 +272,8 @@ def test_composed_graph_with_a_parameter_file(ros_domain, tmp_path):
         str(tmp_path / "logs"),
     )
     assert p.returncode == 0, p.stdout + p.stderr
-    assert "rst: u[k]" in (tmp_path / "logs" / "composed.log").read_text()
+    log = (tmp_path / "logs" / "composed.log").read_text()
+    assert "rst for an actuation delay of 0 ms: u[k]" in log
     rep = servo_report(str(tmp_path / "bag"))
     assert all(s.settling is not None and 0.08 < s.settling < 0.15 for s in rep.steps)  # Fig. 12
 

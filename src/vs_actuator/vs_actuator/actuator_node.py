@@ -1,6 +1,10 @@
 """`actuator_node`: the hardware boundary, a lifecycle node.
 
-/control/command -> safety (vs_actuator.safety) -> driver. Emergency stop on /actuator/estop
+/control/command -> safety (vs_actuator.safety) -> schedule (vs_actuator.timing) -> driver.
+Each command takes effect `actuation_delay` s after its stamp (its image's sampling instant):
+the sim driver's board keeps that time itself, for the other drivers this node's timing thread
+holds the drive until its instant. A command arriving after its instant is late: applied on
+arrival and counted (/diagnostics, the closing line). Emergency stop on /actuator/estop
 (std_msgs/Bool, true = stop) and the services /actuator/emergency_stop and /actuator/reset
 (std_srvs/Trigger). Status on /diagnostics; the drive applied on /actuator/applied (stamp of the
 command). With `autostart` (default) it configures and activates itself; a larger stack sets
@@ -31,6 +35,7 @@ from vs_common.node import (
 
 from .drivers import Driver, DriverError, NullDriver, SerialDriver, SimDriver
 from .safety import ActuatorSafety, Decision, Limits
+from .timing import IMMEDIATE, ActuationSchedule
 
 
 class ActuatorNode(GuardedCallbacks, LifecycleNode):
@@ -48,6 +53,17 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.port = str(d("port", "", "serial: device path"))
         self.expect_ack = bool(d("expect_ack", False, "serial: wait for OK after each line"))
         fs = float(d("frame_rate", 100.0, "loop rate, Hz (watchdog unit)", 1.0, 5000.0))
+        delay = float(
+            d(
+                "actuation_delay",
+                1.0 / fs,
+                "s from a command's stamp (its image's instant) to its taking effect; the"
+                " controller's design model must hold the same (default: one frame period)",
+                0.0,
+                1.0,
+                read_only=True,
+            )
+        )
         try:
             self.limits = Limits(
                 command_limit=float(d("command_limit", 1000.0, "|drive| max", 1e-9, 1e12)),
@@ -73,6 +89,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         )
         self.autostart = bool(d("autostart", True, "configure and activate at start"))
         self.safety = ActuatorSafety(self.limits)
+        self.schedule = ActuationSchedule(delay)
+        self.apply_lag_max = 0.0  # s, the latest a held command was applied after its instant
         self.driver: Driver = NullDriver()
         self.active = False
         self.counts: dict[str, int] = {}
@@ -98,13 +116,14 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.create_subscription(Bool, "/actuator/estop", self.on_estop, 10)
         self.create_service(Trigger, "/actuator/emergency_stop", self.srv_estop)
         self.create_service(Trigger, "/actuator/reset", self.srv_reset)
-        # The watchdog runs on its own thread at absolute deadlines (half a frame period): an
-        # executor busy with other callbacks, or starved under load, must not delay it.
-        self.lock = threading.Lock()  # the safety decisions
+        # The watchdog and the held commands run on their own thread at absolute deadlines: an
+        # executor busy with other callbacks, or starved under load, must not delay them.
+        self.lock = threading.Lock()  # the safety decisions and the schedule
         self.output_lock = threading.Lock()  # the driver and /actuator/applied, in order
         self.stopping = threading.Event()
+        self.wake = threading.Event()  # a command was scheduled
         self.watchdog_late_max = 0.0  # s, the latest a check ran after its deadline
-        self.watchdog = threading.Thread(target=self.watchdog_loop, name="watchdog", daemon=True)
+        self.watchdog = threading.Thread(target=self.timing_loop, name="timing", daemon=True)
         self.watchdog.start()
         self.create_timer(0.5, self.publish_status)
         self.last_reason = "idle"
@@ -137,6 +156,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.active = False
+        with self.lock:
+            self.schedule.clear()
         self.apply(Decision(0.0, "inactive"), self.now())
         return super().on_deactivate(state)
 
@@ -153,9 +174,9 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
     def now(self) -> float:
         return self.get_clock().now().nanoseconds * 1e-9
 
-    def send_sim(self, drive: float, stamp: float) -> None:
+    def send_sim(self, drive: float, at: float) -> None:
         msg = JointState()
-        msg.header.stamp = to_stamp(stamp)
+        msg.header.stamp = to_stamp(at)  # the instant the board applies it (0: at once)
         msg.name = ["arm"]
         msg.velocity = [drive]
         self.pub_drive.publish(msg)
@@ -172,8 +193,25 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         u = msg.velocity[0] if msg.velocity else math.nan
         stamp = from_stamp(msg.header.stamp)
         with self.lock:  # the decision under the lock; publishing outside it
-            decision = self.safety.command(u, stamp, self.now())
-        self.apply(decision, stamp)
+            now = self.now()
+            decision = self.safety.command(u, stamp, now)
+            at, late = self.schedule.instant(stamp, now)
+            hold = not (late or self.driver.timed)
+            if hold:
+                self.schedule.push(at, (decision, stamp))
+        if hold:
+            self.wake.set()
+        else:  # a timed board gets it ahead of its instant; a late command goes at once
+            self.apply(decision, stamp, at if self.driver.timed else IMMEDIATE)
+        if late:
+            self.report(
+                "warn",
+                f"command stamped {stamp:.6f} s arrived {(now - at) * 1e3:.1f} ms after its"
+                f" instant (actuation_delay {self.schedule.delay * 1e3:.1f} ms): applied on"
+                " arrival",
+                period=5.0,
+                key="late_command",
+            )
         if decision.reason not in ("ok", "clipped", "rate"):
             self.report("warn", f"command {u!r} stamped {stamp:.6f} s: {decision.reason}, drive 0")
 
@@ -187,22 +225,39 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
                 f"watchdog: no command for {self.limits.watchdog_periods} frame periods: drive 0"
             )
 
-    def watchdog_loop(self) -> None:
+    def timing_loop(self) -> None:
+        """Held commands at their instants, watchdog checks every half frame period."""
         period = self.limits.frame_period / 2.0
-        deadline = time.monotonic()
+        deadline = time.monotonic() + period
         while not self.stopping.is_set():
-            deadline += period
-            delay = deadline - time.monotonic()
-            if delay < 0:  # fell behind (suspended process): check now, resynchronise
-                deadline = time.monotonic()
-            elif self.stopping.wait(delay):
-                break
-            self.check_lateness(time.monotonic() - deadline - min(delay, 0.0))
             try:
-                self.on_tick()
+                with self.lock:
+                    due_at = self.schedule.next_due()
+                wait = min(deadline - time.monotonic(), due_at - self.now())
+                if wait > 0.0:
+                    self.wake.wait(wait)
+                    self.wake.clear()
+                    continue
+                self.apply_due()
+                late = time.monotonic() - deadline
+                if late >= 0.0:
+                    self.check_lateness(late)
+                    self.on_tick()
+                    # next check a period on; after a suspension, from now
+                    deadline = max(deadline + period, time.monotonic())
             except Exception as exc:  # noqa: BLE001 - the context may be shutting down
                 if not self.stopping.is_set():
-                    print(f"actuator: watchdog check failed: {exc}", flush=True)
+                    print(f"actuator: timing thread: {exc}", flush=True)
+                    self.stopping.wait(period)
+
+    def apply_due(self) -> None:
+        """Apply the held commands whose instant has come."""
+        with self.lock:
+            now = self.now()
+            items = self.schedule.due(now)
+        for at, (decision, stamp) in items:
+            self.apply_lag_max = max(self.apply_lag_max, now - at)
+            self.apply(decision, stamp)
 
     def check_lateness(self, late: float) -> None:
         """Record how late a watchdog check ran; warn when a whole watchdog window late.
@@ -221,12 +276,15 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
                 key="late",
             )
 
-    def apply(self, decision: Decision, stamp: float) -> None:
-        """Send to the driver and publish; one thread at a time (a serial board answers each
-        line, and two threads must not read its replies at once)."""
+    def apply(self, decision: Decision, stamp: float, at: float = IMMEDIATE) -> None:
+        """Send to the driver (to take effect at `at`) and publish /actuator/applied stamped
+        `stamp`; one thread at a time (a serial board answers each line, and two threads must
+        not read its replies at once)."""
         with self.output_lock:
+            if self.safety.estopped and decision.output != 0.0:
+                decision = Decision(0.0, "estop")  # decided before a stop that came since
             try:
-                self.driver.apply(decision.output, stamp)
+                self.driver.apply(decision.output, at)
             except DriverError as exc:
                 self.report("warn", f"driver: {exc}")
                 decision = Decision(0.0, "driver_error")
@@ -246,6 +304,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
 
     def estop(self, source: str) -> None:
         with self.lock:
+            self.schedule.clear()
             self.apply(self.safety.emergency_stop(), self.now())
         try:
             with self.output_lock:
@@ -267,7 +326,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
 
     def publish_status(self) -> None:
         st = DiagnosticStatus()
-        st.name = "actuator"
+        st.name = self.get_fully_qualified_name()
         st.hardware_id = self.driver_name
         if self.safety.estopped:
             st.level, st.message = DiagnosticStatus.ERROR, "emergency stop"
@@ -280,6 +339,14 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         st.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())]
         st.values.append(KeyValue(key="drive", value=f"{self.safety.output:.6g}"))
         st.values.append(KeyValue(key="watchdog_late_max_s", value=f"{self.watchdog_late_max:.6f}"))
+        sch = self.schedule
+        st.values += [
+            KeyValue(key="actuation_delay_s", value=f"{sch.delay:.6f}"),
+            KeyValue(key="commands_on_time", value=str(sch.on_time)),
+            KeyValue(key="commands_late", value=str(sch.late)),
+            KeyValue(key="commands_late_max_s", value=f"{sch.late_max:.6f}"),
+            KeyValue(key="held_apply_lag_max_s", value=f"{self.apply_lag_max:.6f}"),
+        ]
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [st]
@@ -287,13 +354,16 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
 
     def destroy_node(self) -> None:
         self.stopping.set()
+        self.wake.set()
         self.watchdog.join(timeout=1.0)
         try:
             self.driver.close()  # zero drive; best effort once the context is shut down
         except Exception as exc:  # noqa: BLE001 - the graph may already be gone
             print(f"actuator: final stop not delivered ({type(exc).__name__})", flush=True)
         print(
-            f"actuator stopped; decisions: {self.counts};"
+            f"actuator stopped; decisions: {self.counts}; commands {self.schedule.on_time} on"
+            f" time, {self.schedule.late} late (at most {self.schedule.late_max * 1e3:.1f} ms,"
+            f" actuation_delay {self.schedule.delay * 1e3:.2f} ms);"
             f" watchdog checks at most {self.watchdog_late_max * 1e3:.1f} ms late",
             flush=True,
         )

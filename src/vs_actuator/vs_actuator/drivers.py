@@ -1,7 +1,12 @@
-"""Drivers behind one small interface: `apply(drive, stamp)` and `close()`.
+"""Drivers behind one small interface: `apply(drive, at)` and `close()`.
+
+`at` is the instant (s) the drive is to take effect, 0 for at once. A driver whose board keeps
+time itself (`timed`) receives each drive ahead of its instant; for the others the actuator node
+holds the drive and calls `apply` at its instant.
 
 - `null`: keeps the last drive (dry runs, tests);
-- `sim`: hands the drive to a callback (the node publishes it on /sim/drive for vs_sim);
+- `sim`: hands the drive to a callback (the node publishes it on /sim/drive for vs_sim, stamped
+  with its instant: the simulated board applies it then, or on arrival when it comes later);
 - `serial`: a line protocol to a motor board over a serial port:
       host -> board:  "W <seconds>\\n" (once, at open: the board's own watchdog; the board
                                      must zero its drive when no line came for that long)
@@ -28,9 +33,10 @@ class Driver:
     """Base: the drive actually sent last."""
 
     last: float = 0.0
+    timed: bool = False  # the board applies each drive at its instant itself
 
-    def apply(self, drive: float, stamp: float) -> None:
-        """Send the drive."""
+    def apply(self, drive: float, at: float) -> None:
+        """Send the drive (to take effect at `at`, s; 0: at once)."""
         self.last = drive
 
     def stop(self) -> None:
@@ -47,14 +53,16 @@ class NullDriver(Driver):
 
 
 class SimDriver(Driver):
-    """Forwards to a callback (publishing /sim/drive)."""
+    """Forwards to a callback (publishing /sim/drive); the simulated board keeps time."""
+
+    timed = True
 
     def __init__(self, send: Callable[[float, float], None]) -> None:
         self.send = send
 
-    def apply(self, drive: float, stamp: float) -> None:
+    def apply(self, drive: float, at: float) -> None:
         self.last = drive
-        self.send(drive, stamp)
+        self.send(drive, at)
 
 
 class SerialDriver(Driver):
@@ -105,7 +113,7 @@ class SerialDriver(Driver):
         except OSError as exc:
             raise DriverError(f"serial write failed: {exc.strerror}") from None
 
-    def apply(self, drive: float, stamp: float) -> None:
+    def apply(self, drive: float, at: float) -> None:
         self._send(f"V {drive:.6g}\n")
         self.last = drive
 

@@ -149,7 +149,15 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
         record = str(Path(tempfile.mkdtemp(prefix="vs-latency-")) / "bag")
     nodes = build_graph(
-        args.graph, args.sim, args.clock, args.fs, args.duration, record, args.set, args.params_file
+        args.graph,
+        args.sim,
+        args.clock,
+        args.fs,
+        args.duration,
+        record,
+        args.set,
+        args.params_file,
+        args.actuation_delay,
     )
     print(
         f"vs launch {args.graph}: "
@@ -443,6 +451,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=[],
         metavar="[NODE.]NAME=VALUE",
         help="a parameter for every node, or for one (sim, tracker, controller, ...)",
+    )
+    la.add_argument(
+        "--actuation-delay",
+        type=float,
+        metavar="S",
+        help="s from an image's instant to its command taking effect, for the actuator and the"
+        " controller's design (default: 0 in lockstep; realtime: one frame period, at least 4 ms)",
     )
     la.add_argument("--logs", help="folder for the node logs")
     la.add_argument(

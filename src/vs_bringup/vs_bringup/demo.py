@@ -158,11 +158,12 @@ def _plot_steps(path: Path, runs: list[tuple[str, object]]) -> None:
     plt.close(fig)
 
 
-SERVO_RUNS = [
-    ("deadbeat with camera model, 100 Hz (Fig. 10)", 100.0, []),
+SERVO_RUNS = [  # (label, frame rate, clock, --set)
+    ("deadbeat with camera model, 100 Hz, lockstep (Fig. 10)", 100.0, "lockstep", []),
     (
-        "deadbeat without camera model, 100 Hz (Fig. 11)",
+        "deadbeat without camera model, 100 Hz, lockstep (Fig. 11)",
         100.0,
+        "lockstep",
         [
             "controller.model=paper-no-camera",
             "actuator.command_limit=40.0",
@@ -171,15 +172,28 @@ SERVO_RUNS = [
         ],
     ),
     (
-        "RST N=10 with integrator, 500 Hz (Fig. 12)",
+        "RST N=10 with integrator, 500 Hz, lockstep (Fig. 12)",
         500.0,
+        "lockstep",
+        ["controller.kind=rst", "controller.integrator=true"],
+    ),
+    # the same loops on the live clock: the actuator applies each command a fixed actuation
+    # delay after its image's instant, and the controller is designed for that delay
+    ("deadbeat with camera model, 100 Hz, LIVE clock (10 ms actuation delay)", 100.0,
+     "realtime", []),
+    (
+        "RST N=10 with integrator, 500 Hz, LIVE clock (4 ms actuation delay)",
+        500.0,
+        "realtime",
         ["controller.kind=rst", "controller.integrator=true"],
     ),
 ]
+SERVO_DURATION = 1.2  # s of each run
 
 
 def _servo_graph(out: Path) -> list[dict[str, object]]:
-    """Run the simulated loop as a node graph, lockstep, and measure each run from its bag."""
+    """Run the simulated loop as a node graph, lockstep and live, and measure each run from
+    its bag."""
     import os
     import shutil
 
@@ -196,67 +210,47 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
     os.environ["ROS_DOMAIN_ID"] = os.environ.get("VS_DEMO_DOMAIN", "87")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     rows = []
-    fig, axes = plt.subplots(len(SERVO_RUNS), 1, figsize=(8, 2.3 * len(SERVO_RUNS)))
-    for ax, (i, (label, fs, sets)) in zip(axes, enumerate(SERVO_RUNS)):
+    fig, axes = plt.subplots(len(SERVO_RUNS), 1, figsize=(8, 2.2 * len(SERVO_RUNS)))
+    for ax, (i, (label, fs, clock, sets)) in zip(axes, enumerate(SERVO_RUNS)):
         bag = out / f"servo_bag_{i}"
         shutil.rmtree(bag, ignore_errors=True)
-        nodes = build_graph("servo", True, "lockstep", fs, 1.2, str(bag), sets)
-        code = launch(nodes, 1.2, out / f"servo_logs_{i}", quiet=True)
+        nodes = build_graph("servo", True, clock, fs, SERVO_DURATION, str(bag), sets)
+        code = launch(nodes, SERVO_DURATION, out / f"servo_logs_{i}", quiet=True)
         if not (bag.exists() and list(bag.glob("*.mcap"))):
             print(f"\n{label}: the graph did not run (exit {code}); see {out}/servo_logs_{i}")
             rows.append({"case": label, "exit": code, "frames": 0})
             continue
         rep = servo_report(str(bag))
         print(f"\n{label}  (exit {code}, bag {bag})\n{rep.text()}")
-        rows.append({"case": label, "exit": code, **rep.to_json()})
+        rows.append({"case": label, "clock": clock, "exit": code, **rep.to_json()})
         d = read_series(
-            bag,
-            {
-                "/tracker/centroid": "point.x",
-                "/control/reference_active": "point.x",
-                "/sim/true_position": "position[0]",
-            },
+            bag, {"/tracker/centroid": "point.x", "/control/reference_active": "point.x"}
         )
         c, r = d["/tracker/centroid"], d["/control/reference_active"]
         if not len(c) or not np.isfinite(r.value).any():
             continue
         t0 = c.stamp[0]
-        ax.plot(r.stamp - t0, r.value, "k--", lw=1, label="reference")
+        # the reference in force: each value holds from its stamp to the next (and the end)
+        ax.step(
+            np.append(r.stamp - t0, c.stamp[-1] - t0),
+            np.append(r.value, r.value[-1]),
+            "k--",
+            where="post",
+            lw=1,
+            label="reference",
+        )
         ax.plot(c.stamp - t0, c.value, "C0", drawstyle="steps-post", label="centroid (tracked)")
         ax.set_ylim(np.nanmin(r.value) - 25, np.nanmax(r.value) + 25)
-        ax.set_title(label, fontsize=9)
+        settle = ", ".join(
+            f"{st.settling * 1e3:.0f} ms" if st.settling is not None else "does not settle"
+            for st in rep.steps
+        )
+        lat = f"; image to drive p50 {rep.latency_ms[0]:.1f} ms" if rep.latency_ms else ""
+        ax.set_title(f"{label}: settles {settle or '-'}{lat}", fontsize=8)
         ax.set_ylabel("pixels")
         ax.grid(True, alpha=0.3)
-    bag = out / "servo_bag_realtime"
-    shutil.rmtree(bag, ignore_errors=True)
-    nodes = build_graph(
-        "servo",
-        True,
-        "realtime",
-        500.0,
-        2.0,
-        str(bag),
-        ["controller.kind=rst", "controller.integrator=true"],
-    )
-    code = launch(nodes, 2.0, out / "servo_logs_realtime", quiet=True)
-    if bag.exists():
-        rep = servo_report(str(bag))
-        if rep.latency_ms:
-            print(
-                f"\nlatency, realtime at 500 frames/s (RST): image stamp to applied drive "
-                f"median {rep.latency_ms[0]:.2f} ms, p99 {rep.latency_ms[1]:.2f} ms "
-                f"({rep.frames} frames)"
-            )
-            rows.append(
-                {
-                    "case": "realtime latency, 500 Hz",
-                    "exit": code,
-                    "frames": rep.frames,
-                    "latency_ms": list(rep.latency_ms),
-                }
-            )
     axes[0].legend(fontsize=7)
-    axes[-1].set_xlabel("time, s (sim)")
+    axes[-1].set_xlabel("time from the first frame, s")
     fig.tight_layout()
     fig.savefig(out / "servo_steps.png", dpi=100)
     plt.close(fig)
@@ -336,14 +330,15 @@ def run_demo(out: Path) -> dict[str, object]:
     _plot_steps(out / "step_responses.png", runs)
     print("\nThe visual loop as a ROS 2 node graph (sim, tracker, controller, actuator, recorder):")
     servo = _servo_graph(out)
-    lockstep = [row for row in servo if not str(row["case"]).startswith("realtime")]
+    lockstep = [row for row in servo if row.get("clock") != "realtime"]
     if any(row["exit"] != 0 or not row.get("frames") for row in lockstep):
         raise RuntimeError("a servo graph run failed: see the logs named above")
     for row in servo:
         if row not in lockstep and row["exit"] != 0:
             print(
-                f"\nnote: the realtime run exited {row['exit']}: its latency figure reflects a "
-                "busy machine (the lockstep runs above are what the demo checks)"
+                f"\nwarning: the live run '{row['case']}' did not hold (exit {row['exit']}):"
+                " this machine could not keep the frame rate (frames dropped, commands late:"
+                " see its figures above)"
             )
     print(
         "\nThe model-discrepancy workflow: identification (Fig. 5) on the graph with an effect"

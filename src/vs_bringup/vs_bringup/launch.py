@@ -90,8 +90,14 @@ def build_graph(
     record: str | None,
     sets: list[str],
     params_files: list[str] | None = None,
+    actuation_delay: float | None = None,
 ) -> list[NodeSpec]:
-    """The node specs of a graph, in start order (the frame source last)."""
+    """The node specs of a graph, in start order (the frame source last).
+
+    `actuation_delay` (s) goes to the actuator and the controller alike (one value: the plant
+    the controller is designed for is the one the actuator makes). Default: 0 in lockstep (the
+    computation takes no time, as the paper's rig), realtime_actuation_delay(fs) otherwise.
+    """
     if graph not in GRAPHS:
         raise ModelError(f"unknown graph '{graph}' (available: {', '.join(GRAPHS)})")
     if clock not in ("realtime", "lockstep"):
@@ -101,11 +107,20 @@ def build_graph(
     common, per = parse_sets(sets)
     lock = clock == "lockstep"
     time_params = {"use_sim_time": "true"} if lock else {}
+    if actuation_delay is None:
+        actuation_delay = 0.0 if lock else realtime_actuation_delay(fs)
+    if not 0.0 <= actuation_delay <= 1.0:
+        raise ModelError(f"--actuation-delay must be in [0, 1] s, got {actuation_delay:g}")
+    timing = {"actuation_delay": repr(float(actuation_delay))}
     nodes = [NodeSpec("tracker", "tracker_node", dict(time_params))]
     driver = "sim" if sim else "null"
     if graph == "servo":
         nodes.append(
-            NodeSpec("controller", "controller_node", {"frame_rate": str(fs), **time_params})
+            NodeSpec(
+                "controller",
+                "controller_node",
+                {"frame_rate": str(fs), **timing, **time_params},
+            )
         )
     if graph in ("ident", "calibrate"):
         nodes.append(NodeSpec(graph, f"{graph}_node", {"frame_rate": str(fs), **time_params}))
@@ -119,7 +134,7 @@ def build_graph(
             NodeSpec(
                 "actuator",
                 "actuator_node",
-                {"frame_rate": str(fs), "driver": driver, **time_params},
+                {"frame_rate": str(fs), "driver": driver, **timing, **time_params},
                 env=env,
             )
         )
@@ -143,6 +158,11 @@ def build_graph(
             "sense": ["/tracker/centroid"],
         }[graph]
         params = {"bag": record}
+        if not lock:  # live: the ground truth would cost the loop (recorded in lockstep)
+            from .recorder_node import DEFAULT_TOPICS, TRUTH_TOPICS
+
+            kept = [t for t in DEFAULT_TOPICS if t not in TRUTH_TOPICS]
+            params["topics"] = "[" + ",".join(f"'{t}'" for t in kept) + "]"
         if sim and lock:  # the sim waits until the recorder hears every loop topic
             params["ready_when_matched"] = "[" + ",".join(f"'{t}'" for t in loop) + "]"
         nodes.insert(0, NodeSpec("recorder", "recorder_node", params))
@@ -180,6 +200,16 @@ def build_graph(
         n.params.update(per.get(n.name, {}))
         n.params_files = list(params_files or [])
     return nodes
+
+
+def realtime_actuation_delay(fs: float) -> float:
+    """The default actuation delay of a live graph at `fs` frames/s: one frame period, and
+    never under REALTIME_LATENCY_BUDGET (what the graph's image-to-command latency needs at
+    its 99th percentile here; README, "The loop on a live clock")."""
+    return max(1.0 / fs, REALTIME_LATENCY_BUDGET)
+
+
+REALTIME_LATENCY_BUDGET = 0.004  # s
 
 
 def _terminate(signum: int, frame: object) -> None:

@@ -2,12 +2,18 @@
 
 Messages are stored as received (serialized CDR, no conversion); log times are the recorder's
 receive times. Each topic is subscribed at start with its known type, so nothing is missed while
-the graph discovers itself. The bag is closed (summary and metadata written) on Ctrl-C, SIGTERM
-or after `duration`.
+the graph discovers itself. The recorder keeps out of the loop's way: it lowers its own CPU
+priority (`niceness`) and the callbacks only queue what arrives, a writer thread writes it. The
+bag is closed (summary and metadata written) on Ctrl-C, SIGTERM or after `duration`; the
+closing line counts, per frame topic, the stamps missing between those recorded.
 """
 
 from __future__ import annotations
 
+import os
+import queue
+import struct
+import threading
 import time
 from pathlib import Path
 
@@ -16,6 +22,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from std_msgs.msg import Empty
 
+from vs_common.diagnostics import StampGaps
 from vs_common.node import StartupError, VsNode, declare, run
 from vs_common.qos import profile
 
@@ -24,7 +31,7 @@ KNOWN_TOPICS = {
     "/actuator/encoder": ("sensor_msgs/msg/JointState", "sensor_data"),
     "/tracker/centroid": ("geometry_msgs/msg/PointStamped", "sensor_data"),
     "/control/command": ("sensor_msgs/msg/JointState", "sensor_data"),
-    "/control/reference_active": ("geometry_msgs/msg/PointStamped", "sensor_data"),
+    "/control/reference_active": ("geometry_msgs/msg/PointStamped", "reliable"),
     "/control/reference": ("geometry_msgs/msg/PointStamped", "latched"),
     "/actuator/applied": ("sensor_msgs/msg/JointState", "sensor_data"),
     "/ident/reference": ("sensor_msgs/msg/JointState", "sensor_data"),
@@ -34,6 +41,17 @@ KNOWN_TOPICS = {
     "/camera/image_raw": ("sensor_msgs/msg/Image", "reliable"),
 }
 DEFAULT_TOPICS = [t for t in KNOWN_TOPICS if t != "/camera/image_raw"]
+TRUTH_TOPICS = ("/sim/true_position", "/sim/exposure_mean")  # the sim's ground truth
+# one message per frame: gaps between their stamps are frames missing from the bag
+FRAME_TOPICS = ("/actuator/encoder", "/tracker/centroid", "/control/command", "/camera/image_raw")
+
+
+def header_stamp(data: bytes) -> float:
+    """header.stamp (s) of a serialized message that starts with a std_msgs/Header: after
+    the 4-byte CDR encapsulation, int32 sec and uint32 nanosec in its byte order."""
+    order = "<" if len(data) > 1 and data[1] & 1 else ">"
+    sec, nsec = struct.unpack_from(order + "iI", data, 4)
+    return sec + nsec * 1e-9
 
 
 def message_class(msgtype: str) -> type:
@@ -70,6 +88,19 @@ class RecorderNode(VsNode):
         bag = str(declare(self, "bag", "", "output bag folder (must not exist)"))
         topics = list(declare(self, "topics", DEFAULT_TOPICS, "topics to record"))
         self.duration = float(declare(self, "duration", 0.0, "stop after s (0: never)", 0.0, 1e7))
+        niceness = int(
+            declare(
+                self,
+                "niceness",
+                10,
+                "added to this process's nice value at start (lower CPU priority than the loop)",
+                0,
+                19,
+                read_only=True,
+            )
+        )
+        if niceness:
+            os.nice(niceness)
         self.required = [
             t
             for t in declare(
@@ -94,6 +125,9 @@ class RecorderNode(VsNode):
         self.writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.counts: dict[str, int] = {}
+        self.gaps = {t: StampGaps() for t in topics if t in FRAME_TOPICS}
+        self.inbox: queue.SimpleQueue = queue.SimpleQueue()  # (topic, receive ns, data)
+        self.writer_thread = threading.Thread(target=self.write_loop, name="writer", daemon=True)
         self.connections = {}
         self.subscriptions_by_topic: dict[str, object] = {}
         for topic in topics:
@@ -117,6 +151,7 @@ class RecorderNode(VsNode):
             self.ready_timer = self.create_timer(0.02, self.check_ready)
         self.started = time.monotonic()
         self.closed = False
+        self.writer_thread.start()
         if self.duration > 0:
             self.create_timer(0.05, self.check_duration)
         self.get_logger().info(f"recording {len(topics)} topics to {bag}")
@@ -132,10 +167,20 @@ class RecorderNode(VsNode):
             self.get_logger().info(f"matched the publishers of {', '.join(self.required)}")
 
     def on_message(self, topic: str, data: bytes) -> None:
-        if self.closed:
-            return
-        self.writer.write(self.connections[topic], time.time_ns(), data)
-        self.counts[topic] += 1
+        if not self.closed:
+            self.inbox.put((topic, time.time_ns(), data))
+
+    def write_loop(self) -> None:
+        """Write what the callbacks queued, until a None arrives."""
+        while (item := self.inbox.get()) is not None:
+            topic, received, data = item
+            self.writer.write(self.connections[topic], received, data)
+            self.counts[topic] += 1
+            if topic in self.gaps:
+                try:
+                    self.gaps[topic].add(header_stamp(data))
+                except struct.error:
+                    pass  # shorter than a header: recorded, not counted
 
     def check_duration(self) -> None:
         if time.monotonic() - self.started > self.duration:
@@ -144,8 +189,14 @@ class RecorderNode(VsNode):
     def destroy_node(self) -> None:
         if not self.closed:
             self.closed = True
+            self.inbox.put(None)
+            self.writer_thread.join()
             self.writer.close()
-            summary = ", ".join(f"{t} {n}" for t, n in self.counts.items() if n)
+            summary = ", ".join(
+                f"{t} {n}" + (f" ({self.gaps[t].missing} missing)" if t in self.gaps else "")
+                for t, n in self.counts.items()
+                if n
+            )
             self.get_logger().info(f"bag closed: {summary or 'no messages'}")
         super().destroy_node()
 

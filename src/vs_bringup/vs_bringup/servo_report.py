@@ -1,13 +1,17 @@
 """What a servo run did, measured from its bag: settling time and overshoot of each step,
-the largest command, and the latency from the image stamp to the drive applied."""
+the largest command, the latency of each hop of the loop (image stamp to the recorder's receipt
+of the centroid, the command and the applied drive: p50, p99, max), the frames missing and the
+frames without a command, and the timing figures the nodes put on /diagnostics when it was
+recorded. Works on any bag with these topics, a user's own included."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from vs_analysis.bag import read_series
+from vs_analysis.bag import BagError, read_series
+from vs_common.diagnostics import StampGaps
 
 BAND = 0.02  # settling band, fraction of the step
 
@@ -31,6 +35,10 @@ class ServoReport:
     latency_ms: tuple[float, float] | None
     frames: int
     commands: int = 0
+    hops_ms: dict[str, tuple[float, float, float]] = field(default_factory=dict)
+    frames_missing: int = 0  # gaps between the encoder's stamps (dropped by the camera)
+    frames_without_command: int = 0  # frames recorded whose stamp no command carries
+    status: dict[str, dict[str, str]] = field(default_factory=dict)  # last /diagnostics
 
     def text(self) -> str:
         lines = [
@@ -48,7 +56,51 @@ class ServoReport:
                 "  image stamp to the applied drive (as recorded): median "
                 f"{self.latency_ms[0]:.2f} ms, p99 {self.latency_ms[1]:.2f} ms"
             )
+        if self.hops_ms:
+            lines.append("  latency from the image stamp, as recorded (p50 / p99 / max, ms):")
+            for hop, (p50, p99, worst) in self.hops_ms.items():
+                lines.append(f"    {hop:<9} {p50:8.2f} {p99:8.2f} {worst:8.2f}")
+        lines.append(
+            f"  frames missing between encoder stamps {self.frames_missing}, recorded frames"
+            f" without a command {self.frames_without_command}"
+        )
+        share = self.command_shares()
+        if share:
+            lines.append(
+                f"  frame instants {share['instants']:.0f}: without a command at the actuator"
+                f" {share['without_command_percent']:.2f} %, without one on time"
+                f" {share['without_on_time_command_percent']:.2f} %"
+            )
+        for name, values in self.status.items():
+            shown = ", ".join(f"{k} {v}" for k, v in values.items() if k in TIMING_KEYS)
+            if shown:
+                lines.append(f"  {name}: {shown}")
         return "\n".join(lines)
+
+    def command_shares(self) -> dict[str, float]:
+        """From the sim's and the actuator's last status: the frame instants of the run
+        (produced and dropped) and the share of them without a command reaching the actuator,
+        and without one taking effect on time (at the simulated motor board when the sim
+        counts its drives, else at the actuator) ({} when the bag lacks those statuses)."""
+        sim = next((v for k, v in self.status.items() if k.rsplit("/", 1)[-1] == "sim"), None)
+        act = next(
+            (v for k, v in self.status.items() if k.rsplit("/", 1)[-1] == "actuator"), None
+        )
+        try:
+            instants = float(sim["frames"]) + float(sim["frames_dropped"])  # type: ignore[index]
+            on_time = float(act["commands_on_time"])  # type: ignore[index]
+            late = float(act["commands_late"])  # type: ignore[index]
+        except (TypeError, KeyError, ValueError):
+            return {}
+        if "drives" in sim and "drives_late" in sim:  # type: ignore[operator]
+            on_time = float(sim["drives"]) - float(sim["drives_late"])  # type: ignore[index]
+        if instants <= 0:
+            return {}
+        return {
+            "instants": instants,
+            "without_command_percent": max(0.0, 100.0 * (1 - (on_time + late) / instants)),
+            "without_on_time_command_percent": max(0.0, 100.0 * (1 - on_time / instants)),
+        }
 
     def to_json(self) -> dict[str, object]:
         return {
@@ -57,7 +109,56 @@ class ServoReport:
             "max_command": self.max_command,
             "steps": [s.__dict__ for s in self.steps],
             "latency_ms": list(self.latency_ms) if self.latency_ms else None,
+            "hops_ms": {k: list(v) for k, v in self.hops_ms.items()},
+            "frames_missing": self.frames_missing,
+            "frames_without_command": self.frames_without_command,
+            "status": self.status,
+            **self.command_shares(),
         }
+
+
+# the /diagnostics values the report prints (all are kept in the JSON)
+TIMING_KEYS = (
+    "frames_dropped",
+    "drives_late",
+    "drives_late_max_ms",
+    "images_missing",
+    "commands_on_time",
+    "commands_late",
+    "commands_late_max_s",
+    "actuation_delay_s",
+    "watchdog_late_max_s",
+)
+
+
+def last_status(bag: str) -> dict[str, dict[str, str]]:
+    """The last /diagnostics status of each node in the bag ({} without the topic)."""
+    from rosbags.rosbag2 import Reader
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    out: dict[str, dict[str, str]] = {}
+    try:
+        with Reader(bag) as reader:
+            conns = [c for c in reader.connections if c.topic == "/diagnostics"]
+            for conn, _, raw in reader.messages(connections=conns) if conns else ():
+                for st in store.deserialize_cdr(raw, conn.msgtype).status:
+                    out[st.name] = {kv.key: kv.value for kv in st.values}
+    except Exception as exc:  # rosbags raises several types for broken bags
+        raise BagError(f"cannot read /diagnostics of {bag}: {str(exc).splitlines()[0]}") from None
+    return out
+
+
+def _hop(stamps: np.ndarray, received: np.ndarray, frames: np.ndarray) -> tuple | None:
+    """p50/p99/max (ms) of received - stamp for the messages stamped like a frame."""
+    if not stamps.size or not frames.size:
+        return None
+    ok = np.isin(np.round(stamps, 6), np.round(frames, 6))
+    d = (received - stamps)[ok]
+    if not d.size or not np.all(np.abs(d) < 10.0):  # wall-clock stamps (realtime runs) only
+        return None
+    p50, p99 = np.percentile(d, [50, 99]) * 1e3
+    return float(p50), float(p99), float(d.max() * 1e3)
 
 
 def servo_report(bag: str) -> ServoReport:
@@ -69,6 +170,7 @@ def servo_report(bag: str) -> ServoReport:
             "/control/reference_active": "point.x",
             "/control/command": "velocity[0]",
             "/actuator/applied": "velocity[0]",
+            "/actuator/encoder": "position[0]",
         },
     )
     y, r = d["/tracker/centroid"], d["/control/reference_active"]
@@ -103,6 +205,28 @@ def servo_report(bag: str) -> ServoReport:
         delays = applied.received - applied.stamp
         if np.all(np.abs(delays) < 10.0):  # wall-clock stamps (realtime runs) only
             lat = (float(np.median(delays) * 1e3), float(np.percentile(delays, 99) * 1e3))
+    frames = d["/actuator/encoder"].stamp if len(d["/actuator/encoder"]) else y.stamp
+    gaps = StampGaps()
+    for x in frames:
+        gaps.add(float(x))
+    hops = {
+        name: h
+        for name, topic in (
+            ("centroid", "/tracker/centroid"),
+            ("command", "/control/command"),
+            ("applied", "/actuator/applied"),
+        )
+        if (h := _hop(d[topic].stamp, d[topic].received, frames)) is not None
+    }
+    commanded = np.isin(np.round(frames, 6), np.round(d["/control/command"].stamp, 6))
     return ServoReport(
-        steps, float(np.nanmax(np.abs(u))) if u.size else 0.0, lat, len(y), int(u.size)
+        steps,
+        float(np.nanmax(np.abs(u))) if u.size else 0.0,
+        lat,
+        len(y),
+        int(u.size),
+        hops,
+        gaps.missing,
+        int(np.count_nonzero(~commanded)),
+        last_status(bag),
     )

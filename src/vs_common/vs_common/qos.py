@@ -3,6 +3,8 @@
 - `sensor_data`: best effort, keep last 5, volatile (rclpy's sensor-data profile);
 - `best_effort`: best effort, keep last 1 (the loop topics: only the newest sample matters);
 - `reliable`: reliable, keep last 10 (what a default `ros2 bag record` or viewer expects);
+- `newest`: reliable, keep last 1: a reader that falls behind takes the newest sample, never
+  a queue of stale ones (the tracker's images);
 - `latched`: reliable, transient local, keep last 1 (references and settings).
 """
 
@@ -16,7 +18,7 @@ from rclpy.qos import (
     qos_profile_sensor_data,
 )
 
-PROFILES = ("sensor_data", "best_effort", "reliable", "latched")
+PROFILES = ("sensor_data", "best_effort", "reliable", "newest", "latched")
 
 
 def profile(name: str) -> QoSProfile:
@@ -30,6 +32,10 @@ def profile(name: str) -> QoSProfile:
     if name == "reliable":
         return QoSProfile(
             history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE
+        )
+    if name == "newest":
+        return QoSProfile(
+            history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE
         )
     if name == "latched":
         return QoSProfile(

@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from vs_control.servo import ServoSettings, VisualServo, build_controller, reference_schedule
 
@@ -41,3 +42,33 @@ def test_designs_from_settings_match_the_synthesis():
 def test_reference_schedule():
     steps = [0.2, 10.0, 0.7, 0.0]
     assert [reference_schedule(steps, 100.0, t) for t in (0.0, 0.3, 0.8)] == [100.0, 110.0, 100.0]
+
+
+def test_the_actuation_delay_is_designed_for_as_a_compute_delay():
+    """One frame of actuation delay at 100 frames/s: deadbeat settles in one sample more
+    (4 samples, 40 ms); the paper's deadbeat (designed for none) is unstable on that plant."""
+    from vs_control.design import settling_samples
+    from vs_control.servo import design_model
+
+    s = ServoSettings(kind="deadbeat", frame_rate=100.0, actuation_delay=0.01)
+    model = design_model(s)
+    assert model.effect("compute_delay")["seconds"] == 0.01
+    c = build_controller(s)
+    assert np.allclose(np.abs(c.poles()), 0.0, atol=1e-6)
+    assert settling_samples(c, model) == 4
+    paper = build_controller(ServoSettings(kind="deadbeat", frame_rate=100.0))
+    assert settling_samples(paper, design_model(ServoSettings())) == 3
+    radius = np.max(np.abs(paper.poles(model.plant())))
+    assert radius == pytest.approx(1.306, abs=1e-3) and not paper.is_stable(model.plant())
+
+
+def test_a_compute_delay_of_the_model_file_adds_to_the_actuation_delay(tmp_path):
+    from vs_control.servo import design_model
+
+    f = tmp_path / "rig.yaml"
+    f.write_text(
+        "frame_rate: 500\neffects:\n  - {effect: exposure, fraction: 1.0}\n"
+        "  - {effect: compute_delay, seconds: 0.0005}\n"
+    )
+    m = design_model(ServoSettings(model=str(f), frame_rate=500.0, actuation_delay=0.004))
+    assert m.effect("compute_delay")["seconds"] == pytest.approx(0.0045)

@@ -3,12 +3,15 @@
 The command is stamped with the centroid's stamp (the frame that produced it). The reference is
 the `reference` parameter (pixels), a /control/reference message, or, when neither is given,
 `reference_steps` ([t0, offset0, t1, offset1, ...], s and pixels) relative to the first centroid.
-Each frame the reference in force is published on /control/reference_active.
+The reference in force is published on /control/reference_active (reliable) whenever it
+changes, stamped with the first frame it holds for: the reference at any frame is the latest one
+stamped at or before it (one message per step instead of one per frame keeps the loop light).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
@@ -45,6 +48,20 @@ class ControllerNode(VsNode):
             threshold=float(d("threshold", 0.0, "integrate only above |e|, px", 0.0, 1e6)),
             p_gain=float(d("p_gain", 0.5, "p: u = p_gain e / K", 1e-6, 2.0)),
         )
+        s = replace(
+            s,
+            actuation_delay=float(
+                d(
+                    "actuation_delay",
+                    1.0 / s.frame_rate,
+                    "s from the image's instant to the command taking effect, as the actuator"
+                    " applies it; designed for as a compute_delay (default: one frame period)",
+                    0.0,
+                    1.0,
+                    read_only=True,
+                )
+            ),
+        )
         ref = float(d("reference", math.nan, "reference, px (NaN: use reference_steps)"))
         limit = float(d("command_limit", 1000.0, "|u| bound, remembered (anti-windup)", 1e-9, 1e12))
         self.steps = list(
@@ -63,7 +80,11 @@ class ControllerNode(VsNode):
         if self.fixed_reference:
             self.servo.set_reference(ref)
         self.origin: tuple[float, float] | None = None
-        self.get_logger().info(f"{s.kind}: {self.controller.difference_equation()}")
+        self.published_reference = math.nan
+        self.get_logger().info(
+            f"{s.kind} for an actuation delay of {s.actuation_delay * 1e3:.3g} ms:"
+            f" {self.controller.difference_equation()}"
+        )
         self.pub = self.create_publisher(
             JointState, "/control/command", declare_qos(self, "command", "best_effort")
         )
@@ -71,7 +92,7 @@ class ControllerNode(VsNode):
         self.pub_ref = self.create_publisher(
             PointStamped,
             "/control/reference_active",
-            declare_qos(self, "reference_active", "best_effort"),
+            declare_qos(self, "reference_active", "reliable"),
         )
         self.create_subscription(
             PointStamped,
@@ -114,10 +135,11 @@ class ControllerNode(VsNode):
         cmd.name = ["arm"]
         cmd.velocity = [out.command]
         self.answer.send(cmd)
-        ref = PointStamped()
-        ref.header = msg.header
-        ref.point.x = self.servo.reference
-        self.pub_ref.publish(ref)
+        if self.servo.reference != self.published_reference:  # a change (NaN: none yet)
+            ref = PointStamped()
+            ref.header = msg.header
+            ref.point.x = self.published_reference = self.servo.reference
+            self.pub_ref.publish(ref)
 
 
 def main(args: list[str] | None = None) -> int:

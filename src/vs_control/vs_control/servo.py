@@ -12,7 +12,9 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from vs_model.effects import ComputeDelay
 from vs_model.errors import ModelError
+from vs_model.loop import LoopModel
 from vs_model.modelfile import load
 
 from .design import DesignRequest, design
@@ -34,15 +36,28 @@ class ServoSettings:
     integrator: bool = False
     threshold: float = 0.0
     p_gain: float = 0.5  # p: fraction of the loop gain, u = p_gain / K * e
+    actuation_delay: float = 0.0  # s from the image's instant to the command taking effect
 
 
-def build_controller(s: ServoSettings) -> Controller:
-    """The controller the settings ask for, synthesised from the model."""
+def design_model(s: ServoSettings) -> LoopModel:
+    """The model the controller is designed on: the model file with the settings' gains, and
+    the actuator's fixed actuation delay as a `compute_delay`, added to any the model holds
+    (the rig's own latency beyond the actuator's schedule)."""
     model = replace(
         load(s.model, s.frame_rate),
         motor_velocity_gain=s.motor_velocity_gain,
         interaction_gain=s.interaction_gain,
     )
+    if s.actuation_delay > 0.0:
+        own = model.effect("compute_delay")
+        extra = own["seconds"] if own is not None else 0.0
+        model = model.with_effect(ComputeDelay(seconds=s.actuation_delay + extra))
+    return model
+
+
+def build_controller(s: ServoSettings) -> Controller:
+    """The controller the settings ask for, synthesised from the design model."""
+    model = design_model(s)
     if s.kind == "p":
         return proportional(s.p_gain / model.loop_gain, model.period, model.plant())
     return design(

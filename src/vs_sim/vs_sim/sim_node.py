@@ -1,20 +1,23 @@
 """`sim_node`: the simulated camera-and-motor rig as a ROS node (thin wrapper over SimRig).
 
 Publishes /camera/image_raw (mono8), /actuator/encoder, ground truth (/sim/true_position,
-/sim/true_pixel, /sim/exposure_mean) and, in lockstep, /clock. Drives the motor from
-/sim/drive (sensor_msgs/JointState, velocity[0]), held until the next command, or until the
-simulated motor board's own watchdog zeroes it (`board_watchdog_periods` frame periods without
-a command: the backstop when the actuator process dies or stalls).
+/sim/true_pixel, /sim/exposure_mean), /diagnostics (about 1 Hz) and, in lockstep, /clock. Drives
+the motor from /sim/drive (sensor_msgs/JointState, velocity[0]; header.stamp the instant the
+board applies it, 0 for at once), held until the next command, or until the simulated motor
+board's own watchdog zeroes it (`board_watchdog_periods` frame periods without a command: the
+backstop when the actuator process dies or stalls).
 
 Clock modes:
-- realtime: a frame-clock thread sleeps to absolute wall-clock deadlines k T (an rclpy timer
-  drifts: each period counts from the previous callback); a command takes effect when it
-  arrives (plus any `compute_delay` effect), so the graph's real latency is part of the physics;
-- lockstep: sim time, published on /clock; frame k+1 is produced as soon as the command stamped
-  with frame k's stamp arrives. Without it for RESEND_AFTER s (a message lost, e.g. while DDS
-  discovery completes), frame k's image and encoder are sent again with the same stamp (the
-  nodes answer a repeated stamp with their previous command); after `lockstep_timeout` s the
-  sim advances without it and says so.
+- realtime: a frame-clock thread sleeps to absolute wall-clock instants start + k T (an rclpy
+  timer drifts: each period counts from the previous callback). Like a real camera it never
+  falls behind: a frame whose instant passed by more than `frame_deadline` periods is dropped
+  (counted), the motion goes on. A drive takes effect at its stamp, or on arrival when it
+  arrives later (counted late), plus any `compute_delay` effect of the rig;
+- lockstep: sim time, published on /clock; frame k+1 is produced as soon as the drive for
+  frame k (stamped at or after frame k's instant) arrives. Without it for RESEND_AFTER s (a
+  message lost, e.g. while DDS discovery completes), frame k's image and encoder are sent
+  again with the same stamp (the nodes answer a repeated stamp with their previous command);
+  after `lockstep_timeout` s the sim advances without it and says so.
 """
 
 from __future__ import annotations
@@ -24,10 +27,12 @@ import threading
 import time
 from dataclasses import replace
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image, JointState
 
+from vs_common.diagnostics import diagnostic_array
 from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run, to_stamp
 from vs_model.effects import ExposureAveraging, parse_effect
 from vs_model.errors import ModelError
@@ -37,6 +42,7 @@ from .render import SensorConfig
 from .rig import Frame, SimRig
 
 RESEND_AFTER = 0.2  # lockstep: wall s without the frame's command before the frame is resent
+CONNECT_SETTLE = 1.0  # realtime: wall s from the graph looking connected to frame 0
 
 
 class SimNode(VsNode):
@@ -62,6 +68,17 @@ class SimNode(VsNode):
             p("clock", "realtime", "realtime or lockstep", choices=("realtime", "lockstep"))
         )
         self.timeout = float(p("lockstep_timeout", 0.5, "lockstep: wall s to wait", 1e-3, 60.0))
+        self.frame_deadline = float(
+            p(
+                "frame_deadline",
+                0.5,
+                "realtime: a frame whose instant passed by more than this many frame periods"
+                " is dropped (counted), as a camera drops what it cannot deliver",
+                0.0,
+                100.0,
+                read_only=True,
+            )
+        )
         self.duration = float(
             p("duration", 0.0, "stop after this sim time, s (0: never)", 0.0, 1e7)
         )
@@ -145,7 +162,14 @@ class SimNode(VsNode):
                     raise StartupError(f"wait_for entries are TOPIC:COUNT, got '{item}'")
                 self.wait_for.append((topic, int(count)))
         self.frames = 0
-        self.late_frames = 0
+        self.late_frames = 0  # lockstep: frames produced without their command
+        self.dropped = 0  # realtime: frames whose instant the sim could not make
+        self.drives = 0  # drives received stamped with their instant (stops are not counted)
+        self.late_drives = 0  # of those, arrived after their instant (applied on arrival)
+        self.late_drive_max = 0.0  # s
+        self.last_drive_stamp = -math.inf  # lockstep: the apply instant accepted last
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_timer(1.0, self.publish_status)
         self.current: Frame | None = None
         self.resends = 0
         self.lock = threading.Lock()
@@ -172,20 +196,26 @@ class SimNode(VsNode):
                     connected = time.monotonic()
             except Exception:  # noqa: BLE001 - shut down while waiting
                 return
-            if connected is not None and time.monotonic() - connected > 0.3:
+            # the others' side of discovery may lag ours (slow under load): a second more
+            if connected is not None and time.monotonic() - connected > CONNECT_SETTLE:
                 break
             time.sleep(0.01)
         self.start = time.time()
+        period = self.model.period
         k = 0
         while not self.stop.is_set():
-            t_k = self.start + k * self.model.period
+            t_k = self.start + k * period
             delay = t_k - time.time()
-            if delay > 0:
-                time.sleep(delay)
-            elif -delay > self.model.period:
-                self.late_frames += 1
+            if delay > 0 and self.stop.wait(delay):
+                return
+            if time.time() - t_k > self.frame_deadline * period:
+                # cannot make this instant: drop it and every instant already past
+                skip_to = max(k + 1, math.floor((time.time() - self.start) / period) + 1)
+                self.dropped += skip_to - k
+                k = skip_to
+                continue
             with self.lock:
-                frame = self.rig.advance()
+                frame = self.rig.advance(k)
             self._report_board_stop()
             try:
                 self.publish(frame, self.start)
@@ -202,22 +232,35 @@ class SimNode(VsNode):
             self.report("warn", "drive message without a finite velocity[0]: ignored")
             return
         u = float(msg.velocity[0])
+        stamp = from_stamp(msg.header.stamp)  # the instant to apply it; 0: at once
+        lag = self.model.command_lag()  # the rig's own compute_delay effect, if any
         if self.clock_mode == "realtime":
-            at = time.time() - self.start + self.model.command_lag()
             with self.lock:
-                self.rig.command(u, at)
+                now = time.time() - self.start
+                at = stamp - self.start if stamp > 0.0 else now
+                self.drives += stamp > 0.0
+                if at < now:
+                    if stamp > 0.0:
+                        self.late_drives += 1
+                        self.late_drive_max = max(self.late_drive_max, now - at)
+                    at = now
+                self.rig.command(u, at + lag)
             return
-        stamp = from_stamp(msg.header.stamp)
         t_k = self.rig.k * self.model.period
-        if abs(stamp - t_k) > 1e-6:
+        if stamp == 0.0:  # a stop: from now on, no frame step
+            self.rig.command(u, t_k + lag)
+            return
+        if stamp < t_k - 1e-9 or stamp <= self.last_drive_stamp + 1e-9:
             self.report(
                 "warn",
-                "lockstep: ignoring a command whose stamp is not the current"
-                f" frame's ({stamp:.6f} s, waiting for {t_k:.6f} s)",
+                f"lockstep: ignoring a drive for an earlier frame (stamped {stamp:.6f} s,"
+                f" frame {self.rig.k} is at {t_k:.6f} s)",
                 period=5.0,
             )
             return
-        self.rig.respond(u)
+        self.last_drive_stamp = stamp
+        self.drives += 1
+        self.rig.command(u, stamp + lag)
         if self.duration_reached():  # the last frame's command is in: the run is complete
             self._report_end()
         else:
@@ -305,23 +348,27 @@ class SimNode(VsNode):
         return img
 
     def publish(self, frame: Frame, origin: float) -> None:
-        """Send the frame's image, encoder and ground truth, all stamped at its instant."""
+        """Send the frame's image and encoder, then the ground truth to whoever listens (none
+        listening, none sent: the truth costs the loop nothing), all stamped at its instant."""
         stamp = self.publish_loop(frame, origin)
-        true = JointState()
-        true.header.stamp = stamp
-        true.name = ["arm"]
-        true.position = [frame.true_position]
-        self.pub_true.publish(true)
+        self.frames += 1
+        if self.pub_true.get_subscription_count():
+            true = JointState()
+            true.header.stamp = stamp
+            true.name = ["arm"]
+            true.position = [frame.true_position]
+            self.pub_true.publish(true)
         for pub, (x, y) in (
             (self.pub_true_px, frame.true_pixel),
             (self.pub_mean_px, frame.exposure_mean_pixel),
         ):
+            if not pub.get_subscription_count():
+                continue
             pt = PointStamped()
             pt.header.stamp = stamp
             pt.header.frame_id = self.frame_id
             pt.point.x, pt.point.y = float(x), float(y)
             pub.publish(pt)
-        self.frames += 1
 
     def destroy_node(self) -> None:
         if self.clock_mode == "realtime":
@@ -333,11 +380,39 @@ class SimNode(VsNode):
         """The last frame of `duration` has been produced."""
         return self.duration > 0.0 and self.rig.k * self.model.period >= self.duration - 1e-12
 
-    def _report_end(self) -> None:
-        self.get_logger().info(
-            f"duration reached: {self.frames} frames, {self.late_frames} late,"
-            f" {self.board_stops} board watchdog stops"
+    def status_values(self) -> dict[str, object]:
+        """The timing figures of /diagnostics and the closing line."""
+        return {
+            "frames": self.frames,
+            "frames_dropped": self.dropped,
+            "frames_without_command": self.late_frames,
+            "drives": self.drives,
+            "drives_late": self.late_drives,
+            "drives_late_max_ms": f"{self.late_drive_max * 1e3:.3f}",
+            "board_watchdog_stops": self.board_stops,
+        }
+
+    def publish_status(self) -> None:
+        late = self.dropped or self.late_frames or self.late_drives
+        self.pub_diag.publish(
+            diagnostic_array(
+                self.get_fully_qualified_name(),
+                "frames dropped or drives late" if late else "on schedule",
+                self.status_values(),
+                level="warn" if late else "ok",
+                stamp=self.get_clock().now().to_msg(),
+            )
         )
+
+    def _report_end(self) -> None:
+        v = self.status_values()
+        self.get_logger().info(
+            f"duration reached: {v['frames']} frames published, {v['frames_dropped']} dropped"
+            f" (instant missed), {v['frames_without_command']} without their command (lockstep),"
+            f" {v['drives_late']} drives late (at most {v['drives_late_max_ms']} ms),"
+            f" {v['board_watchdog_stops']} board watchdog stops"
+        )
+        self.publish_status()
         self.finish(0)
 
     def _check_duration(self) -> None:

@@ -14,11 +14,13 @@ from dataclasses import replace
 
 import cv2
 import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import Image
 
-from vs_common.node import StartupError, VsNode, declare, declare_qos, run
+from vs_common.diagnostics import LatencyWindow, StampGaps, diagnostic_array
+from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run
 
 from .centroid import WEIGHTINGS, CentroidTracker, ImageError, TrackerConfig
 
@@ -85,14 +87,16 @@ class TrackerNode(VsNode):
             PointStamped, "/tracker/centroid", declare_qos(self, "centroid", "best_effort")
         )
         self.create_subscription(
-            Image, "/camera/image_raw", self.on_image, declare_qos(self, "image", "reliable")
+            Image, "/camera/image_raw", self.on_image, declare_qos(self, "image", "newest")
         )
         self.was_lost = False
+        self.lost_count = 0
         self.warned: set[str] = set()
         self.images = 0
-        self.last_stamp = -1.0
-        self.gaps = 0  # images missing between consecutive stamps (regular frame rates only)
-        self.period = 0.0
+        self.gaps = StampGaps()  # images missing between stamps: dropped by the camera or skipped
+        self.latency = LatencyWindow()  # image stamp to centroid published, s
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.create_timer(1.0, self.publish_status)
 
     def on_parameters(self, params: list) -> SetParametersResult:
         fields = {"threshold", "weighting", "roi_half_size", "min_pixels"}
@@ -107,14 +111,8 @@ class TrackerNode(VsNode):
 
     def on_image(self, msg: Image) -> None:
         self.images += 1
-        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
-        if self.last_stamp >= 0.0:
-            dt = t - self.last_stamp
-            if self.period == 0.0 or dt < self.period:
-                self.period = dt if dt > 0 else self.period
-            elif self.period > 0 and dt > 1.5 * self.period:
-                self.gaps += round(dt / self.period) - 1
-        self.last_stamp = t
+        t = from_stamp(msg.header.stamp)
+        self.gaps.add(t)
         out = PointStamped()
         out.header = msg.header
         try:
@@ -129,14 +127,35 @@ class TrackerNode(VsNode):
             elif not c.lost and self.was_lost:
                 self.get_logger().info(f"marker found again at ({c.x:.1f}, {c.y:.1f})")
             self.was_lost = c.lost
+            self.lost_count += c.lost
         except ImageError as exc:
             self.report("error", f"image not tracked: {exc}")
             out.point.x = out.point.y = math.nan
             out.point.z = 0.0
         self.pub.publish(out)
+        self.latency.add(self.get_clock().now().nanoseconds * 1e-9 - t)
+
+    def publish_status(self) -> None:
+        values = {
+            "images": self.images,
+            "images_missing": self.gaps.missing,
+            "marker_lost_frames": self.lost_count,
+            **self.latency.summary(),
+        }
+        self.pub_diag.publish(
+            diagnostic_array(
+                self.get_fully_qualified_name(),
+                "marker lost" if self.was_lost else "tracking",
+                values,
+                level="warn" if self.was_lost else "ok",
+                stamp=self.get_clock().now().to_msg(),
+            )
+        )
 
     def destroy_node(self) -> None:
-        self.get_logger().info(f"tracked {self.images} images; {self.gaps} missing between stamps")
+        self.get_logger().info(
+            f"tracked {self.images} images; {self.gaps.missing} missing between stamps"
+        )
         super().destroy_node()
 
 

@@ -1,0 +1,87 @@
+"""What every node of the loop reports about its timing: gaps in a stream of frame stamps,
+latency percentiles over a recent window, and the /diagnostics message that carries them."""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+
+class StampGaps:
+    """Counts frames missing between consecutive stamps of a regular stream.
+
+    The period is the smallest positive step seen; a step of n periods (n >= 1.5 rounded) means
+    n - 1 frames are missing. Repeated or older stamps are counted apart (`repeats`).
+    """
+
+    def __init__(self) -> None:
+        self.last = -math.inf
+        self.period = 0.0
+        self.missing = 0
+        self.repeats = 0
+
+    def add(self, stamp: float) -> int:
+        """Record a stamp (s); returns how many frames are missing before it."""
+        dt = stamp - self.last
+        self.last = max(self.last, stamp)
+        if not math.isfinite(dt):
+            return 0
+        if dt <= 0.0:
+            self.repeats += 1
+            return 0
+        if self.period == 0.0 or dt < self.period:
+            self.period = dt
+            return 0
+        n = round(dt / self.period) - 1 if dt > 1.5 * self.period else 0
+        self.missing += n
+        return n
+
+
+class LatencyWindow:
+    """The last `size` latencies (s) and their p50, p99 and max; the all-time max too."""
+
+    def __init__(self, size: int = 1000) -> None:
+        self.values: deque[float] = deque(maxlen=size)
+        self.worst = 0.0
+        self.count = 0
+
+    def add(self, latency: float) -> None:
+        """Record one latency, s."""
+        self.values.append(latency)
+        self.worst = max(self.worst, latency)
+        self.count += 1
+
+    def summary(self) -> dict[str, str]:
+        """p50/p99/max of the window and the all-time max, in ms, as diagnostic values."""
+        if not self.values:
+            return {}
+        v = np.asarray(self.values) * 1e3
+        p50, p99 = np.percentile(v, [50, 99])
+        return {
+            "latency_p50_ms": f"{p50:.3f}",
+            "latency_p99_ms": f"{p99:.3f}",
+            "latency_max_ms": f"{v.max():.3f}",
+            "latency_max_ever_ms": f"{self.worst * 1e3:.3f}",
+        }
+
+
+def diagnostic_array(
+    name: str, message: str, values: dict[str, object], level: str = "ok", stamp: object = None
+) -> object:
+    """A DiagnosticArray with one status `name` (the node's fully qualified name)."""
+    from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+
+    st = DiagnosticStatus()
+    st.name = name
+    st.level = {"ok": DiagnosticStatus.OK, "warn": DiagnosticStatus.WARN}.get(
+        level, DiagnosticStatus.ERROR
+    )
+    st.message = message
+    st.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
+    arr = DiagnosticArray()
+    if stamp is not None:
+        arr.header.stamp = stamp
+    arr.status = [st]
+    return arr

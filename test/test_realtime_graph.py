@@ -1,0 +1,87 @@
+"""The loop on the live clock (separate processes, wall-clock frames, the actuator applying each
+command a fixed delay after its image's instant), judged from the recorded bag: Fig. 10 and
+Fig. 12 settle, and a CPU hog beside the graph neither destabilises it nor lets a stale
+command reach the motor. Bounds are the physics' (settling, limits), not timing."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from vs_analysis.bag import read_series
+
+BIN = Path(sys.executable).parent
+
+
+def live_servo(tmp_path: Path, fs: float, duration: float, *sets: str) -> dict:
+    """`vs launch servo --sim --clock realtime` with a recording; its JSON report."""
+    report = tmp_path / "report.json"
+    argv = ["launch", "servo", "--sim", "--clock", "realtime", "--fs", str(fs)]
+    argv += ["--duration", str(duration), "--record", str(tmp_path / "bag")]
+    argv += ["--logs", str(tmp_path / "logs"), "--json", str(report)]
+    for s in sets:
+        argv += ["--set", s]
+    p = subprocess.run(
+        [str(BIN / "vs"), *argv], capture_output=True, text=True, timeout=duration + 90.0
+    )
+    print(p.stdout)
+    assert p.returncode == 0, p.stdout + p.stderr
+    return json.loads(report.read_text())
+
+
+def settled_within(rep: dict, bound: float) -> None:
+    assert len(rep["steps"]) == 2, rep["steps"]
+    for s in rep["steps"]:
+        assert s["settling"] is not None and s["settling"] < bound, rep["steps"]
+
+
+def test_deadbeat_at_100_frames_per_second_settles_on_the_live_clock(ros_domain, tmp_path):
+    """Fig. 10 live: the deadbeat designed with the camera model and the actuator's one-frame
+    actuation delay settles in 4 samples (40 ms) by design; the bag must show < 0.1 s."""
+    rep = live_servo(tmp_path, 100.0, 1.3)
+    settled_within(rep, 0.1)
+    actuator = next(v for k, v in rep["status"].items() if k.endswith("actuator"))
+    assert float(actuator["actuation_delay_s"]) == 0.01  # one frame period, designed for
+    log = (tmp_path / "logs" / "controller.log").read_text()
+    assert "deadbeat for an actuation delay of 10 ms" in log
+
+
+def test_rst_with_integrator_at_500_frames_per_second_settles_on_the_live_clock(
+    ros_domain, tmp_path
+):
+    """Fig. 12 live: RST (N = 10) with an integrator, designed for the actuation delay."""
+    rep = live_servo(tmp_path, 500.0, 1.3, "controller.kind=rst", "controller.integrator=true")
+    settled_within(rep, 0.2)
+
+
+def test_a_cpu_hog_beside_the_graph_leaves_the_loop_stable_and_no_stale_command_applied(
+    ros_domain, tmp_path
+):
+    """One process spinning a core for the whole run (bounded, killed at the end): frames may
+    be dropped and commands late (counted), but the loop settles and every drive that reached
+    the motor came from a command younger than max_command_age (0.1 s)."""
+    hog = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import time\nend = time.monotonic() + 60\nwhile time.monotonic() < end: pass",
+        ]
+    )
+    try:
+        time.sleep(0.2)
+        rep = live_servo(tmp_path, 100.0, 1.3)
+    finally:
+        hog.kill()
+        hog.wait()
+    settled_within(rep, 0.1)
+    d = read_series(tmp_path / "bag", {"/actuator/applied": "velocity[0]"})
+    applied = d["/actuator/applied"]
+    moving = applied.value != 0.0
+    age = applied.received[moving] - applied.stamp[moving]
+    assert age.size > 50 and np.all(age < 0.1), np.max(age)
+    assert rep["max_command"] < 1000.0  # never at the limit: the loop stayed stable
