@@ -373,10 +373,9 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
 def main(args: list[str] | None = None) -> int:
     """Console script `actuator_node`.
 
-    Publication stays synchronous (the rmw default, the lowest latency). With
-    RMW_FASTRTPS_PUBLICATION_MODE=ASYNCHRONOUS in its environment the watchdog no longer
-    waits out Fast DDS's blocking sends (measured in the README, "Stalls in the DDS layer").
-    """
+    Publication stays synchronous (the rmw default, the lowest latency); on the project's
+    UDP-loopback transport (vs_common.transport) no publish waits out Fast DDS's shared-memory
+    port checks, which held the watchdog for up to 2 s (README, "Stalls in the DDS layer")."""
     return run(ActuatorNode, args, name="actuator_node")
 
 

@@ -72,6 +72,21 @@ def bench_sim() -> dict[str, float]:
             rig.respond(30.0 * math.sin(2 * math.pi * 0.05 * rig.k))
 
         out[f"sim_frame_us_{fs:g}fps"] = _per_call(step, 500) * 1e6
+    # a large servo step: 300 units (300 px per frame) for 3 frames, then back; the frames
+    # of the step are the longest (their blur crosses the image): the worst frame's median
+    commands = [0.0] * 4 + [300.0] * 3 + [-300.0] * 3 + [0.0] * 4
+    runs = []
+    for seed in range(7):
+        rig = SimRig(builtin("paper", 1000.0).with_loop_gain(1.0), seed=seed)
+        rig.advance()  # the first frame is a cold start
+        times = []
+        for u in commands:
+            rig.respond(u)
+            t = time.perf_counter()
+            rig.advance()
+            times.append(time.perf_counter() - t)
+        runs.append(times)
+    out["sim_step_worst_frame_us_1000fps"] = float(np.max(np.median(runs, axis=0))) * 1e6
     blank = Sensor(SensorConfig(), seed=3)
     out["blank_frame_copy_us"] = _per_call(blank.blank, 2000) * 1e6
     out["sim_1000fps_fraction_of_frame"] = out["sim_frame_us_1000fps"] * 1e-6 / 1e-3

@@ -11,7 +11,6 @@ ROS_AUTOMATIC_DISCOVERY_RANGE is set otherwise. Ctrl-C or --duration stops every
 
 from __future__ import annotations
 
-import os
 import signal
 import subprocess
 import tempfile
@@ -125,17 +124,13 @@ def build_graph(
     if graph in ("ident", "calibrate"):
         nodes.append(NodeSpec(graph, f"{graph}_node", {"frame_rate": str(fs), **time_params}))
     if graph != "sense":
-        # on a rig the drive leaves by the serial write, before any publish: asynchronous
-        # publication then costs the motor nothing and keeps Fast DDS's blocking sends from
-        # holding the watchdog (README, "Stalls in the DDS layer"); the sim's drive is a
-        # publish, so simulated graphs stay synchronous (lower latency)
-        env = {} if sim else {PUBLICATION_MODE: os.environ.get(PUBLICATION_MODE, "ASYNCHRONOUS")}
+        # publication stays synchronous (the lowest latency) on rigs too: on the UDP-loopback
+        # transport (vs_common.transport) no publish waits out Fast DDS's shared-memory checks
         nodes.append(
             NodeSpec(
                 "actuator",
                 "actuator_node",
                 {"frame_rate": str(fs), "driver": driver, **timing, **time_params},
-                env=env,
             )
         )
     if record:

@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 from vs_common.node import STOP_WITH_PARENT
+from vs_common.transport import default_transport
 
 from .shm import remove_stale
 
@@ -29,10 +30,15 @@ def ros_environment(domain: int | None = None) -> dict[str, str]:
 def node_environment(
     base: dict[str, str] | None = None, extra: dict[str, str] | None = None
 ) -> dict[str, str]:
-    """The environment of a node process: `base` (default os.environ) plus `extra`, and the
-    node stops if its starter dies (no orphans on the DDS domain)."""
+    """The environment of a node process: `base` (default os.environ) plus `extra`, the
+    project's default transport (vs_common.transport), and the node stops if its starter dies
+    (no orphans on the DDS domain)."""
     env = {**(base if base is not None else os.environ), **(extra or {})}
     env.setdefault(STOP_WITH_PARENT, "1")
+    # a node's matrices are tiny: BLAS threads would only fight the loop for the two cores
+    env.setdefault("OPENBLAS_NUM_THREADS", "1")
+    env.setdefault("OMP_NUM_THREADS", "1")
+    default_transport(env)
     return env
 
 

@@ -92,14 +92,15 @@ class ServoReport:
             late = float(act["commands_late"])  # type: ignore[index]
         except (TypeError, KeyError, ValueError):
             return {}
+        effective = on_time  # on time where the drive takes effect: the board, if it counts
         if "drives" in sim and "drives_late" in sim:  # type: ignore[operator]
-            on_time = float(sim["drives"]) - float(sim["drives_late"])  # type: ignore[index]
+            effective = float(sim["drives"]) - float(sim["drives_late"])  # type: ignore[index]
         if instants <= 0:
             return {}
         return {
             "instants": instants,
             "without_command_percent": max(0.0, 100.0 * (1 - (on_time + late) / instants)),
-            "without_on_time_command_percent": max(0.0, 100.0 * (1 - on_time / instants)),
+            "without_on_time_command_percent": max(0.0, 100.0 * (1 - effective / instants)),
         }
 
     def to_json(self) -> dict[str, object]:

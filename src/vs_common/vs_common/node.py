@@ -214,8 +214,13 @@ class StopSignals:
 
 
 def init_ros(args: Sequence[str] | None) -> StopSignals:
-    """rclpy.init without rclpy's signal handlers (ours are installed first); returns them."""
+    """rclpy.init without rclpy's signal handlers (ours are installed first), on the project's
+    default transport (vs_common.transport) unless the environment chose one; returns them."""
     from rclpy.signals import SignalHandlerOptions
+
+    from .transport import default_transport
+
+    default_transport(os.environ)
 
     stop = StopSignals()
     stop.install()

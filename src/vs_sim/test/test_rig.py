@@ -8,6 +8,7 @@ import pytest
 from vs_model.effects import make_effect
 from vs_model.errors import ModelError
 from vs_model.modelfile import builtin
+from vs_sim.render import SensorConfig
 from vs_sim.rig import SimRig
 
 K_I = 100.0
@@ -131,3 +132,107 @@ def test_board_watchdog_zeroes_a_drive_nobody_renews():
     assert [free.advance() for _ in range(30)][-1].true_position == pytest.approx(0.3)
     with pytest.raises(ModelError, match="board_watchdog"):
         SimRig(m, board_watchdog=-1.0)
+
+
+def timed_events(fs, n, seed):
+    """Commands at instants of their own (realtime arrivals), a silence for the board watchdog."""
+    rng = np.random.default_rng(seed)
+    times = (np.arange(n) + rng.uniform(0.1, 0.9, n)) / fs
+    u = rng.normal(scale=20.0, size=n)
+    keep = (times < 0.4 * n / fs) | (times > 0.7 * n / fs)  # no command for 30 % of the run
+    return list(zip(times[keep], u[keep]))
+
+
+def run_timed(rig, events, produce):
+    """Produce the given frames, feeding each command before the frame that passes its time."""
+    events, frames = list(events), []
+    for k in produce:
+        while events and events[0][0] <= k * rig.period:
+            rig.command(events[0][1], events[0][0])
+            events.pop(0)
+        frames.append(rig.advance(None if k == rig.k + 1 else k))
+    return frames
+
+
+@pytest.mark.parametrize(
+    "effects",
+    [
+        (),
+        (make_effect("motor_lag", tau=0.004), make_effect("compute_delay", seconds=0.0007)),
+        (make_effect("exposure", fraction=0.5), make_effect("delay", seconds=0.0013)),
+        (make_effect("projection", radius=100.0), make_effect("encoder_quantization", counts=2000)),
+    ],
+)
+def test_skipped_frames_leave_the_produced_ones_unchanged(effects):
+    m = model(500.0, *effects)
+    events = timed_events(500.0, 120, seed=3)
+    every = run_timed(SimRig(m, board_watchdog=0.01), events, range(120))
+    produce = [k for k in range(120) if k % 7 not in (2, 3) and k % 11 != 5]
+    rig = SimRig(m, board_watchdog=0.01)
+    some = run_timed(rig, events, produce)
+    assert rig.skipped == 120 - len(produce) and rig.k == produce[-1]
+    assert [f.index for f in some] == produce
+    same = [every[k] for k in produce]
+    for name in ("stamp", "encoder", "true_position", "true_pixel", "exposure_mean_pixel"):
+        assert np.allclose(
+            [getattr(f, name) for f in some], [getattr(f, name) for f in same], rtol=0, atol=1e-12
+        ), name
+    assert rig.board_stops >= 1  # the watchdog ran while frames were skipped
+
+
+def test_frame_delay_with_skipped_frames_delivers_blank_frames():
+    quiet = SensorConfig(background=0.0, read_noise=0.0)
+    u = np.r_[np.ones(6) * 5.0, -np.ones(6) * 3.0]
+    now = drive(SimRig(model(), quiet), u)  # every frame, no frame delay
+    rig = SimRig(model(100.0, make_effect("frame_delay", frames=2)), quiet)
+    produce = [0, 1, 2, 3, 5, 6, 7, 10, 11]
+    late = {}
+    for k in produce:
+        late[k] = rig.advance(k)
+        # the command of each frame, as if responded at its own instant
+        for j in range(k, (produce + [12])[produce.index(k) + 1]):
+            rig.command(u[j], j * rig.period)
+    assert rig.skipped == 3
+    for k, f in late.items():
+        if k - 2 in late:  # delivered: the image exposed two frames earlier
+            assert np.array_equal(f.image, now[k - 2].image) and f.image.max() > 50
+        else:  # before the first frame, or exposed at a skipped frame: dark
+            assert f.image.max() == 0
+        assert f.exposure_mean_pixel == pytest.approx(now[k].exposure_mean_pixel, abs=1e-9)
+
+
+def test_an_index_not_after_the_last_frame_is_refused():
+    rig = SimRig(model())
+    rig.advance()
+    assert rig.advance(3).index == 3 and rig.skipped == 2
+    for bad in (3, 1):
+        with pytest.raises(ModelError, match="frame index"):
+            rig.advance(bad)
+    assert rig.advance().index == 4
+
+
+def centroid(img):
+    w = img.astype(float)
+    ys, xs = np.indices(img.shape)
+    return (w * xs).sum() / w.sum(), (w * ys).sum() / w.sum()
+
+
+def test_the_closed_form_image_of_the_integrator_matches_the_instants():
+    # a command taking effect inside the exposure: two pieces of straight motion
+    m = model(100.0, make_effect("compute_delay", seconds=0.004))
+    bright = SensorConfig(background=0.0, read_noise=0.0, spot_peak=1000.0)
+    u = [10.0, -15.0, 20.0, 5.0, 0.0, -8.0]  # up to 20 px per frame
+    exact, general = SimRig(m, bright), SimRig(m, bright)
+    assert exact._linear_path
+    general._linear_path = False  # the instants, as for a curved motion
+    for a, b in zip(drive(exact, u), drive(general, u)):
+        diff = a.image.astype(int) - b.image.astype(int)
+        # the midpoint rule is within 0.03 DN of the closed form: a few pixels round the other way
+        assert np.abs(diff).max() <= 1 and np.count_nonzero(diff) <= 0.1 * np.count_nonzero(a.image)
+        assert centroid(a.image) == pytest.approx(centroid(b.image), abs=0.01)
+        assert a.exposure_mean_pixel == pytest.approx(b.exposure_mean_pixel, abs=1e-9)
+        assert (a.encoder, a.true_position, a.true_pixel) == (
+            b.encoder,
+            b.true_position,
+            b.true_pixel,
+        )

@@ -1,0 +1,38 @@
+"""The DDS transport every node of the project uses by default: UDPv4 on the loopback only.
+
+Measured here (`python -m vs_bringup.stalls`, README "Stalls in the DDS layer"): with the
+shared-memory transport rmw_fastrtps adds under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a
+synchronous publish() waits out Fast DDS's shared-memory port health checks (333 ms sleeps
+under a lock every send of the process takes) and, after a peer dies, holds for 1 to 2.3 s; with
+the profile `fastdds_udp_loopback.xml` (every locator UDPv4 127.0.0.1, so the shared-memory
+transport carries nothing and opens no port) none of 230 peer joins stalled a publisher by more
+than 50 ms, at the same floor latency (p50 about 1 ms at 500 Hz).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+PROFILES_ENV = "FASTRTPS_DEFAULT_PROFILES_FILE"  # the name Fast DDS 2.x reads
+UDP_LOOPBACK_PROFILE = Path(__file__).with_name("fastdds_udp_loopback.xml")
+
+
+def default_transport(env: dict[str, str] | os._Environ) -> str | None:
+    """Set the UDP-loopback profile in `env` when the graph stays on this host and nobody chose
+    a profile; returns the profile set, or None when `env` is left as it is.
+
+    Left alone: a profiles file already named (an empty value too: Fast DDS's own default), a
+    discovery range other than LOCALHOST (a multi-host rig needs its network interfaces), or
+    an RMW other than Fast DDS.
+    """
+    if PROFILES_ENV in env:
+        return None
+    if env.get("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST") != "LOCALHOST":
+        return None
+    if env.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp") != "rmw_fastrtps_cpp":
+        return None
+    if not UDP_LOOPBACK_PROFILE.is_file():
+        return None
+    env[PROFILES_ENV] = str(UDP_LOOPBACK_PROFILE)
+    return env[PROFILES_ENV]
