@@ -150,7 +150,7 @@ def test_killing_the_controller_trips_the_watchdog(processes, peer, tmp_path):
     assert after_kill, log
     gap = after_kill[0] - cmd.received[-1]
     print(f"watchdog tripped {gap:.3f} s after the last recorded command")
-    # watchdog: 5 frame periods (50 ms), checked every half period on its own thread: measured
+    # watchdog: 5 frame periods (50 ms), checked every frame period on its own thread: measured
     # 0.042-0.066 s, but once in 57 runs 1.01 s: a publish blocked in Fast DDS held the whole
     # process (README, "Stalls in the DDS layer"; asynchronous publication removes it at a
     # latency cost). So this bound proves the watchdog fires; the actuator reports late

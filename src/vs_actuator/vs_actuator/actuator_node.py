@@ -226,8 +226,9 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             )
 
     def timing_loop(self) -> None:
-        """Held commands at their instants, watchdog checks every half frame period."""
-        period = self.limits.frame_period / 2.0
+        """Held commands at their instants, a watchdog check every frame period (a trip comes
+        watchdog_periods to watchdog_periods + 1 periods after the last command)."""
+        period = self.limits.frame_period
         deadline = time.monotonic() + period
         while not self.stopping.is_set():
             try:

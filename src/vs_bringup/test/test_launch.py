@@ -35,11 +35,11 @@ def test_the_default_transport_leaves_a_users_choice_alone(env):
 
 def test_one_actuation_delay_for_actuator_and_controller():
     """Default: none in lockstep (the paper's idealisation); live: one frame period, at least
-    the 4 ms latency budget; --actuation-delay sets both."""
+    the 6 ms latency budget; --actuation-delay sets both."""
     assert spec("actuator", clock="lockstep").params["actuation_delay"] == "0.0"
     assert spec("controller", fs=100.0).params["actuation_delay"] == "0.01"
-    assert spec("controller", fs=500.0).params["actuation_delay"] == "0.004"
-    assert spec("actuator", fs=1000.0).params["actuation_delay"] == "0.004"
+    assert spec("controller", fs=500.0).params["actuation_delay"] == "0.006"
+    assert spec("actuator", fs=1000.0).params["actuation_delay"] == "0.006"
     both = {
         spec(n, fs=500.0, actuation_delay=0.006).params["actuation_delay"]
         for n in ("actuator", "controller")

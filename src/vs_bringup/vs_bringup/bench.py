@@ -163,36 +163,69 @@ def bench_graph(
     }
 
 
-def bench_servo_latency(
-    seconds: float, domain: int, actuator_publication: str | None = None
-) -> dict[str, float]:
-    """Latency from the image stamp to the actuator's applied drive, from a recorded run;
-    `actuator_publication` (SYNCHRONOUS, ASYNCHRONOUS) sets the actuator's Fast DDS mode."""
+LIVE_CASES = {  # frame rate -> controller (--set) of the live-loop bench
+    100.0: ["controller.kind=deadbeat"],  # Fig. 10
+    500.0: ["controller.kind=rst", "controller.integrator=true"],  # Fig. 12
+    1000.0: ["controller.kind=rst", "controller.integrator=true"],
+}
+
+
+def bench_live_loop(fs: float, seconds: float, domain: int, record: bool = True) -> dict:
+    """`vs launch servo --sim --clock realtime` at `fs`: per-hop latency from the bag (image
+    stamp to the recorder's receipt of the centroid, of the command: the actuator's receipt,
+    three processes like the floor's chain, and of the applied drive), frames without a
+    command and without an on-time one, frames dropped, settling of the two steps."""
     import os
     import tempfile
 
-    from .launch import PUBLICATION_MODE, build_graph, launch
+    from .launch import build_graph, launch
     from .servo_report import servo_report
 
     os.environ["ROS_DOMAIN_ID"] = str(domain)
-    bag = Path(tempfile.mkdtemp(prefix="vs-bench-servo-")) / "bag"
-    nodes = build_graph(
-        "servo",
-        True,
-        "realtime",
-        500.0,
-        seconds,
-        str(bag),
-        ["controller.kind=rst", "controller.integrator=true"],
-    )
-    if actuator_publication:
-        for n in nodes:
-            if n.name == "actuator":
-                n.env[PUBLICATION_MODE] = actuator_publication
+    bag = Path(tempfile.mkdtemp(prefix="vs-bench-live-")) / "bag"
+    nodes = build_graph("servo", True, "realtime", fs, seconds, str(bag), LIVE_CASES[fs])
     launch(nodes, seconds, bag.parent / "logs", quiet=True)
+    if not bag.exists():
+        return {"frames": 0.0}
     rep = servo_report(str(bag))
-    med, p99 = rep.latency_ms or (math.nan, math.nan)
-    return {"median_ms": med, "p99_ms": p99, "frames": float(rep.frames)}
+    nan3 = (math.nan,) * 3
+    shares = rep.command_shares()
+    sim = next((v for k, v in rep.status.items() if k.endswith("sim")), {})
+    return {
+        "frames": float(rep.frames),
+        "command_p50_ms": rep.hops_ms.get("command", nan3)[0],
+        "command_p99_ms": rep.hops_ms.get("command", nan3)[1],
+        "applied_p50_ms": rep.hops_ms.get("applied", nan3)[0],
+        "applied_p99_ms": rep.hops_ms.get("applied", nan3)[1],
+        "without_command_percent": shares.get("without_command_percent", math.nan),
+        "without_on_time_command_percent": shares.get("without_on_time_command_percent", math.nan),
+        "frames_dropped": float(sim.get("frames_dropped", "nan")),
+        "settling_s": [st.settling for st in rep.steps],
+    }
+
+
+def bench_live(seconds: float, rounds: int, domain: int) -> dict[str, dict]:
+    """The floor chain and the live servo loop at 100, 500 and 1000 frames/s, alternating,
+    `rounds` times each; medians over the rounds and the graph/floor p99 ratio."""
+    from .floor import measure_floor
+
+    out: dict[str, dict] = {}
+    for fs in LIVE_CASES:
+        floors, loops = [], []
+        for r in range(rounds):
+            floors.append(measure_floor(fs, seconds, domain + 2 * r))
+            loops.append(bench_live_loop(fs, seconds, domain + 2 * r + 1))
+        med = lambda rows, k: float(np.nanmedian([row.get(k, math.nan) for row in rows]))  # noqa: E731
+        floor = {k: med(floors, k) for k in ("p50_ms", "p99_ms", "max_ms")}
+        floor["lost_percent"] = float(
+            np.median([100.0 * f["lost"] / max(f["sent"], 1) for f in floors])
+        )
+        keys = [k for k in loops[0] if k != "settling_s"]
+        loop = {k: med(loops, k) for k in keys}
+        loop["settling_s"] = [row.get("settling_s") for row in loops]
+        loop["p99_vs_floor"] = loop["command_p99_ms"] / floor["p99_ms"]
+        out[f"{fs:g}"] = {"floor": floor, "loop": loop, "rounds": rounds}
+    return out
 
 
 def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float]:
@@ -270,15 +303,8 @@ def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float]:
     }
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run the benchmarks and print their figures; `--json FILE` keeps them."""
-    ap = argparse.ArgumentParser(prog="vs-bench")
-    ap.add_argument("--seconds", type=float, default=10.0, help="length of each graph run")
-    ap.add_argument("--json", help="write the figures to this file")
-    ap.add_argument("--no-graph", action="store_true", help="skip the ROS graph runs")
-    ap.add_argument("--minutes", type=float, default=30.0, help="length of the analysed bag")
-    args = ap.parse_args(argv)
-    results: dict[str, object] = {}
+def print_components(args: argparse.Namespace, results: dict[str, object]) -> None:
+    """Tracker, rig and analysis speed, each next to its baseline."""
     print("tracker (256x256, blurred marker):")
     results["tracker"] = t = bench_tracker()
     print(
@@ -291,8 +317,10 @@ def main(argv: list[str] | None = None) -> int:
     results["sim"] = s = bench_sim()
     print(
         f"  frame at 500 fps {s['sim_frame_us_500fps']:.0f} us, at 1000 fps "
-        f"{s['sim_frame_us_1000fps']:.0f} us; blank-frame copy {s['blank_frame_copy_us']:.1f} us;"
-        f" {100 * s['sim_1000fps_fraction_of_frame']:.0f} % of a 1 ms frame"
+        f"{s['sim_frame_us_1000fps']:.0f} us (worst frame of a 300-unit step"
+        f" {s['sim_step_worst_frame_us_1000fps']:.0f} us); blank-frame copy"
+        f" {s['blank_frame_copy_us']:.1f} us; {100 * s['sim_1000fps_fraction_of_frame']:.0f} %"
+        " of a 1 ms frame"
     )
     print(f"analysis of a {args.minutes:g}-minute recording at 500 frames/s (no images):")
     results["analysis"] = a = bench_analysis(args.minutes)
@@ -301,50 +329,101 @@ def main(argv: list[str] | None = None) -> int:
         f"{a['compare_s']:.1f} s ({a['compare_vs_read']:.2f}x the read), diagnose "
         f"{a['diagnose_s']:.1f} s ({a['diagnose_vs_read']:.2f}x); found {a['found']}"
     )
+
+
+def print_qos(args: argparse.Namespace, results: dict[str, object]) -> None:
+    """Sim and tracker alone at 500 frames/s, per executor and image QoS."""
+    print(f"graph at 500 frames/s, realtime, {args.seconds:g} s per run:")
+    runs = {}
+    cases = [
+        ("events", "reliable", "newest"),
+        ("events", "reliable", "reliable"),
+        ("events", "reliable", "sensor_data"),
+        ("events", "best_effort", "sensor_data"),
+        ("single", "reliable", "newest"),
+    ]
+    for i, (executor, qos, tqos) in enumerate(cases):
+        r = bench_graph(args.seconds, executor, qos, tqos, 160 + i)
+        runs[f"{executor}/{qos}/{tqos}"] = r
+        label = f"{executor:6s} executor, image {qos:11s} -> tracker {tqos:11s}"
+        if r.get("frames"):
+            print(
+                f"  {label}: images lost before the tracker "
+                f"{r['lost_at_tracker_percent']:.3f} %, centroids lost at the consumer "
+                f"{r['lost_percent']:.3f} % of {r['frames']:.0f}; "
+                f"image to centroid p50 {r['latency_p50_ms']:.2f} ms, "
+                f"p99 {r['latency_p99_ms']:.2f} ms"
+            )
+        else:
+            print(f"  {label}: no centroids received")
+    results["graph"] = runs
+
+
+def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
+    """The live loop against the floor at 100, 500 and 1000 frames/s."""
+    print(
+        f"the live loop against the floor ({args.rounds} alternating rounds of"
+        f" {args.seconds:g} s, medians): the floor is a bare rclpy relay chain (image ->"
+        " moments -> JointState -> receiver); the loop's comparable hop is image -> the"
+        " command at the actuator (sim, tracker, controller)"
+    )
+    results["live"] = live = bench_live(args.seconds, args.rounds, 170)
+    print(
+        "   fps | floor p50   p99 lost% | loop cmd p50   p99 x floor | applied p50   p99"
+        " | no cmd %  not on time %  dropped | settling s"
+    )
+    for fs, row in live.items():
+        f, lp = row["floor"], row["loop"]
+        settle = "; ".join(
+            ",".join("-" if x is None else f"{x:.3f}" for x in runs or []) or "-"
+            for runs in lp["settling_s"]
+        )
+        print(
+            f"  {fs:>4} | {f['p50_ms']:9.2f} {f['p99_ms']:5.2f} {f['lost_percent']:5.2f} |"
+            f" {lp['command_p50_ms']:12.2f} {lp['command_p99_ms']:5.2f}"
+            f" {lp['p99_vs_floor']:7.2f} | {lp['applied_p50_ms']:11.2f}"
+            f" {lp['applied_p99_ms']:5.2f} | {lp['without_command_percent']:8.2f}"
+            f" {lp['without_on_time_command_percent']:14.2f} {lp['frames_dropped']:8.0f}"
+            f" | {settle}"
+        )
+    print(
+        "  targets at 500 frames/s: loop p99 at most 2x the floor's, at most 0.1 % of"
+        " frames without a command"
+    )
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmarks and print their figures; `--json FILE` keeps them."""
+    ap = argparse.ArgumentParser(prog="vs-bench")
+    ap.add_argument("--seconds", type=float, default=10.0, help="length of each graph run")
+    ap.add_argument("--json", help="write the figures to this file")
+    ap.add_argument("--no-graph", action="store_true", help="skip the ROS graph runs")
+    ap.add_argument("--minutes", type=float, default=30.0, help="length of the analysed bag")
+    ap.add_argument("--rounds", type=int, default=3, help="alternating runs of the live loop")
+    ap.add_argument("--only-live", action="store_true", help="only the live loop and floor")
+    args = ap.parse_args(argv)
+    import os
+
+    from vs_common.transport import default_transport
+
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    default_transport(os.environ)  # the floor and the graphs on the nodes' own transport
+    results: dict[str, object] = {}
+    if not args.only_live:
+        print_components(args, results)
     if not args.no_graph:
-        print(f"graph at 500 frames/s, realtime, {args.seconds:g} s per run:")
-        runs = {}
-        cases = [
-            ("events", "reliable", "reliable"),
-            ("events", "reliable", "sensor_data"),
-            ("events", "best_effort", "sensor_data"),
-            ("single", "reliable", "reliable"),
-        ]
-        for i, (executor, qos, tqos) in enumerate(cases):
-            r = bench_graph(args.seconds, executor, qos, tqos, 160 + i)
-            runs[f"{executor}/{qos}/{tqos}"] = r
-            label = f"{executor:6s} executor, image {qos:11s} -> tracker {tqos:11s}"
-            if r.get("frames"):
-                print(
-                    f"  {label}: images lost before the tracker "
-                    f"{r['lost_at_tracker_percent']:.3f} %, centroids lost at the consumer "
-                    f"{r['lost_percent']:.3f} % of {r['frames']:.0f}; "
-                    f"image to centroid p50 {r['latency_p50_ms']:.2f} ms, "
-                    f"p99 {r['latency_p99_ms']:.2f} ms"
-                )
-            else:
-                print(f"  {label}: no centroids received")
-        results["graph"] = runs
-        print("servo loop at 500 frames/s, realtime (vs launch servo --report-latency):")
-        results["servo_latency"] = lat = bench_servo_latency(args.seconds, 170)
-        print(
-            f"  image stamp to applied drive: median {lat['median_ms']:.2f} ms, "
-            f"p99 {lat['p99_ms']:.2f} ms ({lat['frames']:.0f} frames)"
-        )
-        # the actuator's publication mode (README, "Stalls in the DDS layer"): alternate runs,
-        # synchronous the baseline; the run-to-run scatter here is large, hence three each
-        print("actuator publication, servo loop at 500 frames/s (3 alternating runs each):")
-        medians: dict[str, list[float]] = {"SYNCHRONOUS": [], "ASYNCHRONOUS": []}
-        for i in range(3):
-            for j, mode in enumerate(medians):
-                r = bench_servo_latency(args.seconds, 171 + 2 * i + j, mode)
-                medians[mode].append(r["median_ms"])
-        sync, asyn = (float(np.median(v)) for v in medians.values())
-        results["actuator_publication"] = {"runs_median_ms": medians, "ratio": asyn / sync}
-        print(
-            f"  median of run medians: synchronous {sync:.2f} ms (baseline), asynchronous"
-            f" {asyn:.2f} ms ({asyn / sync:.2f}x)"
-        )
+        print_live(args, results)
+        if not args.only_live:
+            print_qos(args, results)
+            from .stalls import CHURN_LIFE_S, CHURN_PERIOD_S, HEADER, study
+
+            print(
+                "DDS stalls by transport, publication mode and executor: a newcomer joins"
+                f" every {CHURN_PERIOD_S} s and leaves {CHURN_LIFE_S} s later, beside a 500 Hz"
+                " image publisher (python -m vs_bringup.stalls)"
+            )
+            print(HEADER, flush=True)
+            results["stalls"] = study(args.seconds, 5.0, 140)
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
     return 0

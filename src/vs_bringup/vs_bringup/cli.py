@@ -457,7 +457,7 @@ def build_parser() -> argparse.ArgumentParser:
         type=float,
         metavar="S",
         help="s from an image's instant to its command taking effect, for the actuator and the"
-        " controller's design (default: 0 in lockstep; realtime: one frame period, at least 4 ms)",
+        " controller's design (default: 0 in lockstep; realtime: one frame period, at least 6 ms)",
     )
     la.add_argument("--logs", help="folder for the node logs")
     la.add_argument(

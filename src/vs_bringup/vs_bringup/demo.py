@@ -182,7 +182,7 @@ SERVO_RUNS = [  # (label, frame rate, clock, --set)
     ("deadbeat with camera model, 100 Hz, LIVE clock (10 ms actuation delay)", 100.0,
      "realtime", []),
     (
-        "RST N=10 with integrator, 500 Hz, LIVE clock (4 ms actuation delay)",
+        "RST N=10 with integrator, 500 Hz, LIVE clock (6 ms actuation delay)",
         500.0,
         "realtime",
         ["controller.kind=rst", "controller.integrator=true"],

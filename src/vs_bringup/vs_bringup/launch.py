@@ -24,7 +24,6 @@ from .processes import Processes, node_environment, ros_environment
 from .shm import remove_stale
 
 GRAPHS = ("servo", "sense", "ident", "calibrate")
-PUBLICATION_MODE = "RMW_FASTRTPS_PUBLICATION_MODE"  # Fast DDS: SYNCHRONOUS or ASYNCHRONOUS
 
 
 @dataclass
@@ -204,7 +203,7 @@ def realtime_actuation_delay(fs: float) -> float:
     return max(1.0 / fs, REALTIME_LATENCY_BUDGET)
 
 
-REALTIME_LATENCY_BUDGET = 0.004  # s
+REALTIME_LATENCY_BUDGET = 0.006  # s
 
 
 def _terminate(signum: int, frame: object) -> None:

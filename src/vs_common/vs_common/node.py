@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import math
 import os
 import signal
@@ -232,6 +233,8 @@ def init_ros(args: Sequence[str] | None) -> StopSignals:
 
 
 STOP_WITH_PARENT = "VS_STOP_WITH_PARENT"
+GIL_SWITCH_INTERVAL = 2e-4  # s
+SPIN_ROUND = 0.05  # s between the spin loop's checks (finish, stop signal, parent)
 
 
 class ParentWatch:
@@ -254,10 +257,20 @@ def spin_until_stopped(
     finished: Callable[[], bool],
     log: Callable[[str], None],
 ) -> None:
-    """Spin until a node finishes, a stop signal, the context ends or the parent dies."""
+    """Spin until a node finishes, a stop signal, the context ends or the parent dies.
+
+    Each round lets the executor run every callback due for SPIN_ROUND s in its own loop
+    (spin_until_future_complete on a future nobody completes, bounded by its timeout, which
+    rclpy 7.1's EventsExecutor honours) rather than one callback per spin_once: the checks
+    between rounds cost the loop's callbacks nothing (measured: a tenth of the tracker's
+    interpreter time went to the spin_once round trip at 500 frames/s).
+    """
+    from rclpy.task import Future
+
     parent = ParentWatch()
+    never = Future()
     while rclpy.ok() and not stop.requested.is_set() and not finished():
-        executor.spin_once(timeout_sec=0.05)
+        executor.spin_until_future_complete(never, timeout_sec=SPIN_ROUND)
         if parent.gone():
             log("the process that started this one is gone: stopping")
             return
@@ -276,12 +289,20 @@ def run(
     loop uses spin_once: EventsExecutor's spin() and spin_until_future_complete() (rclpy 7.1)
     do not return when a callback raises SystemExit or completes the future.
     """
+    # a thread that wakes (the sim's frame clock, the actuator's timing thread, the executor's
+    # callbacks) waits at most this long for the interpreter lock (CPython's default: 5 ms,
+    # more than a frame at 500 frames/s)
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL)
     stop = init_ros(args)
     node = None
     code = 0
     try:
         node = make()
         warn_unknown_parameters(node)
+        # what start-up made (modules, the design, the model) stays: out of the collector's
+        # reach, a full collection no longer walks it while the loop runs
+        gc.collect()
+        gc.freeze()
         if events and os.environ.get("VS_EXECUTOR", "events") != "single":
             from rclpy.experimental import EventsExecutor
 

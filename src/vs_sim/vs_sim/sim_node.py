@@ -71,9 +71,10 @@ class SimNode(VsNode):
         self.frame_deadline = float(
             p(
                 "frame_deadline",
-                0.5,
+                1.0,
                 "realtime: a frame whose instant passed by more than this many frame periods"
-                " is dropped (counted), as a camera drops what it cannot deliver",
+                " is dropped (counted), as a camera drops what it cannot deliver (default:"
+                " once the next frame's instant has come; measured better than 0.5)",
                 0.0,
                 100.0,
                 read_only=True,
