@@ -38,7 +38,11 @@ def closed_encoder_loop(processes, peer, tmp_path, tag):
         "wait_for:=['/tracker/centroid:1']",
         log=tmp_path / f"sim_{tag}.log",
     )
-    processes.start("tracker_node", log=tmp_path / f"tracker_{tag}.log")
+    # lockstep with the loop closed on the encoder: the sim can run ahead of the tracker, so
+    # it queues every image (its live default keeps only the newest)
+    processes.start(
+        "tracker_node", "-p", "qos.image:=reliable", log=tmp_path / f"tracker_{tag}.log"
+    )
     node = peer.node
     centroids: list[tuple[int, int, float, float]] = []
     encoders: list[tuple[int, int, float]] = []

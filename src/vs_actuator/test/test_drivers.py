@@ -64,8 +64,10 @@ def test_missing_port_and_other_drivers():
     with pytest.raises(DriverError, match="cannot open serial port"):
         SerialDriver("/dev/nonexistent-tty")
     sent = []
-    SimDriver(lambda u, t: sent.append((u, t))).apply(2.0, 3.0)
-    assert sent == [(2.0, 3.0)]
+    sim = SimDriver(lambda u, t: sent.append((u, t)), now=lambda: 7.5)
+    sim.apply(2.0, 3.0)  # to take effect at 3.0 s: the simulated board keeps the time
+    sim.stop()  # a stop takes effect now
+    assert sent == [(2.0, 3.0), (0.0, 7.5)] and sim.timed
     n = NullDriver()
     n.apply(4.0, 0.0)
     assert n.last == 4.0

@@ -35,7 +35,7 @@ from vs_common.node import (
 
 from .drivers import Driver, DriverError, NullDriver, SerialDriver, SimDriver
 from .safety import ActuatorSafety, Decision, Limits
-from .timing import IMMEDIATE, ActuationSchedule
+from .timing import ActuationSchedule
 
 
 class ActuatorNode(GuardedCallbacks, LifecycleNode):
@@ -135,7 +135,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:
             if self.driver_name == "sim":
-                self.driver = SimDriver(self.send_sim)
+                self.driver = SimDriver(self.send_sim, self.now)
             elif self.driver_name == "serial":
                 self.driver = SerialDriver(
                     self.port,
@@ -176,7 +176,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
 
     def send_sim(self, drive: float, at: float) -> None:
         msg = JointState()
-        msg.header.stamp = to_stamp(at)  # the instant the board applies it (0: at once)
+        msg.header.stamp = to_stamp(at)  # the instant the board applies it
         msg.name = ["arm"]
         msg.velocity = [drive]
         self.pub_drive.publish(msg)
@@ -202,7 +202,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         if hold:
             self.wake.set()
         else:  # a timed board gets it ahead of its instant; a late command goes at once
-            self.apply(decision, stamp, at if self.driver.timed else IMMEDIATE)
+            self.apply(decision, stamp, at if self.driver.timed else None)
         if late:
             self.report(
                 "warn",
@@ -277,15 +277,15 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
                 key="late",
             )
 
-    def apply(self, decision: Decision, stamp: float, at: float = IMMEDIATE) -> None:
-        """Send to the driver (to take effect at `at`) and publish /actuator/applied stamped
-        `stamp`; one thread at a time (a serial board answers each line, and two threads must
-        not read its replies at once)."""
+    def apply(self, decision: Decision, stamp: float, at: float | None = None) -> None:
+        """Send to the driver (to take effect at `at`, default now) and publish
+        /actuator/applied stamped `stamp`; one thread at a time (a serial board answers each
+        line, and two threads must not read its replies at once)."""
         with self.output_lock:
             if self.safety.estopped and decision.output != 0.0:
                 decision = Decision(0.0, "estop")  # decided before a stop that came since
             try:
-                self.driver.apply(decision.output, at)
+                self.driver.apply(decision.output, self.now() if at is None else at)
             except DriverError as exc:
                 self.report("warn", f"driver: {exc}")
                 decision = Decision(0.0, "driver_error")

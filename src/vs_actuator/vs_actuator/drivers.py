@@ -1,6 +1,6 @@
 """Drivers behind one small interface: `apply(drive, at)` and `close()`.
 
-`at` is the instant (s) the drive is to take effect, 0 for at once. A driver whose board keeps
+`at` is the instant (s, the node's clock) the drive is to take effect. A driver whose board keeps
 time itself (`timed`) receives each drive ahead of its instant; for the others the actuator node
 holds the drive and calls `apply` at its instant.
 
@@ -36,7 +36,7 @@ class Driver:
     timed: bool = False  # the board applies each drive at its instant itself
 
     def apply(self, drive: float, at: float) -> None:
-        """Send the drive (to take effect at `at`, s; 0: at once)."""
+        """Send the drive (to take effect at `at`, s)."""
         self.last = drive
 
     def stop(self) -> None:
@@ -57,8 +57,12 @@ class SimDriver(Driver):
 
     timed = True
 
-    def __init__(self, send: Callable[[float, float], None]) -> None:
+    def __init__(self, send: Callable[[float, float], None], now: Callable[[], float]) -> None:
         self.send = send
+        self.now = now
+
+    def stop(self) -> None:
+        self.apply(0.0, self.now())
 
     def apply(self, drive: float, at: float) -> None:
         self.last = drive

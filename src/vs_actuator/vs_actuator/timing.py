@@ -16,8 +16,6 @@ import itertools
 import math
 from dataclasses import dataclass, field
 
-IMMEDIATE = 0.0  # an apply instant of 0 s means "now" (stops: watchdog, emergency stop, close)
-
 
 @dataclass
 class ActuationSchedule:

@@ -110,7 +110,10 @@ def build_graph(
     if not 0.0 <= actuation_delay <= 1.0:
         raise ModelError(f"--actuation-delay must be in [0, 1] s, got {actuation_delay:g}")
     timing = {"actuation_delay": repr(float(actuation_delay))}
-    nodes = [NodeSpec("tracker", "tracker_node", dict(time_params))]
+    # live, the tracker takes the newest image; in lockstep nothing goes stale (time stands
+    # still) and an encoder loop (ident, calibrate) can run ahead of it: it queues every image
+    tracker_qos = {"qos.image": "reliable"} if lock else {}
+    nodes = [NodeSpec("tracker", "tracker_node", {**time_params, **tracker_qos})]
     driver = "sim" if sim else "null"
     if graph == "servo":
         nodes.append(
@@ -139,6 +142,7 @@ def build_graph(
             "servo": [
                 "/tracker/centroid",
                 "/control/command",
+                "/control/reference_active",
                 "/actuator/encoder",
                 "/actuator/applied",
             ],
@@ -157,7 +161,8 @@ def build_graph(
 
             kept = [t for t in DEFAULT_TOPICS if t not in TRUTH_TOPICS]
             params["topics"] = "[" + ",".join(f"'{t}'" for t in kept) + "]"
-        if sim and lock:  # the sim waits until the recorder hears every loop topic
+        if sim:  # the sim waits until the recorder hears every loop topic (live runs too:
+            # under load discovery is slow, and a step published before would be missed)
             params["ready_when_matched"] = "[" + ",".join(f"'{t}'" for t in loop) + "]"
         nodes.insert(0, NodeSpec("recorder", "recorder_node", params))
     if sim:
@@ -170,7 +175,7 @@ def build_graph(
         if graph != "sense":
             wait.append(f"/control/command:{1 + extra}")
             wait.append(f"/actuator/encoder:{1 + (0 if graph == 'servo' else 1) + extra}")
-        if record and lock:
+        if record:
             wait.append("/vs/recorder_ready:1")
         src.params["wait_for"] = "[" + ",".join(f"'{w}'" for w in wait) + "]"
         if duration > 0:

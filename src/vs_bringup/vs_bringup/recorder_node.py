@@ -31,7 +31,7 @@ KNOWN_TOPICS = {
     "/actuator/encoder": ("sensor_msgs/msg/JointState", "sensor_data"),
     "/tracker/centroid": ("geometry_msgs/msg/PointStamped", "sensor_data"),
     "/control/command": ("sensor_msgs/msg/JointState", "sensor_data"),
-    "/control/reference_active": ("geometry_msgs/msg/PointStamped", "reliable"),
+    "/control/reference_active": ("geometry_msgs/msg/PointStamped", "latched"),
     "/control/reference": ("geometry_msgs/msg/PointStamped", "latched"),
     "/actuator/applied": ("sensor_msgs/msg/JointState", "sensor_data"),
     "/ident/reference": ("sensor_msgs/msg/JointState", "sensor_data"),

@@ -3,7 +3,7 @@
 The command is stamped with the centroid's stamp (the frame that produced it). The reference is
 the `reference` parameter (pixels), a /control/reference message, or, when neither is given,
 `reference_steps` ([t0, offset0, t1, offset1, ...], s and pixels) relative to the first centroid.
-The reference in force is published on /control/reference_active (reliable) whenever it
+The reference in force is published on /control/reference_active (latched) whenever it
 changes, stamped with the first frame it holds for: the reference at any frame is the latest one
 stamped at or before it (one message per step instead of one per frame keeps the loop light).
 """
@@ -92,7 +92,7 @@ class ControllerNode(VsNode):
         self.pub_ref = self.create_publisher(
             PointStamped,
             "/control/reference_active",
-            declare_qos(self, "reference_active", "reliable"),
+            declare_qos(self, "reference_active", "latched"),
         )
         self.create_subscription(
             PointStamped,

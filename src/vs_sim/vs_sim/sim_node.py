@@ -3,7 +3,7 @@
 Publishes /camera/image_raw (mono8), /actuator/encoder, ground truth (/sim/true_position,
 /sim/true_pixel, /sim/exposure_mean), /diagnostics (about 1 Hz) and, in lockstep, /clock. Drives
 the motor from /sim/drive (sensor_msgs/JointState, velocity[0]; header.stamp the instant the
-board applies it, 0 for at once), held until the next command, or until the simulated motor
+board applies it), held until the next command, or until the simulated motor
 board's own watchdog zeroes it (`board_watchdog_periods` frame periods without a command: the
 backstop when the actuator process dies or stalls).
 
@@ -233,23 +233,22 @@ class SimNode(VsNode):
             self.report("warn", "drive message without a finite velocity[0]: ignored")
             return
         u = float(msg.velocity[0])
-        stamp = from_stamp(msg.header.stamp)  # the instant to apply it; 0: at once
+        stamp = from_stamp(msg.header.stamp)  # the instant to apply it
         lag = self.model.command_lag()  # the rig's own compute_delay effect, if any
         if self.clock_mode == "realtime":
             with self.lock:
                 now = time.time() - self.start
-                at = stamp - self.start if stamp > 0.0 else now
-                self.drives += stamp > 0.0
-                if at < now:
-                    if stamp > 0.0:
-                        self.late_drives += 1
-                        self.late_drive_max = max(self.late_drive_max, now - at)
+                at = stamp - self.start
+                self.drives += 1
+                if at < now:  # late (stops too: they are stamped when decided)
+                    self.late_drives += 1
+                    self.late_drive_max = max(self.late_drive_max, now - at)
                     at = now
                 self.rig.command(u, at + lag)
             return
         t_k = self.rig.k * self.model.period
-        if stamp == 0.0:  # a stop: from now on, no frame step
-            self.rig.command(u, t_k + lag)
+        if t_k - 1e-9 <= stamp <= self.last_drive_stamp + 1e-9 and u == 0.0:
+            self.rig.command(u, stamp + lag)  # a stop after this frame's drive: no step
             return
         if stamp < t_k - 1e-9 or stamp <= self.last_drive_stamp + 1e-9:
             self.report(
