@@ -107,12 +107,11 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             self.on_command,
             declare_qos(self, "command", "best_effort"),
         )
-        self.create_subscription(
-            JointState,
-            "/actuator/encoder",
-            self.on_encoder,
-            declare_qos(self, "encoder", "best_effort"),
-        )
+        encoder_qos = declare_qos(self, "encoder", "best_effort")
+        if math.isfinite(self.limits.position_min) or math.isfinite(self.limits.position_max):
+            # the soft position limits need the encoder; without them it would be one more
+            # callback a frame on the loop's CPU for nothing
+            self.create_subscription(JointState, "/actuator/encoder", self.on_encoder, encoder_qos)
         self.create_subscription(Bool, "/actuator/estop", self.on_estop, 10)
         self.create_service(Trigger, "/actuator/emergency_stop", self.srv_estop)
         self.create_service(Trigger, "/actuator/reset", self.srv_reset)

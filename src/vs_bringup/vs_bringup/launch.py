@@ -174,7 +174,10 @@ def build_graph(
         wait = [f"/tracker/centroid:{(0 if graph == 'sense' else 1) + extra}"]
         if graph != "sense":
             wait.append(f"/control/command:{1 + extra}")
-            wait.append(f"/actuator/encoder:{1 + (0 if graph == 'servo' else 1) + extra}")
+            # the experiment's encoder loop listens (the actuator only with position limits)
+            readers = (0 if graph == "servo" else 1) + extra
+            if readers:
+                wait.append(f"/actuator/encoder:{readers}")
         if record:
             wait.append("/vs/recorder_ready:1")
         src.params["wait_for"] = "[" + ",".join(f"'{w}'" for w in wait) + "]"
