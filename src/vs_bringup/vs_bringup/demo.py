@@ -242,11 +242,11 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
         ax.plot(c.stamp - t0, c.value, "C0", drawstyle="steps-post", label="centroid (tracked)")
         ax.set_ylim(np.nanmin(r.value) - 25, np.nanmax(r.value) + 25)
         settle = ", ".join(
-            f"{st.settling * 1e3:.0f} ms" if st.settling is not None else "does not settle"
+            f"settles in {st.settling * 1e3:.0f} ms" if st.settling is not None else "does not settle"
             for st in rep.steps
         )
         lat = f"; image to drive p50 {rep.latency_ms[0]:.1f} ms" if rep.latency_ms else ""
-        ax.set_title(f"{label}: settles {settle or '-'}{lat}", fontsize=8)
+        ax.set_title(f"{label}: {settle or '-'}{lat}", fontsize=8)
         ax.set_ylabel("pixels")
         ax.grid(True, alpha=0.3)
     axes[0].legend(fontsize=7)

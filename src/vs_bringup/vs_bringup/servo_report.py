@@ -67,9 +67,9 @@ class ServoReport:
         share = self.command_shares()
         if share:
             lines.append(
-                f"  frame instants {share['instants']:.0f}: without a command at the actuator"
-                f" {share['without_command_percent']:.2f} %, without one on time"
-                f" {share['without_on_time_command_percent']:.2f} %"
+                f"  frame instants {share['instants']:.0f}: without a drive at the motor"
+                f" {share['without_command_percent']:.2f} %, without one in time for its"
+                f" instant {share['without_on_time_command_percent']:.2f} %"
             )
         for name, values in self.status.items():
             shown = ", ".join(f"{k} {v}" for k, v in values.items() if k in TIMING_KEYS)
@@ -78,29 +78,24 @@ class ServoReport:
         return "\n".join(lines)
 
     def command_shares(self) -> dict[str, float]:
-        """From the sim's and the actuator's last status: the frame instants of the run
-        (produced and dropped) and the share of them without a command reaching the actuator,
-        and without one taking effect on time (at the simulated motor board when the sim
-        counts its drives, else at the actuator) ({} when the bag lacks those statuses)."""
+        """The frame instants of the run (produced and dropped) and the share of them without
+        a drive reaching the motor, and without one in time for its instant, from the
+        simulated board's last status (published when the run ends, so its counts are
+        complete; a rig's motor board has no such status: then {}). The actuator's counts
+        are not used here: its last status may be up to half a second older than the end."""
         sim = next((v for k, v in self.status.items() if k.rsplit("/", 1)[-1] == "sim"), None)
-        act = next(
-            (v for k, v in self.status.items() if k.rsplit("/", 1)[-1] == "actuator"), None
-        )
         try:
             instants = float(sim["frames"]) + float(sim["frames_dropped"])  # type: ignore[index]
-            on_time = float(act["commands_on_time"])  # type: ignore[index]
-            late = float(act["commands_late"])  # type: ignore[index]
+            drives = float(sim["drives"])  # type: ignore[index]
+            late = float(sim["drives_late"])  # type: ignore[index]
         except (TypeError, KeyError, ValueError):
             return {}
-        effective = on_time  # on time where the drive takes effect: the board, if it counts
-        if "drives" in sim and "drives_late" in sim:  # type: ignore[operator]
-            effective = float(sim["drives"]) - float(sim["drives_late"])  # type: ignore[index]
         if instants <= 0:
             return {}
         return {
             "instants": instants,
-            "without_command_percent": max(0.0, 100.0 * (1 - (on_time + late) / instants)),
-            "without_on_time_command_percent": max(0.0, 100.0 * (1 - effective / instants)),
+            "without_command_percent": max(0.0, 100.0 * (1 - drives / instants)),
+            "without_on_time_command_percent": max(0.0, 100.0 * (1 - (drives - late) / instants)),
         }
 
     def to_json(self) -> dict[str, object]:
