@@ -242,7 +242,7 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
         ax.plot(c.stamp - t0, c.value, "C0", drawstyle="steps-post", label="centroid (tracked)")
         ax.set_ylim(np.nanmin(r.value) - 25, np.nanmax(r.value) + 25)
         settle = ", ".join(
-            f"settles in {st.settling * 1e3:.0f} ms" if st.settling is not None else "does not settle"
+            "does not settle" if st.settling is None else f"settles in {st.settling * 1e3:.0f} ms"
             for st in rep.steps
         )
         lat = f"; image to drive p50 {rep.latency_ms[0]:.1f} ms" if rep.latency_ms else ""
