@@ -493,7 +493,12 @@ def study(seconds: float, floor_seconds: float, domain_base: int) -> dict[str, A
     results: dict[str, Any] = {"stalls": {}, "floor": {}}
     order = sorted(CONFIGS, key=lambda c: (c[1], c[2], c[0]))  # shm, udp next to each other
     for i, (t, m, e) in enumerate(order):
-        r = run_config(t, m, e, seconds, domain_base + i)
+        try:
+            r = run_config(t, m, e, seconds, domain_base + i)
+        except RuntimeError as exc:  # a publisher that never started: say so, go on
+            results["stalls"][f"{t}/{m}/{e}"] = {"error": str(exc)}
+            print(f"{t:9s} {m:12s} {e:8s}   | not measured: {exc}", flush=True)
+            continue
         results["stalls"][f"{t}/{m}/{e}"] = r
         _print_stall_row(t, m, e, r)
     print()
