@@ -211,20 +211,22 @@ def test_killing_the_actuator_the_motor_boards_own_watchdog_stops_the_motor(
     timer.cancel()
     stamps, pos = np.array(truth).T
     assert pos[-1] > pos[0] + 0.02  # it was turning
-    moving = np.nonzero(np.abs(np.diff(pos)) > 1e-12)[0]
-    stopped_at = stamps[moving[-1] + 1]  # first frame of the final standstill
-    print(
-        f"motor stopped {stopped_at - killed_at:.3f} s after the kill,"
-        f" {stopped_at - drives[-1]:.3f} s after the last drive seen here"
-    )
-    # 0.1 s of board watchdog after the actuator's last drive (sent at most a frame before the
-    # kill), then the first still frame: measured 0.09-0.11 s after the last drive this
-    # process saw in most runs, 0.29-0.30 s in a few (the sim's last command arrived 0.2 s
-    # after the last one seen here); the board's exact timing is pinned in vs_sim's test_rig
-    assert 0.0 < stopped_at - killed_at < 0.5
     processes.stop_all()
     log = (tmp_path / "sim.log").read_text()
-    assert "motor board watchdog: no drive command for 10 frame periods" in log
+    # the board's own account (wall-clock s): "drive 0 from X s (last command at Y s)"; a
+    # sim process held after the kill drops the frames it missed, so the truth's frames
+    # cannot time the stop more finely than that hold (seen: 0.5 s in a full test run)
+    import re
+
+    found = re.findall(r"drive 0 from (\d+\.\d+) s \(last command at (\d+\.\d+) s\)", log)
+    assert found, log
+    stop, last = (float(x) for x in found[-1])
+    print(f"board stopped the motor {stop - killed_at:.3f} s after the kill")
+    assert abs(stop - last - 0.1) < 1e-6  # board_watchdog_periods (10) frame periods
+    assert 0.0 < stop - killed_at < 0.5
+    # and the motor stood still from then on, in every frame delivered after it
+    after = stamps > stop + 1e-3
+    assert after.any() and np.ptp(pos[after]) < 1e-12
 
 
 def test_bad_launch_input(ros_domain, tmp_path):

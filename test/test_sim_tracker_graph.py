@@ -11,13 +11,18 @@ from pathlib import Path
 
 import numpy as np
 from geometry_msgs.msg import PointStamped
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 BIN = Path(sys.executable).parent
 
 FS = 200.0
 FRAMES = 80
+# the peer keeps every message: its executor serves the encoder (which paces the lockstep loop)
+# first, so a short queue of centroids overflowed once the rig got fast (3 of 81 lost)
+EVERY_MESSAGE = QoSProfile(
+    history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT
+)
 
 
 def closed_encoder_loop(processes, peer, tmp_path, tag):
@@ -61,7 +66,7 @@ def closed_encoder_loop(processes, peer, tmp_path, tag):
 
     made.append(
         node.create_subscription(
-            JointState, "/actuator/encoder", on_encoder, qos_profile_sensor_data
+            JointState, "/actuator/encoder", on_encoder, EVERY_MESSAGE
         )
     )
     made.append(
@@ -71,7 +76,7 @@ def closed_encoder_loop(processes, peer, tmp_path, tag):
             lambda m: centroids.append(
                 (m.header.stamp.sec, m.header.stamp.nanosec, m.point.x, m.point.y)
             ),
-            qos_profile_sensor_data,
+            EVERY_MESSAGE,
         )
     )
     # the sim starts once a drive publisher exists: create it when our subscriptions are matched

@@ -17,12 +17,13 @@ import math
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
+from vs_common.diagnostics import LatencyWindow, diagnostic_array
 from vs_common.node import (
     GuardedCallbacks,
     StartupError,
@@ -90,6 +91,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.autostart = bool(d("autostart", True, "configure and activate at start"))
         self.safety = ActuatorSafety(self.limits)
         self.schedule = ActuationSchedule(delay)
+        self.arrival = LatencyWindow()  # image stamp to the command's arrival here, s
         self.apply_lag_max = 0.0  # s, the latest a held command was applied after its instant
         self.driver: Driver = NullDriver()
         self.active = False
@@ -195,6 +197,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             now = self.now()
             decision = self.safety.command(u, stamp, now)
             at, late = self.schedule.instant(stamp, now)
+            self.arrival.add(now - stamp)
             hold = not (late or self.driver.timed)
             if hold:
                 self.schedule.push(at, (decision, stamp))
@@ -325,31 +328,35 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         return response
 
     def publish_status(self) -> None:
-        st = DiagnosticStatus()
-        st.name = self.get_fully_qualified_name()
-        st.hardware_id = self.driver_name
         if self.safety.estopped:
-            st.level, st.message = DiagnosticStatus.ERROR, "emergency stop"
+            level, message = "error", "emergency stop"
         elif self.safety.watchdog_tripped:
-            st.level, st.message = DiagnosticStatus.WARN, "watchdog: no commands"
+            level, message = "warn", "watchdog: no commands"
         elif not self.active:
-            st.level, st.message = DiagnosticStatus.WARN, "inactive"
+            level, message = "warn", "inactive"
         else:
-            st.level, st.message = DiagnosticStatus.OK, self.last_reason
-        st.values = [KeyValue(key=k, value=str(v)) for k, v in sorted(self.counts.items())]
-        st.values.append(KeyValue(key="drive", value=f"{self.safety.output:.6g}"))
-        st.values.append(KeyValue(key="watchdog_late_max_s", value=f"{self.watchdog_late_max:.6f}"))
+            level, message = "ok", self.last_reason
         sch = self.schedule
-        st.values += [
-            KeyValue(key="actuation_delay_s", value=f"{sch.delay:.6f}"),
-            KeyValue(key="commands_on_time", value=str(sch.on_time)),
-            KeyValue(key="commands_late", value=str(sch.late)),
-            KeyValue(key="commands_late_max_s", value=f"{sch.late_max:.6f}"),
-            KeyValue(key="held_apply_lag_max_s", value=f"{self.apply_lag_max:.6f}"),
-        ]
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status = [st]
+        values: dict[str, object] = {
+            **dict(sorted(self.counts.items())),
+            "drive": f"{self.safety.output:.6g}",
+            "watchdog_late_max_s": f"{self.watchdog_late_max:.6f}",
+            "actuation_delay_s": f"{sch.delay:.6f}",
+            "commands_on_time": sch.on_time,
+            "commands_late": sch.late,
+            "commands_late_max_s": f"{sch.late_max:.6f}",
+            "held_apply_lag_max_s": f"{self.apply_lag_max:.6f}",
+            # image stamp to the command's arrival: the last 1000 commands
+            **self.arrival.summary(),
+        }
+        arr = diagnostic_array(
+            self.get_fully_qualified_name(),
+            message,
+            values,
+            level=level,
+            stamp=self.get_clock().now().to_msg(),
+        )
+        arr.status[0].hardware_id = self.driver_name
         self.pub_diag.publish(arr)
 
     def destroy_node(self) -> None:

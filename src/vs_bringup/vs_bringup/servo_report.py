@@ -157,8 +157,8 @@ def _hop(stamps: np.ndarray, received: np.ndarray, frames: np.ndarray) -> tuple 
     return float(p50), float(p99), float(d.max() * 1e3)
 
 
-def servo_report(bag: str) -> ServoReport:
-    """Measure the run recorded in `bag`."""
+def servo_report(bag: str, band: float = BAND) -> ServoReport:
+    """Measure the run recorded in `bag`; settling within `band` (a fraction of the step)."""
     d = read_series(
         bag,
         {
@@ -185,7 +185,7 @@ def servo_report(bag: str) -> ServoReport:
         end = changes[n + 1] if n + 1 < len(changes) else rv.size
         size = rv[i] - rv[i - 1]
         seg, ts = y.value[i:end], t[i:end]
-        out = np.flatnonzero(~(np.abs(seg - rv[i]) <= BAND * abs(size)))
+        out = np.flatnonzero(~(np.abs(seg - rv[i]) <= band * abs(size)))
         settled = None
         if out.size == 0:
             settled = 0.0
