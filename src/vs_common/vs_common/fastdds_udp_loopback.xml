@@ -21,6 +21,9 @@
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="vs_udp_loopback" is_default_profile="true">
     <rtps>
+      <!-- a receiving socket that holds a burst (a reader's process held for a moment):
+           1500 back-to-back samples overflowed the system default (212992 bytes) -->
+      <listenSocketBufferSize>4194304</listenSocketBufferSize>
       <defaultUnicastLocatorList>
         <locator><udpv4><address>127.0.0.1</address></udpv4></locator>
       </defaultUnicastLocatorList>

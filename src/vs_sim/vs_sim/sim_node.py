@@ -182,6 +182,7 @@ class SimNode(VsNode):
             self.create_timer(min(self.timeout / 4, 0.05), self.on_lockstep_timer)
         else:
             self.start = time.time()
+            self.running = False  # frame 0 not yet: the board's clock has not started
             self.stop = threading.Event()
             self.clock_thread = threading.Thread(target=self.frame_clock, daemon=True)
             self.clock_thread.start()
@@ -201,7 +202,9 @@ class SimNode(VsNode):
             if connected is not None and time.monotonic() - connected > CONNECT_SETTLE:
                 break
             time.sleep(0.01)
-        self.start = time.time()
+        with self.lock:  # drives stamped against the start from here on
+            self.start = time.time()
+            self.running = True
         period = self.model.period
         k = 0
         while not self.stop.is_set():
@@ -237,6 +240,11 @@ class SimNode(VsNode):
         lag = self.model.command_lag()  # the rig's own compute_delay effect, if any
         if self.clock_mode == "realtime":
             with self.lock:
+                if not self.running:  # before frame 0: held from frame 0 on (the start
+                    # instant is not known yet: a stamp measured from a provisional one
+                    # would land in the future and renew the board's watchdog)
+                    self.rig.command(u, 0.0)
+                    return
                 now = time.time() - self.start
                 at = stamp - self.start
                 self.drives += 1
