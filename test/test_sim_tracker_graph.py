@@ -18,15 +18,15 @@ BIN = Path(sys.executable).parent
 
 FS = 200.0
 FRAMES = 80
-# the peer keeps every message: its executor serves the encoder (which paces the lockstep loop)
-# first, so a short queue of centroids overflowed once the rig got fast (3 of 81 lost)
+# the peer keeps every message (a short queue of centroids overflowed once the rig got fast)
 EVERY_MESSAGE = QoSProfile(
     history=HistoryPolicy.KEEP_LAST, depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT
 )
 
 
 def closed_encoder_loop(processes, peer, tmp_path, tag):
-    """Lockstep sim + tracker; the test peer closes a P loop on the encoder (a 10 Hz sine)."""
+    """Lockstep sim + tracker; the test peer closes a P loop on the encoder (a 10 Hz sine),
+    sending frame k's drive once frame k's centroid is in too."""
     processes.start(
         "sim_node",
         "-p",
@@ -43,8 +43,7 @@ def closed_encoder_loop(processes, peer, tmp_path, tag):
         "wait_for:=['/tracker/centroid:1']",
         log=tmp_path / f"sim_{tag}.log",
     )
-    # lockstep with the loop closed on the encoder: the sim can run ahead of the tracker, so
-    # it queues every image (its live default keeps only the newest)
+    # lockstep: the tracker queues every image (its live default keeps only the newest)
     processes.start(
         "tracker_node", "-p", "qos.image:=reliable", log=tmp_path / f"tracker_{tag}.log"
     )
@@ -54,6 +53,14 @@ def closed_encoder_loop(processes, peer, tmp_path, tag):
     made = []
     drive = None
 
+    waiting: dict[tuple[int, int], JointState] = {}  # frame -> its drive, until its centroid
+    tracked: set[tuple[int, int]] = set()
+
+    def send_when_tracked(frame: tuple[int, int]) -> None:
+        # paced by the tracker too, as a servo loop is: the sim cannot run ahead of it
+        if frame in waiting and frame in tracked and drive is not None:
+            drive.publish(waiting.pop(frame))
+
     def on_encoder(msg: JointState) -> None:
         k = round((msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9) * FS)
         encoders.append((msg.header.stamp.sec, msg.header.stamp.nanosec, msg.position[0]))
@@ -61,23 +68,21 @@ def closed_encoder_loop(processes, peer, tmp_path, tag):
         cmd = JointState()
         cmd.header.stamp = msg.header.stamp
         cmd.velocity = [0.5 * FS * (ref - msg.position[0])]
-        if drive is not None:
-            drive.publish(cmd)
+        frame = (msg.header.stamp.sec, msg.header.stamp.nanosec)
+        waiting[frame] = cmd
+        send_when_tracked(frame)
+
+    def on_centroid(m: PointStamped) -> None:
+        centroids.append((m.header.stamp.sec, m.header.stamp.nanosec, m.point.x, m.point.y))
+        frame = (m.header.stamp.sec, m.header.stamp.nanosec)
+        tracked.add(frame)
+        send_when_tracked(frame)
 
     made.append(
-        node.create_subscription(
-            JointState, "/actuator/encoder", on_encoder, EVERY_MESSAGE
-        )
+        node.create_subscription(JointState, "/actuator/encoder", on_encoder, EVERY_MESSAGE)
     )
     made.append(
-        node.create_subscription(
-            PointStamped,
-            "/tracker/centroid",
-            lambda m: centroids.append(
-                (m.header.stamp.sec, m.header.stamp.nanosec, m.point.x, m.point.y)
-            ),
-            EVERY_MESSAGE,
-        )
+        node.create_subscription(PointStamped, "/tracker/centroid", on_centroid, EVERY_MESSAGE)
     )
     # the sim starts once a drive publisher exists: create it when our subscriptions are matched
     assert peer.spin_until(lambda: all(sub.get_publisher_count() > 0 for sub in made), 30.0)
