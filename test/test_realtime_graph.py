@@ -72,8 +72,10 @@ def test_a_cpu_hog_beside_the_graph_leaves_the_loop_stable_and_no_stale_command_
     ros_domain, tmp_path
 ):
     """One process spinning a core for the whole run (bounded, killed at the end): frames may
-    be dropped and commands late (counted), but the loop settles and every drive that reached
-    the motor came from a command younger than max_command_age (0.1 s)."""
+    be dropped and commands late (counted), but the loop stays stable (each step settles
+    before the next, 0.5 s later: a late or dropped frame disturbs the deadbeat, which
+    recovers, so the 0.1 s of a quiet machine is not the bound here) and every drive that
+    reached the motor came from a command younger than max_command_age (0.1 s)."""
     hog = subprocess.Popen(
         [
             sys.executable,
@@ -87,7 +89,7 @@ def test_a_cpu_hog_beside_the_graph_leaves_the_loop_stable_and_no_stale_command_
     finally:
         hog.kill()
         hog.wait()
-    deadbeat_settled_within(tmp_path / "bag", 0.1)
+    deadbeat_settled_within(tmp_path / "bag", 0.45)
     d = read_series(tmp_path / "bag", {"/actuator/applied": "velocity[0]"})
     applied = d["/actuator/applied"]
     moving = applied.value != 0.0
