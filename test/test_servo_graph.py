@@ -309,14 +309,20 @@ def test_recorder_stopped_by_sigterm_leaves_a_complete_bag(processes, peer, tmp_
 
 def test_a_recorder_that_falls_behind_loses_nothing(processes, peer, tmp_path):
     """A burst it cannot write as fast as it comes (a stall of the recorder's process looks
-    the same): its subscription queue (2000 per topic) holds the backlog."""
-    from rclpy.qos import qos_profile_sensor_data
+    the same): its subscription queue (2000 per topic) holds the backlog. On a reliable topic
+    (the sim's ground truth): a best-effort burst of 1500 back-to-back datagrams can also be
+    lost in the UDP transport itself (seen: 6 to 110 of 1500), which no queue of the recorder's
+    can help."""
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
     from sensor_msgs.msg import JointState
 
     rec = processes.start(
         "recorder_node", "-p", f"bag:={tmp_path / 'bag'}", log=tmp_path / "recorder.log"
     )
-    pub = peer.node.create_publisher(JointState, "/actuator/encoder", qos_profile_sensor_data)
+    qos = QoSProfile(
+        history=HistoryPolicy.KEEP_LAST, depth=2000, reliability=ReliabilityPolicy.RELIABLE
+    )
+    pub = peer.node.create_publisher(JointState, "/sim/true_position", qos)
     assert peer.spin_until(lambda: pub.get_subscription_count() > 0, 30.0)
     peer.spin_until(lambda: False, 0.5)  # both sides matched
     n = 1500
@@ -328,8 +334,8 @@ def test_a_recorder_that_falls_behind_loses_nothing(processes, peer, tmp_path):
     peer.spin_until(lambda: False, 3.0)
     rec.send_signal(signal.SIGINT)
     assert rec.wait(timeout=20) == 0
-    series = read_series(tmp_path / "bag", {"/actuator/encoder": "position[0]"})
-    assert np.array_equal(series["/actuator/encoder"].value, np.arange(n, dtype=float))
+    series = read_series(tmp_path / "bag", {"/sim/true_position": "position[0]"})
+    assert np.array_equal(series["/sim/true_position"].value, np.arange(n, dtype=float))
 
 
 def test_launch_exits_non_zero_when_a_node_dies(ros_domain, tmp_path):

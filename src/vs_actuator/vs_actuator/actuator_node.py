@@ -124,8 +124,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.stopping = threading.Event()
         self.wake = threading.Event()  # a command was scheduled
         self.watchdog_late_max = 0.0  # s, the latest a check ran after its deadline
-        self.watchdog = threading.Thread(target=self.timing_loop, name="timing", daemon=True)
-        self.watchdog.start()
+        self.timing = threading.Thread(target=self.timing_loop, name="timing", daemon=True)
+        self.timing.start()
         self.create_timer(0.5, self.publish_status)
         self.last_reason = "idle"
         if self.autostart:
@@ -362,7 +362,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
     def destroy_node(self) -> None:
         self.stopping.set()
         self.wake.set()
-        self.watchdog.join(timeout=1.0)
+        self.timing.join(timeout=1.0)
         try:
             self.driver.close()  # zero drive; best effort once the context is shut down
         except Exception as exc:  # noqa: BLE001 - the graph may already be gone

@@ -195,12 +195,6 @@ def servo_report(bag: str, band: float = BAND) -> ServoReport:
         over = max(0.0, float(np.nanmax(dev))) / abs(size) * 100 if np.isfinite(dev).any() else 0.0
         steps.append(StepResult(float(t[i] - t[0]), float(size), settled, over))
     u = d["/control/command"].value
-    applied = d["/actuator/applied"]
-    lat = None
-    if len(applied):
-        delays = applied.received - applied.stamp
-        if np.all(np.abs(delays) < 10.0):  # wall-clock stamps (realtime runs) only
-            lat = (float(np.median(delays) * 1e3), float(np.percentile(delays, 99) * 1e3))
     frames = d["/actuator/encoder"].stamp if len(d["/actuator/encoder"]) else y.stamp
     gaps = StampGaps()
     for x in frames:
@@ -214,6 +208,7 @@ def servo_report(bag: str, band: float = BAND) -> ServoReport:
         )
         if (h := _hop(d[topic].stamp, d[topic].received, frames)) is not None
     }
+    lat = hops["applied"][:2] if "applied" in hops else None  # the applied hop's p50, p99
     commanded = np.isin(np.round(frames, 6), np.round(d["/control/command"].stamp, 6))
     return ServoReport(
         steps,
