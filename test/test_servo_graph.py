@@ -11,6 +11,7 @@ from collections import Counter
 from pathlib import Path
 
 import numpy as np
+import pytest
 from mcap.reader import make_reader
 
 from vs_analysis.bag import read_series
@@ -252,7 +253,14 @@ def test_bad_launch_input(ros_domain, tmp_path):
     assert "unknown parameter 'bogus' ignored" in (tmp_path / "logs" / "tracker.log").read_text()
 
 
-def test_composed_graph_with_a_parameter_file(ros_domain, tmp_path):
+@pytest.mark.parametrize(
+    "layout, log",
+    [
+        (["--composed"], "composed.log"),  # every node in one process
+        (["--compose", "tracker,controller,actuator"], "container.log"),  # the loop in one
+    ],
+)
+def test_composed_graph_with_a_parameter_file(ros_domain, tmp_path, layout, log):
     params = tmp_path / "params.yaml"
     params.write_text("controller:\n  ros__parameters:\n    kind: rst\n    integrator: true\n")
     p = vs(
@@ -267,14 +275,14 @@ def test_composed_graph_with_a_parameter_file(ros_domain, tmp_path):
         "1.2",
         "--record",
         str(tmp_path / "bag"),
-        "--composed",
+        *layout,
         "--params-file",
         str(params),
         "--logs",
         str(tmp_path / "logs"),
     )
     assert p.returncode == 0, p.stdout + p.stderr
-    log = (tmp_path / "logs" / "composed.log").read_text()
+    log = (tmp_path / "logs" / log).read_text()
     assert "rst for an actuation delay of 0 ms: u[k]" in log
     rep = servo_report(str(tmp_path / "bag"))
     assert all(s.settling is not None and 0.08 < s.settling < 0.15 for s in rep.steps)  # Fig. 12

@@ -18,6 +18,7 @@ setup(
         "console_scripts": [
             "vs = vs_bringup.cli:main",
             "recorder_node = vs_bringup.recorder_node:main",
+            "container_node = vs_bringup.composed:container_main",
         ],
     },
 )

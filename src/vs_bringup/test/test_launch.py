@@ -1,8 +1,10 @@
 """Graph specs: which nodes, with which parameters and environment."""
 
+import json
+
 import pytest
 
-from vs_bringup.launch import build_graph
+from vs_bringup.launch import CONTAINER, build_graph, compose
 from vs_bringup.processes import node_environment
 from vs_common.transport import PROFILES_ENV, UDP_LOOPBACK_PROFILE
 from vs_model.errors import ModelError
@@ -63,3 +65,29 @@ def test_a_live_recording_leaves_out_the_ground_truth_and_lockstep_keeps_it(tmp_
         if n.name == "recorder"
     ][0]
     assert "topics" not in lock.params  # the recorder's default: every known topic but images
+
+
+def test_a_container_takes_the_place_of_its_last_node_and_carries_their_parameters(tmp_path):
+    nodes = build_graph("servo", True, "realtime", 500.0, 1.0, str(tmp_path / "bag"), [])
+    names = [n.name for n in nodes]
+    assert names == ["recorder", "tracker", "controller", "actuator", "sim"]
+    out = compose(nodes, ["tracker", "controller", "actuator"], tmp_path / "logs")
+    assert [n.name for n in out] == ["recorder", CONTAINER, "sim"]  # the frame source last
+    box = out[1]
+    assert box.members == ["tracker", "controller", "actuator"]
+    assert box.args() == ["-p", f"spec:={tmp_path / 'logs' / 'container.json'}"]
+    spec = json.loads((tmp_path / "logs" / "container.json").read_text())
+    assert [n["exe"] for n in spec["nodes"]] == ["tracker_node", "controller_node", "actuator_node"]
+    assert spec["nodes"][2]["params"]["actuation_delay"] == "0.006"
+    assert spec["ends_with"] == []  # the sim ends the run; the container is stopped with it
+    # with the frame source inside, the container ends the run, and stays last
+    out = compose(nodes, ["tracker", "sim"], tmp_path / "logs2")
+    assert [n.name for n in out] == ["recorder", "controller", "actuator", CONTAINER]
+    assert json.loads((tmp_path / "logs2" / "container.json").read_text())["ends_with"] == ["sim"]
+
+
+def test_compose_refuses_a_node_the_graph_does_not_run(tmp_path):
+    nodes = build_graph("sense", True, "realtime", 100.0, 1.0, None, [])
+    with pytest.raises(ModelError, match="--compose names node 'controller'"):
+        compose(nodes, ["tracker", "controller"], tmp_path)
+    assert compose(nodes, ["tracker"], tmp_path) == nodes  # one node: nothing to compose

@@ -170,7 +170,13 @@ LIVE_CASES = {  # frame rate -> controller (--set) of the live-loop bench
 }
 
 
-def bench_live_loop(fs: float, seconds: float, domain: int, record: bool = True) -> dict:
+LOOP_CONTAINER = ["tracker", "controller", "actuator"]  # `vs launch --compose` of the bench
+LAYOUTS = {"processes": [], "container": LOOP_CONTAINER}  # a process per node; the loop in one
+
+
+def bench_live_loop(
+    fs: float, seconds: float, domain: int, record: bool = True, compose: list[str] | None = None
+) -> dict:
     """`vs launch servo --sim --clock realtime` at `fs`: per-hop latency from the bag (image
     stamp to the recorder's receipt of the centroid, of the command: the actuator's receipt,
     three processes like the floor's chain, and of the applied drive), frames without a
@@ -179,12 +185,14 @@ def bench_live_loop(fs: float, seconds: float, domain: int, record: bool = True)
     import tempfile
 
     from .launch import build_graph, launch
+    from .launch import compose as into_container
     from .servo_report import servo_report
 
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     bag = Path(tempfile.mkdtemp(prefix="vs-bench-live-")) / "bag"
     nodes = build_graph("servo", True, "realtime", fs, seconds, str(bag), LIVE_CASES[fs])
-    launch(nodes, seconds, bag.parent / "logs", quiet=True)
+    logs = bag.parent / "logs"
+    launch(into_container(nodes, compose or [], logs), seconds, logs, quiet=True)
     if not bag.exists():
         return {"frames": 0.0}
     rep = servo_report(str(bag))
@@ -205,26 +213,34 @@ def bench_live_loop(fs: float, seconds: float, domain: int, record: bool = True)
 
 
 def bench_live(seconds: float, rounds: int, domain: int) -> dict[str, dict]:
-    """The floor chain and the live servo loop at 100, 500 and 1000 frames/s, alternating,
-    `rounds` times each; medians over the rounds and the graph/floor p99 ratio."""
+    """The floor chain and the live servo loop in each process layout (LAYOUTS) at 100, 500
+    and 1000 frames/s, alternating, `rounds` times each; medians over the rounds and the
+    graph/floor p99 ratio."""
     from .floor import measure_floor
 
     out: dict[str, dict] = {}
+    step = 1 + len(LAYOUTS)
     for fs in LIVE_CASES:
-        floors, loops = [], []
+        floors: list[dict] = []
+        loops: dict[str, list[dict]] = {k: [] for k in LAYOUTS}
         for r in range(rounds):
-            floors.append(measure_floor(fs, seconds, domain + 2 * r))
-            loops.append(bench_live_loop(fs, seconds, domain + 2 * r + 1))
+            floors.append(measure_floor(fs, seconds, domain + step * r))
+            for i, (layout, names) in enumerate(LAYOUTS.items()):
+                run = bench_live_loop(fs, seconds, domain + step * r + 1 + i, compose=names)
+                loops[layout].append(run)
         med = lambda rows, k: float(np.nanmedian([row.get(k, math.nan) for row in rows]))  # noqa: E731
         floor = {k: med(floors, k) for k in ("p50_ms", "p99_ms", "max_ms")}
         floor["lost_percent"] = float(
             np.median([100.0 * f["lost"] / max(f["sent"], 1) for f in floors])
         )
-        keys = [k for k in loops[0] if k != "settling_s"]
-        loop = {k: med(loops, k) for k in keys}
-        loop["settling_s"] = [row.get("settling_s") for row in loops]
-        loop["p99_vs_floor"] = loop["command_p99_ms"] / floor["p99_ms"]
-        out[f"{fs:g}"] = {"floor": floor, "loop": loop, "rounds": rounds}
+        row: dict[str, object] = {"floor": floor, "rounds": rounds}
+        for layout, runs in loops.items():
+            keys = [k for k in runs[0] if k != "settling_s"]
+            loop = {k: med(runs, k) for k in keys}
+            loop["settling_s"] = [run.get("settling_s") for run in runs]
+            loop["p99_vs_floor"] = loop.get("command_p99_ms", math.nan) / floor["p99_ms"]
+            row[layout] = loop
+        out[f"{fs:g}"] = row
     return out
 
 
@@ -369,23 +385,34 @@ def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
     )
     results["live"] = live = bench_live(args.seconds, args.rounds, 170)
     print(
-        "   fps | floor p50   p99 lost% | loop cmd p50   p99 x floor | applied p50   p99"
-        " | no cmd %  not on time %  dropped | settling s"
+        "  layouts: 'processes' runs a process per node; 'container' runs "
+        + ", ".join(LOOP_CONTAINER)
+        + " in one process (vs launch --compose), the sim and the recorder in their own"
+    )
+    print(
+        "   fps layout    | floor p50   p99 lost% | loop cmd p50   p99 x floor | applied p50"
+        "   p99 | no cmd %  not on time %  dropped | settling s"
     )
     for fs, row in live.items():
-        f, lp = row["floor"], row["loop"]
-        settle = "; ".join(
-            ",".join("-" if x is None else f"{x:.3f}" for x in runs or []) or "-"
-            for runs in lp["settling_s"]
-        )
-        print(
-            f"  {fs:>4} | {f['p50_ms']:9.2f} {f['p99_ms']:5.2f} {f['lost_percent']:5.2f} |"
-            f" {lp['command_p50_ms']:12.2f} {lp['command_p99_ms']:5.2f}"
-            f" {lp['p99_vs_floor']:7.2f} | {lp['applied_p50_ms']:11.2f}"
-            f" {lp['applied_p99_ms']:5.2f} | {lp['without_command_percent']:8.2f}"
-            f" {lp['without_on_time_command_percent']:14.2f} {lp['frames_dropped']:8.0f}"
-            f" | {settle}"
-        )
+        f = row["floor"]
+        for layout in LAYOUTS:
+            lp = row[layout]
+            if not lp.get("frames"):
+                print(f"  {fs:>4} {layout:9} | the loop did not run")
+                continue
+            settle = "; ".join(
+                ",".join("-" if x is None else f"{x:.3f}" for x in runs or []) or "-"
+                for runs in lp["settling_s"]
+            )
+            print(
+                f"  {fs:>4} {layout:9} | {f['p50_ms']:9.2f} {f['p99_ms']:5.2f}"
+                f" {f['lost_percent']:5.2f} | {lp['command_p50_ms']:12.2f}"
+                f" {lp['command_p99_ms']:5.2f} {lp['p99_vs_floor']:7.2f} |"
+                f" {lp['applied_p50_ms']:11.2f} {lp['applied_p99_ms']:5.2f} |"
+                f" {lp['without_command_percent']:8.2f}"
+                f" {lp['without_on_time_command_percent']:14.2f} {lp['frames_dropped']:8.0f}"
+                f" | {settle}"
+            )
     print(
         "  targets at 500 frames/s: loop p99 at most 2x the floor's, at most 0.1 % of"
         " frames without a command"

@@ -140,7 +140,7 @@ def cmd_bode(args: argparse.Namespace) -> int:
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
-    from .launch import build_graph, launch, launch_composed
+    from .launch import CONTAINER, build_graph, compose, launch, launch_composed
     from .servo_report import servo_report
 
     record = args.record
@@ -176,12 +176,14 @@ def cmd_launch(args: argparse.Namespace) -> int:
     import tempfile
 
     logs = Path(args.logs) if args.logs else Path(tempfile.mkdtemp(prefix="vs-launch-"))
+    composed = [x for x in (args.compose or "").split(",") if x]
     if args.composed:
         code = launch_composed(nodes, args.duration, logs)
     else:
-        code = launch(nodes, args.duration, logs)
+        code = launch(compose(nodes, composed, logs), args.duration, logs)
     if args.graph in ("ident", "calibrate"):
-        _print_result(logs / f"{args.graph}.log")
+        inside = args.composed or args.graph in composed
+        _print_result(logs / (f"{CONTAINER}.log" if inside else f"{args.graph}.log"))
     if record and Path(record).exists() and args.graph == "servo":
         report = servo_report(record)
         print(report.text())
@@ -469,6 +471,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     la.add_argument(
         "--composed", action="store_true", help="run every node in one process on one executor"
+    )
+    la.add_argument(
+        "--compose",
+        metavar="NODE,NODE",
+        help="run these nodes in one process (a container), the others in their own; e.g."
+        " tracker,controller,actuator",
     )
     la.add_argument(
         "--report-latency",

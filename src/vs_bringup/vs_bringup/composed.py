@@ -36,6 +36,21 @@ NODE_NAMES = {
 }
 
 
+def container_main(argv: list[str] | None = None) -> int:
+    """`container_node --ros-args -p spec:=SPEC.json`: the nodes of SPEC.json in this process
+    (how `vs launch --compose` starts a container)."""
+    argv = sys.argv[1:] if argv is None else argv
+    spec = next((a.partition(":=")[2] for a in argv if a.startswith("spec:=")), None)
+    if spec is None:
+        print("container_node: error: give the node list as -p spec:=SPEC.json", file=sys.stderr)
+        return 2
+    try:
+        return main([spec])
+    except (OSError, ValueError, KeyError) as exc:
+        print(f"container_node: error: cannot read {spec}: {exc}", file=sys.stderr)
+        return 2
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the composed graph described in the JSON file argv[0]."""
     argv = sys.argv[1:] if argv is None else argv
@@ -62,6 +77,8 @@ def main(argv: list[str] | None = None) -> int:
         for n in nodes:
             executor.add_node(n)
         ends = [n for n in nodes if n.get_name() in spec["ends_with"]]
+        for n in nodes:
+            print(f"composed: {n.get_fully_qualified_name()} started", flush=True)
         spin_until_stopped(
             executor,
             stop,

@@ -179,8 +179,12 @@ SERVO_RUNS = [  # (label, frame rate, clock, --set)
     ),
     # the same loops on the live clock: the actuator applies each command a fixed actuation
     # delay after its image's instant, and the controller is designed for that delay
-    ("deadbeat with camera model, 100 Hz, LIVE clock (10 ms actuation delay)", 100.0,
-     "realtime", []),
+    (
+        "deadbeat with camera model, 100 Hz, LIVE clock (10 ms actuation delay)",
+        100.0,
+        "realtime",
+        [],
+    ),
     (
         "RST N=10 with integrator, 500 Hz, LIVE clock (6 ms actuation delay)",
         500.0,

@@ -35,8 +35,12 @@ class NodeSpec:
     params: dict[str, str] = field(default_factory=dict)
     params_files: list[str] = field(default_factory=list)
     env: dict[str, str] = field(default_factory=dict)  # added to the process's environment
+    spec: str | None = None  # a container's node list (vs_bringup.composed)
+    members: list[str] = field(default_factory=list)  # a container's nodes
 
     def args(self) -> list[str]:
+        if self.spec is not None:  # a container: its nodes' parameters are in the spec
+            return ["-p", f"spec:={self.spec}"]
         out = []
         for f in self.params_files:
             out += ["--params-file", f]
@@ -219,6 +223,47 @@ def _terminate(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 
 
+CONTAINER = "container"  # the name of the process that runs the composed nodes
+
+
+def compose(nodes: list[NodeSpec], names: list[str], log_dir: Path) -> list[NodeSpec]:
+    """`nodes` with those named in `names` run in one process (vs_bringup.composed, one
+    EventsExecutor), started where the last of them was (the frame source stays last).
+
+    The container writes `container.json` (its nodes and parameters) to `log_dir`; it ends
+    when one of its nodes finishes (the frame source or the experiment, if it runs one).
+    """
+    import json
+
+    known = {n.name for n in nodes}
+    unknown = [x for x in names if x not in known]
+    if unknown:
+        raise ModelError(
+            f"--compose names node '{unknown[0]}', which this graph does not run "
+            f"(it runs: {', '.join(n.name for n in nodes)})"
+        )
+    inside = [n for n in nodes if n.name in names]
+    if len(inside) < 2:
+        return nodes
+    last = max(i for i, n in enumerate(nodes) if n.name in names)
+    ends = [x for x in ("ident", "calibrate") if x in names]
+    if not ends and last == len(nodes) - 1:
+        ends = [nodes[-1].name]
+    spec = {
+        "nodes": [{"exe": n.exe, "params": n.params} for n in inside],
+        "params_files": sorted({f for n in inside for f in n.params_files}),
+        "ends_with": ends,
+    }
+    log_dir.mkdir(parents=True, exist_ok=True)
+    path = log_dir / f"{CONTAINER}.json"
+    path.write_text(json.dumps(spec, indent=2))
+    env = {k: v for n in inside for k, v in n.env.items()}
+    container = NodeSpec(CONTAINER, "container_node", env=env, spec=str(path))
+    container.members = [n.name for n in inside]
+    out = [n for i, n in enumerate(nodes) if n.name not in names or i == last]
+    return [container if n.name in names else n for n in out]
+
+
 def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None = None) -> int:
     """All nodes in one process (vs_bringup.composed); ends like `launch`."""
     import json
@@ -258,6 +303,10 @@ def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None
     return 0 if p.returncode == 0 else 1
 
 
+def _members(nodes: list[NodeSpec]) -> set[str]:
+    return {m for n in nodes for m in n.members}
+
+
 GRACE = 30.0  # wall s beyond --duration before a run counts as stalled
 
 
@@ -279,6 +328,9 @@ def launch(
             started[n.name] = procs.start(
                 n.exe, *n.args(), log=log_dir / f"{n.name}.log", env=n.env
             )
+        for n in nodes:  # a composed node is its container
+            for member in n.members:
+                started[member] = started[n.name]
         # the run ends with the frame source, or with the experiment when there is one
         source = started.get("ident") or started.get("calibrate") or started[nodes[-1].name]
         # the sim may wait up to its start_timeout (10 s) for the graph before frame 0
@@ -297,7 +349,7 @@ def launch(
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        codes_before = {k: p.poll() for k, p in started.items()}
+        codes_before = {k: p.poll() for k, p in started.items() if k not in _members(nodes)}
         procs.stop_all()
         signal.signal(signal.SIGTERM, previous)
     failed = {k: c for k, c in codes_before.items() if c not in (None, 0)}
