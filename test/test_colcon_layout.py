@@ -113,4 +113,5 @@ def test_every_node_starts_from_the_install_tree(install, peer, tmp_path):
         else:
             assert code == 0 and "Traceback" not in text, (exe, text)
     assert "simulating paper" in outputs["sim_node"][1]
-    assert "configured with the null driver" in outputs["actuator_node"][1]
+    # a lifecycle node waits for its manager (vs launch sets autostart:=true)
+    assert "waiting for a lifecycle manager" in outputs["actuator_node"][1]

@@ -178,7 +178,7 @@ def test_killing_the_actuator_the_motor_boards_own_watchdog_stops_the_motor(
     actuator = processes.start(
         "actuator_node",
         # its own watchdog and staleness check out of the way: only the board can stop it
-        *("--ros-args", "-p", "frame_rate:=100.0", "-p", "driver:=sim"),
+        *("--ros-args", "-p", "frame_rate:=100.0", "-p", "driver:=sim", "-p", "autostart:=true"),
         *("-p", "watchdog_periods:=1000", "-p", "max_command_age:=1000.0"),
         log=tmp_path / "actuator.log",
     )
@@ -367,7 +367,11 @@ def test_emergency_stop_service_latches_zero_until_reset(processes, peer, tmp_pa
     from sensor_msgs.msg import JointState
     from std_srvs.srv import Trigger
 
-    processes.start("actuator_node", "-p", "max_command_age:=1000.0", log=tmp_path / "actuator.log")
+    processes.start(
+        "actuator_node",
+        *("-p", "max_command_age:=1000.0", "-p", "autostart:=true"),
+        log=tmp_path / "actuator.log",
+    )
     node = peer.node
     applied: list[JointState] = []
     node.create_subscription(

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from vs_actuator.safety import ActuatorSafety, Limits
+from vs_actuator.safety import DEFAULT_LIMITS, ActuatorSafety, Decision, Limits
 
 LIM = Limits(
     command_limit=10.0,
@@ -59,8 +59,65 @@ def test_emergency_stop_latches_until_reset():
     s = ActuatorSafety(LIM)
     s.emergency_stop()
     assert s.command(1.0, 1.0, 1.0).reason == "estop"
-    s.reset()
-    assert s.command(1.0, 1.0, 1.0).reason == "ok"
+    assert s.reset(now=1.0) is None
+    assert s.command(1.0, 1.01, 1.01).reason == "ok"
+
+
+@pytest.mark.parametrize("source", ["topic", "service", "driver"])
+def test_a_stop_latches_whatever_its_source_and_a_false_clears_nothing(source):
+    s = ActuatorSafety(LIM)
+    if source == "topic":
+        s.stop_request(True)
+    else:
+        s.emergency_stop(source, "why")
+    assert s.state().latched and s.state().source == source
+    assert s.stop_request(False) is None  # a pendant publishing its released state
+    assert s.command(1.0, 2.0, 2.0) == Decision(0.0, "estop")  # still latched
+    assert s.state().latched and not s.state().asserted
+    assert s.reset(now=2.0) is None and not s.state().latched
+
+
+def test_reset_is_refused_while_the_stop_is_still_asserted():
+    s = ActuatorSafety(LIM)
+    s.stop_request(True)
+    assert "still asserted" in s.reset(now=1.0)
+    assert s.state().latched  # refused: nothing changed
+    s.stop_request(False)
+    assert s.reset(now=1.0) is None
+
+
+def test_after_a_reset_only_a_fresh_command_moves_the_motor():
+    """A command decided before the reset (stamped at or before it) drives zero; the first
+    stamped after it drives; the watchdog waits for that first one."""
+    s = ActuatorSafety(LIM)
+    s.command(5.0, 0.99, 1.0)
+    s.emergency_stop("service")
+    s.reset(now=1.0)
+    assert s.command(5.0, 0.995, 1.001) == Decision(0.0, "before_reset")
+    assert s.command(5.0, 1.0, 1.002) == Decision(0.0, "before_reset")
+    assert s.tick(1.5) is None  # no fresh command yet: nothing for the watchdog to stop
+    assert s.command(5.0, 1.003, 1.004) == Decision(5.0, "ok")
+
+
+def test_a_second_stop_keeps_the_first_cause():
+    s = ActuatorSafety(LIM)
+    s.emergency_stop("driver", "port gone")
+    s.emergency_stop("service")
+    assert (s.state().source, s.state().why) == ("driver", "port gone")
+
+
+def test_limits_changed_at_runtime_apply_to_the_next_command():
+    s = ActuatorSafety(LIM)
+    assert s.command(8.0, 1.0, 1.0).output == 8.0
+    s.set_limits(Limits(command_limit=2.0))
+    assert s.command(8.0, 1.01, 1.01) == Decision(2.0, "clipped")
+
+
+def test_the_defaults_are_finite_and_leave_the_papers_experiments_alone():
+    """Finite defaults (README, "Safe defaults"): no experiment of the paper reaches them;
+    unlimited is an explicit .inf."""
+    assert math.isfinite(DEFAULT_LIMITS.command_limit)
+    assert math.isfinite(DEFAULT_LIMITS.rate_limit)
 
 
 def test_bad_limits():

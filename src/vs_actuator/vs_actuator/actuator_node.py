@@ -4,11 +4,20 @@
 Each command takes effect `actuation_delay` s after its stamp (its image's sampling instant):
 the sim driver's board keeps that time itself, for the other drivers this node's timing thread
 holds the drive until its instant. A command arriving after its instant is late: applied on
-arrival and counted (/diagnostics, the closing line). Emergency stop on /actuator/estop
-(std_msgs/Bool, true = stop) and the services /actuator/emergency_stop and /actuator/reset
-(std_srvs/Trigger). Status on /diagnostics; the drive applied on /actuator/applied (stamp of the
-command). With `autostart` (default) it configures and activates itself; a larger stack sets
-autostart:=false and drives the transitions. Inactive, it drives zero.
+arrival and counted (/diagnostics, the closing line).
+
+Emergency stop (latched, vs_actuator.safety): `true` on /actuator/estop (std_msgs/Bool), the
+service /actuator/emergency_stop, or a driver fault; only the service /actuator/reset
+(std_srvs/Trigger) clears it, refused while the topic still asserts a stop, logged with the
+nodes that are clients of the service. The state (active, inactive, stopped and why) is latched
+on /actuator/state (diagnostic_msgs/DiagnosticStatus, published on each change); status on
+/diagnostics; the drive applied on /actuator/applied (stamp of the command).
+
+Parameters: the limits apply at runtime (validated together, atomically); the driver's
+(driver, port, expect_ack, board_watchdog_periods) are read in on_configure and can be set only
+while unconfigured; the others are read-only. Lifecycle: with `autostart` false (the default,
+for a lifecycle manager) the node waits to be configured and activated; `vs launch` sets it
+true. Inactive, it drives zero.
 """
 
 from __future__ import annotations
@@ -17,12 +26,14 @@ import math
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
+from vs_common import topics as T
 from vs_common.diagnostics import LatencyWindow, diagnostic_array
 from vs_common.node import (
     GuardedCallbacks,
@@ -30,13 +41,28 @@ from vs_common.node import (
     declare,
     declare_qos,
     from_stamp,
+    reject_choices,
     run,
     to_stamp,
 )
+from vs_common.qos import profile
 
 from .drivers import Driver, DriverError, NullDriver, SerialDriver, SimDriver
-from .safety import ActuatorSafety, Decision, Limits
+from .safety import DEFAULT_LIMITS, ActuatorSafety, Decision, Limits
 from .timing import ActuationSchedule
+
+DRIVERS = ("null", "sim", "serial")
+# read in on_configure: settable while unconfigured only
+CONFIGURE_PARAMETERS = ("driver", "port", "expect_ack", "board_watchdog_periods")
+# applied at runtime, validated together (vs_actuator.safety.Limits)
+LIMIT_PARAMETERS = (
+    "command_limit",
+    "rate_limit",
+    "position_min",
+    "position_max",
+    "watchdog_periods",
+    "max_command_age",
+)
 
 
 class ActuatorNode(GuardedCallbacks, LifecycleNode):
@@ -44,15 +70,23 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
 
     finished = False
     exit_code = 0
+    RUNTIME_PARAMETERS = CONFIGURE_PARAMETERS + LIMIT_PARAMETERS
 
     def __init__(self) -> None:
         super().__init__("actuator")
         d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        self.driver_name = str(
-            d("driver", "null", "motor driver", choices=("null", "sim", "serial"))
+        lim = DEFAULT_LIMITS
+        d("driver", "null", "motor driver (read at configure)", choices=DRIVERS, read_only=False)
+        d("port", "", "serial: device path (read at configure)", read_only=False)
+        d("expect_ack", False, "serial: wait for OK after each line", read_only=False)
+        d(
+            "board_watchdog_periods",
+            10,
+            "serial: the board's own watchdog, frame periods (0: the board has none)",
+            0,
+            100000,
+            read_only=False,
         )
-        self.port = str(d("port", "", "serial: device path"))
-        self.expect_ack = bool(d("expect_ack", False, "serial: wait for OK after each line"))
         fs = float(d("frame_rate", 100.0, "loop rate, Hz (watchdog unit)", 1.0, 5000.0))
         delay = float(
             d(
@@ -65,58 +99,77 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
                 read_only=True,
             )
         )
+        for name, text, lo in (
+            ("command_limit", "|drive| max, command units (.inf: none)", 1e-9),
+            ("rate_limit", "drive change per s, command units/s (.inf: none)", 1e-9),
+        ):
+            d(name, getattr(lim, name), text, lo, math.inf, read_only=False)
+        for name, text in (
+            ("position_min", "soft limit, rad or m (-.inf: none; NaN: not set)"),
+            ("position_max", "soft limit, rad or m (.inf: none; NaN: not set)"),
+        ):
+            d(name, math.nan, text, read_only=False)
+        d(
+            "watchdog_periods",
+            lim.watchdog_periods,
+            "frames without command",
+            1,
+            10000,
+            read_only=False,
+        )
+        d(
+            "max_command_age",
+            lim.max_command_age,
+            "older commands refused, s",
+            1e-6,
+            1e3,
+            read_only=False,
+        )
+        self.frame_period = 1.0 / fs
         try:
-            self.limits = Limits(
-                command_limit=float(d("command_limit", 1000.0, "|drive| max", 1e-9, 1e12)),
-                rate_limit=float(d("rate_limit", math.inf, "drive change per s")),
-                position_min=float(d("position_min", -math.inf, "soft limit, rad")),
-                position_max=float(d("position_max", math.inf, "soft limit, rad")),
-                frame_period=1.0 / fs,
-                watchdog_periods=int(d("watchdog_periods", 5, "frames without command", 1, 10000)),
-                max_command_age=float(
-                    d("max_command_age", 0.1, "older commands refused, s", 1e-6, 1e3)
-                ),
-            )
+            limits = self.limits_from({})
         except ValueError as exc:
             raise StartupError(str(exc)) from None
-        self.board_periods = int(
+        self.autostart = bool(
             d(
-                "board_watchdog_periods",
-                10,
-                "serial: the board's own watchdog, frame periods (0: the board has none)",
-                0,
-                100000,
+                "autostart",
+                False,
+                "configure and activate at start (false: a lifecycle manager drives it)",
+                read_only=True,
             )
         )
-        self.autostart = bool(d("autostart", True, "configure and activate at start"))
-        self.safety = ActuatorSafety(self.limits)
+        self.safety = ActuatorSafety(limits)
         self.schedule = ActuationSchedule(delay)
         self.arrival = LatencyWindow()  # image stamp to the command's arrival here, s
         self.apply_lag_max = 0.0  # s, the latest a held command was applied after its instant
         self.driver: Driver = NullDriver()
+        self.driver_name = "null"
+        self.configured = False
         self.active = False
+        self.encoder_sub = None
         self.counts: dict[str, int] = {}
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
-        self.pub_applied = self.create_publisher(
-            JointState, "/actuator/applied", declare_qos(self, "applied", "best_effort")
+        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, 10)
+        self.pub_state = self.create_publisher(
+            DiagnosticStatus, T.ACTUATOR_STATE.name, profile("latched")
         )
-        self.pub_drive = self.create_publisher(
-            JointState, "/sim/drive", declare_qos(self, "drive", "best_effort")
+        self.published_state: tuple | None = None
+        self.pub_applied = self.create_lifecycle_publisher(
+            JointState, T.APPLIED.name, declare_qos(self, "applied", "best_effort")
+        )
+        self.pub_drive = self.create_lifecycle_publisher(
+            JointState, T.DRIVE.name, declare_qos(self, "drive", "best_effort")
         )
         self.create_subscription(
             JointState,
-            "/control/command",
+            T.COMMAND.name,
             self.on_command,
             declare_qos(self, "command", "best_effort"),
         )
-        encoder_qos = declare_qos(self, "encoder", "best_effort")
-        if math.isfinite(self.limits.position_min) or math.isfinite(self.limits.position_max):
-            # the soft position limits need the encoder; without them it would be one more
-            # callback a frame on the loop's CPU for nothing
-            self.create_subscription(JointState, "/actuator/encoder", self.on_encoder, encoder_qos)
-        self.create_subscription(Bool, "/actuator/estop", self.on_estop, 10)
-        self.create_service(Trigger, "/actuator/emergency_stop", self.srv_estop)
-        self.create_service(Trigger, "/actuator/reset", self.srv_reset)
+        self.encoder_qos = declare_qos(self, "encoder", "best_effort")
+        self.create_subscription(Bool, T.ESTOP.name, self.on_estop, 10)
+        self.create_service(Trigger, T.EMERGENCY_STOP, self.srv_estop)
+        self.create_service(Trigger, T.RESET, self.srv_reset)
+        self.add_on_set_parameters_callback(self.on_parameters)
         # The watchdog and the held commands run on their own thread at absolute deadlines: an
         # executor busy with other callbacks, or starved under load, must not delay them.
         self.lock = threading.Lock()  # the safety decisions and the schedule
@@ -128,48 +181,162 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.timing.start()
         self.create_timer(0.5, self.publish_status)
         self.last_reason = "idle"
+        self.publish_state()
         if self.autostart:
             self.trigger_configure()
-            self.trigger_activate()
+            if self.configured:
+                self.trigger_activate()
+        else:
+            self.get_logger().info(
+                "unconfigured: waiting for a lifecycle manager to configure and activate it"
+                " (or start it with autostart:=true); drive 0"
+            )
+
+    @property
+    def limits(self) -> Limits:
+        return self.safety.limits
+
+    def limits_from(self, changes: dict[str, object]) -> Limits:
+        """Limits from the parameters with `changes` over them (ValueError if invalid). An
+        unset position limit (NaN) is none."""
+        v = {n: changes.get(n, self.get_parameter(n).value) for n in LIMIT_PARAMETERS}
+        lo, hi = float(v["position_min"]), float(v["position_max"])
+        return Limits(
+            command_limit=float(v["command_limit"]),
+            rate_limit=float(v["rate_limit"]),
+            position_min=-math.inf if math.isnan(lo) else lo,
+            position_max=math.inf if math.isnan(hi) else hi,
+            frame_period=self.frame_period,
+            watchdog_periods=int(v["watchdog_periods"]),
+            max_command_age=float(v["max_command_age"]),
+        )
+
+    def on_parameters(self, params: list) -> SetParametersResult:
+        """Limits: validated together and applied at once; driver parameters: only while
+        unconfigured (read at the next configure)."""
+        ok = reject_choices(params, {"driver": DRIVERS})
+        if not ok.successful:
+            return ok
+        names = {p.name for p in params}
+        early = sorted(names & set(CONFIGURE_PARAMETERS))
+        if early and self.configured:
+            return SetParametersResult(
+                successful=False,
+                reason=f"{early[0]} is read at configure: deactivate and clean up the node,"
+                " set it, configure again",
+            )
+        changes = {p.name: p.value for p in params if p.name in LIMIT_PARAMETERS}
+        if not changes:
+            return SetParametersResult(successful=True)
+        try:
+            limits = self.limits_from(changes)
+        except (ValueError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        bounded = math.isfinite(limits.position_min) or math.isfinite(limits.position_max)
+        if bounded and self.encoder_sub is None and self.configured:
+            return SetParametersResult(
+                successful=False,
+                reason="position limits need the encoder subscription made at configure:"
+                " set them while unconfigured",
+            )
+        with self.lock:
+            self.safety.set_limits(limits)
+        self.get_logger().info(
+            "limits now " + ", ".join(f"{k} {v}" for k, v in sorted(changes.items()))
+        )
+        return SetParametersResult(successful=True)
 
     # Lifecycle.
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
+        par = lambda name: self.get_parameter(name).value  # noqa: E731
+        name = str(par("driver"))
+        unset = [n for n in ("position_min", "position_max") if math.isnan(par(n))]
+        if name == "serial" and unset:
+            self.get_logger().error(
+                f"the serial driver needs explicit soft limits: set {unset[0]} to the stage's"
+                " travel (rad or m), or to -.inf/.inf for none"
+            )
+            return TransitionCallbackReturn.FAILURE
         try:
-            if self.driver_name == "sim":
+            if name == "sim":
                 self.driver = SimDriver(self.send_sim, self.now)
-            elif self.driver_name == "serial":
+            elif name == "serial":
                 self.driver = SerialDriver(
-                    self.port,
-                    self.expect_ack,
-                    board_watchdog=self.board_periods * self.limits.frame_period,
+                    str(par("port")),
+                    bool(par("expect_ack")),
+                    board_watchdog=int(par("board_watchdog_periods")) * self.frame_period,
                 )
             else:
                 self.driver = NullDriver()
         except DriverError as exc:
             self.get_logger().error(str(exc))
             return TransitionCallbackReturn.FAILURE
-        self.get_logger().info(f"configured with the {self.driver_name} driver")
+        self.driver_name = name
+        lim = self.limits
+        if (math.isfinite(lim.position_min) or math.isfinite(lim.position_max)) and (
+            self.encoder_sub is None
+        ):
+            # the soft position limits need the encoder; without them it would be one more
+            # callback a frame on the loop's CPU for nothing
+            self.encoder_sub = self.create_subscription(
+                JointState, T.ENCODER.name, self.on_encoder, self.encoder_qos
+            )
+        self.configured = True
+        self.get_logger().info(f"configured with the {name} driver")
+        self.publish_state()
         return TransitionCallbackReturn.SUCCESS
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
+        try:  # a zero drive: the link to the board works before the loop may use it
+            with self.output_lock:
+                self.driver.apply(0.0, self.now())
+        except DriverError as exc:
+            self.get_logger().error(f"driver: {exc}: not activated")
+            return TransitionCallbackReturn.ERROR
         self.active = True
-        return super().on_activate(state)
+        ret = super().on_activate(state)
+        self.publish_state()
+        return ret
 
     def on_deactivate(self, state: LifecycleState) -> TransitionCallbackReturn:
         self.active = False
         with self.lock:
             self.schedule.clear()
         self.apply(Decision(0.0, "inactive"), self.now())
-        return super().on_deactivate(state)
+        ret = super().on_deactivate(state)
+        self.publish_state()
+        return ret
 
     def on_cleanup(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.driver.close()
-        self.driver = NullDriver()
+        self.close_driver()
+        self.publish_state()
         return TransitionCallbackReturn.SUCCESS
 
     def on_shutdown(self, state: LifecycleState) -> TransitionCallbackReturn:
-        self.driver.close()
+        self.active = False
+        self.close_driver()
+        self.publish_state()
         return TransitionCallbackReturn.SUCCESS
+
+    def on_error(self, state: LifecycleState) -> TransitionCallbackReturn:
+        """A transition failed on the driver: close it (drive zero where the link allows),
+        back to unconfigured; configure again to recover."""
+        self.active = False
+        with self.lock:
+            self.schedule.clear()
+        self.close_driver()
+        self.get_logger().error("error processing: driver closed; configure again to recover")
+        self.publish_state()
+        return TransitionCallbackReturn.SUCCESS
+
+    def close_driver(self) -> None:
+        try:
+            with self.output_lock:
+                self.driver.close()
+        except DriverError as exc:
+            self.report("warn", f"driver: {exc}")
+        self.driver = NullDriver()
+        self.configured = False
 
     # Data.
     def now(self) -> float:
@@ -283,14 +450,17 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         """Send to the driver (to take effect at `at`, default now) and publish
         /actuator/applied stamped `stamp`; one thread at a time (a serial board answers each
         line, and two threads must not read its replies at once)."""
+        fault = False
         with self.output_lock:
             if self.safety.estopped and decision.output != 0.0:
                 decision = Decision(0.0, "estop")  # decided before a stop that came since
             try:
                 self.driver.apply(decision.output, self.now() if at is None else at)
             except DriverError as exc:
-                self.report("warn", f"driver: {exc}")
+                self.report("error", f"driver: {exc}: emergency stop latched")
+                self.safety.emergency_stop("driver", str(exc))
                 decision = Decision(0.0, "driver_error")
+                fault = True
             self.counts[decision.reason] = self.counts.get(decision.reason, 0) + 1
             self.last_reason = decision.reason
             out = JointState()
@@ -298,23 +468,39 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             out.name = [decision.reason]
             out.velocity = [decision.output]
             self.pub_applied.publish(out)
+        if fault:
+            self.publish_state()
 
     def on_estop(self, msg: Bool) -> None:
+        """`true` latches a stop; `false` only withdraws the request (the latch stays)."""
         if msg.data:
-            self.estop("topic")
-        else:
-            self.safety.reset()
+            if not self.safety.stop_asserted or not self.safety.estopped:
+                self.estop("topic")
+            return
+        if self.safety.stop_asserted:
+            with self.lock:
+                self.safety.stop_request(False)
+            self.get_logger().warn(
+                "stop request withdrawn on the topic: the stop stays latched until a reset"
+                " (service reset)"
+                if self.safety.estopped
+                else "stop request withdrawn"
+            )
+            self.publish_state()
 
-    def estop(self, source: str) -> None:
+    def estop(self, source: str, why: str = "") -> None:
         with self.lock:
             self.schedule.clear()
-            self.apply(self.safety.emergency_stop(), self.now())
+            if source == "topic":
+                self.safety.stop_request(True, why)
+            self.apply(self.safety.emergency_stop(source, why), self.now())
         try:
             with self.output_lock:
                 self.driver.stop()
         except DriverError as exc:
             self.report("warn", f"driver: {exc}")
         self.get_logger().error(f"EMERGENCY STOP ({source}): drive 0 until reset")
+        self.publish_state()
         self.publish_status()
 
     def srv_estop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
@@ -322,10 +508,72 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         response.success, response.message = True, "stopped"
         return response
 
+    def reset_callers(self) -> str:
+        """The nodes that have a client of this node's reset service (the possible callers:
+        a std_srvs/Trigger request does not name its sender)."""
+        service = self.resolve_service_name(T.RESET)
+        me = self.get_fully_qualified_name()
+        found = []
+        try:
+            for name, ns in self.get_node_names_and_namespaces():
+                fq = (ns.rstrip("/") + "/" + name) if ns != "/" else "/" + name
+                if fq == me:
+                    continue
+                clients = self.get_client_names_and_types_by_node(name, ns)
+                if any(c == service for c, _ in clients):
+                    found.append(fq)
+        except Exception as exc:  # noqa: BLE001 - the graph query is best effort
+            return f"unknown ({type(exc).__name__})"
+        return ", ".join(sorted(found)) or "unknown"
+
     def srv_reset(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
-        self.safety.reset()
-        response.success, response.message = True, "emergency stop released"
+        callers = self.reset_callers()
+        with self.lock:
+            was = self.safety.state()
+            refused = self.safety.reset(self.now())
+            if refused is None:
+                self.schedule.clear()
+        if refused is not None:
+            self.get_logger().warn(f"reset refused (a client of it: {callers}): {refused}")
+            response.success, response.message = False, refused
+            return response
+        self.get_logger().warn(
+            f"RESET by a client of the reset service ({callers})"
+            + (f": cleared the stop from the {was.source}" if was.latched else ": no stop latched")
+            + "; the motor moves on the next fresh command"
+        )
+        self.publish_state()
+        response.success = True
+        response.message = "emergency stop released: the motor moves on the next fresh command"
         return response
+
+    def publish_state(self) -> None:
+        """/actuator/state (latched) when it changes: active, inactive or stopped, and why."""
+        st = self.safety.state()
+        if st.latched:
+            state, level = "stopped", DiagnosticStatus.ERROR
+            why = f"emergency stop from the {st.source}" + (f": {st.why}" if st.why else "")
+        elif self.active:
+            state, level, why = "active", DiagnosticStatus.OK, "driving"
+        else:
+            state, level = "inactive", DiagnosticStatus.WARN
+            why = "configured, not active" if self.configured else "unconfigured"
+        key = (state, why, st.asserted, self.driver_name)
+        if key == self.published_state:
+            return
+        self.published_state = key
+        msg = DiagnosticStatus(
+            level=level,
+            name=self.get_fully_qualified_name(),
+            message=f"{state}: {why}",
+            hardware_id=self.driver_name,
+        )
+        msg.values = [
+            KeyValue(key="state", value=state),
+            KeyValue(key="source", value=st.source),
+            KeyValue(key="stop_asserted", value=str(st.asserted).lower()),
+        ]
+        self.pub_state.publish(msg)
 
     def publish_status(self) -> None:
         if self.safety.estopped:
@@ -358,6 +606,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         )
         arr.status[0].hardware_id = self.driver_name
         self.pub_diag.publish(arr)
+        self.publish_state()  # a stop latched on the timing thread (driver fault)
 
     def destroy_node(self) -> None:
         self.stopping.set()

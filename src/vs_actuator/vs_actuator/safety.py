@@ -1,9 +1,16 @@
 """The hardware boundary as pure code: what reaches the motor, and why.
 
-Every command passes, in order: emergency stop (latched), validity (finite), staleness (its stamp
-older than `max_command_age` is refused), the command limit (clipped), the soft position limits
-(no drive further out of [position_min, position_max]) and the rate limit. The watchdog drives the
-motor to zero when no valid command came for `watchdog_periods` frame periods.
+Every command passes, in order: emergency stop (latched), freshness after a reset (a command
+stamped before the reset is refused), validity (finite), staleness (its stamp older than
+`max_command_age` is refused), the command limit (clipped), the soft position limits (no drive
+further out of [position_min, position_max]) and the rate limit. The watchdog drives the motor
+to zero when no valid command came for `watchdog_periods` frame periods.
+
+The emergency stop follows machine-safety practice (IEC 60204-1, 9.2.5.3): a stop latches
+whatever its source (a `true` on the stop topic, the stop service, a driver fault); a release of
+the request (a `false` on the topic) clears nothing; only a deliberate reset clears the latch,
+and it is refused while a stop request is still asserted; after a reset the motor moves only on
+a command stamped after it.
 """
 
 from __future__ import annotations
@@ -35,10 +42,29 @@ class Limits:
             raise ValueError("frame_period, watchdog_periods and max_command_age must be positive")
 
 
+# The defaults a rig starts with (README, "Safe defaults"); unlimited is an explicit .inf.
+# Command units are the motor's (rad/s at K_M = 1 rad/s per unit). The project's largest
+# commands: 63 units (the identification at 500 frames/s, 0.1 rad up to 100 Hz), 55 units
+# (the deadbeat's 10 px step at 500 frames/s with a 6 ms actuation delay), changing by at most
+# 5e4 units/s; the defaults leave room above them and stop a runaway (the old limit was 1000).
+DEFAULT_LIMITS = Limits(command_limit=100.0, rate_limit=1e5)
+
+
+@dataclass(frozen=True)
+class StopState:
+    """Whether the stop is latched, by which source and why, and whether a stop request is
+    still asserted (the stop topic's last value was `true`)."""
+
+    latched: bool
+    source: str  # 'topic', 'service', 'driver', ... ('' when not latched)
+    why: str
+    asserted: bool
+
+
 @dataclass(frozen=True)
 class Decision:
     """The output applied and the reason ('ok', 'clipped', 'rate', 'position_limit',
-    'stale', 'invalid', 'estop', 'watchdog')."""
+    'stale', 'invalid', 'before_reset', 'estop', 'watchdog', 'inactive', 'driver_error')."""
 
     output: float
     reason: str
@@ -55,16 +81,47 @@ class ActuatorSafety:
         self.position = math.nan
         self.estopped = False
         self.watchdog_tripped = False
+        self.stop_source = ""
+        self.stop_why = ""
+        self.stop_asserted = False  # the stop topic's last value was true
+        self.reset_at = -math.inf  # commands stamped at or before this are not fresh
 
-    def emergency_stop(self) -> Decision:
-        """Latch the stop: zero until `reset`."""
+    def emergency_stop(self, source: str = "service", why: str = "") -> Decision:
+        """Latch the stop: zero until `reset`. A stop while latched keeps the first cause."""
+        if not self.estopped:
+            self.stop_source, self.stop_why = source, why
         self.estopped = True
         self.output = 0.0
         return Decision(0.0, "estop")
 
-    def reset(self) -> None:
-        """Release the emergency stop."""
+    def stop_request(self, asserted: bool, why: str = "") -> Decision | None:
+        """The stop topic's value: `true` latches the stop (a Decision to apply); `false`
+        only withdraws the request (the latch stays until `reset`): None."""
+        self.stop_asserted = asserted
+        return self.emergency_stop("topic", why) if asserted else None
+
+    def reset(self, now: float) -> str | None:
+        """Clear the latch at `now` (s); None if cleared, else why it is refused (a stop
+        request still asserted). Afterwards only commands stamped after `now` move the
+        motor, and the watchdog waits for the first of them."""
+        if self.stop_asserted:
+            return "a stop request is still asserted on the stop topic (publish false first)"
         self.estopped = False
+        self.stop_source = self.stop_why = ""
+        self.reset_at = now
+        self.output = 0.0
+        self.last_valid = None
+        self.last_output_time = None
+        self.watchdog_tripped = False
+        return None
+
+    def state(self) -> StopState:
+        """The stop as the actuator's state topic reports it."""
+        return StopState(self.estopped, self.stop_source, self.stop_why, self.stop_asserted)
+
+    def set_limits(self, limits: Limits) -> None:
+        """New limits (validated by Limits itself), from the next decision on."""
+        self.limits = limits
 
     def encoder(self, position: float) -> None:
         """The latest encoder reading, rad."""
@@ -75,6 +132,8 @@ class ActuatorSafety:
         lim = self.limits
         if self.estopped:
             return Decision(0.0, "estop")
+        if stamp <= self.reset_at:  # decided before the reset: not a fresh command
+            return self._hold_zero("before_reset")
         if not math.isfinite(u):
             return self._hold_zero("invalid")
         if now - stamp > lim.max_command_age:

@@ -42,8 +42,37 @@ def _value(msg: object, field: str) -> float:
     return float(obj)  # type: ignore[arg-type]
 
 
-def read_series(bag: str | Path, wanted: dict[str, str]) -> dict[str, Series]:
-    """{topic: field} -> {topic: Series}; fields like 'position[0]' or 'point.x'."""
+def match_topics(
+    present: list[str], wanted: list[str], namespace: str | None = None
+) -> dict[str, str]:
+    """{wanted topic: the bag's topic}. A wanted '/tracker/centroid' is the bag's topic of that
+    name, or the one in a namespace ('/left/tracker/centroid') when it is the only one; with
+    `namespace` given, only the topic in it. Several namespaces and none chosen: BagError."""
+    out = {}
+    for want in wanted:
+        tail = "/" + want.strip("/")
+        if namespace is not None:
+            ns = "/" + namespace.strip("/") if namespace.strip("/") else ""
+            hits = [t for t in present if t == ns + tail]
+        elif tail in present:
+            hits = [tail]
+        else:
+            hits = [t for t in present if t.endswith(tail)]
+        if len(hits) > 1:
+            raise BagError(
+                f"the bag holds {tail} in several namespaces ({', '.join(sorted(hits))}):"
+                " choose one (--namespace)"
+            )
+        if hits:
+            out[want] = hits[0]
+    return out
+
+
+def read_series(
+    bag: str | Path, wanted: dict[str, str], namespace: str | None = None
+) -> dict[str, Series]:
+    """{topic: field} -> {topic: Series}; fields like 'position[0]' or 'point.x'. Topics are
+    found in whichever namespace the bag recorded them (match_topics)."""
     path = Path(bag)
     if not path.exists():
         raise BagError(f"no bag at {bag}")
@@ -58,16 +87,17 @@ def read_series(bag: str | Path, wanted: dict[str, str]) -> dict[str, Series]:
         ) from None
     try:
         rows: dict[str, list[tuple[float, float, float]]] = {t: [] for t in wanted}
-        conns = [c for c in reader.connections if c.topic in wanted]
+        found = match_topics([c.topic for c in reader.connections], list(wanted), namespace)
+        key = {v: k for k, v in found.items()}  # the bag's topic -> the wanted name
+        conns = [c for c in reader.connections if c.topic in key]
         # (an empty list would make rosbags read every topic)
         for conn, t_ns, raw in reader.messages(connections=conns) if conns else ():
             msg = store.deserialize_cdr(raw, conn.msgtype)
             st = msg.header.stamp
-            rows[conn.topic].append(
-                (st.sec + st.nanosec * 1e-9, t_ns * 1e-9, _value(msg, wanted[conn.topic]))
-            )
+            want = key[conn.topic]
+            rows[want].append((st.sec + st.nanosec * 1e-9, t_ns * 1e-9, _value(msg, wanted[want])))
         for conn in conns:  # a damaged chunk can lose messages silently: count them
-            got, expected = len(rows[conn.topic]), conn.msgcount
+            got, expected = len(rows[key[conn.topic]]), conn.msgcount
             if expected and got < expected:
                 raise BagError(
                     f"bag {bag} is corrupt: read {got} of {expected} messages on {conn.topic}"

@@ -57,8 +57,8 @@ def test_a_live_recording_leaves_out_the_ground_truth_and_lockstep_keeps_it(tmp_
         for n in build_graph("servo", True, "realtime", 500.0, 1.0, str(tmp_path / "a"), [])
         if n.name == "recorder"
     ][0]
-    assert "/sim/true_position" not in live.params["topics"]
-    assert "/actuator/encoder" in live.params["topics"]
+    assert "sim/true_position" not in live.params["topics"]
+    assert "actuator/encoder" in live.params["topics"]
     lock = [
         n
         for n in build_graph("servo", True, "lockstep", 500.0, 1.0, str(tmp_path / "b"), [])

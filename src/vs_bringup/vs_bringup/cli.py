@@ -158,6 +158,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
         args.set,
         args.params_file,
         args.actuation_delay,
+        args.namespace,
     )
     print(
         f"vs launch {args.graph}: "
@@ -177,13 +178,32 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
     logs = Path(args.logs) if args.logs else Path(tempfile.mkdtemp(prefix="vs-launch-"))
     composed = [x for x in (args.compose or "").split(",") if x]
-    if args.composed:
-        code = launch_composed(nodes, args.duration, logs)
-    else:
-        code = launch(compose(nodes, composed, logs), args.duration, logs)
-    if args.graph in ("ident", "calibrate"):
-        inside = args.composed or args.graph in composed
-        _print_result(logs / (f"{CONTAINER}.log" if inside else f"{args.graph}.log"))
+    experiment = None
+    if args.graph in ("ident", "calibrate"):  # started and read through its interface
+        from .experiment import ExperimentClient
+
+        experiment = ExperimentClient(args.graph, nodes[0].namespace)
+    try:
+        if args.composed:
+            code = launch_composed(nodes, args.duration, logs)
+        else:
+            code = launch(compose(nodes, composed, logs), args.duration, logs)
+        if experiment is not None:
+            result = experiment.wait_result(3.0)
+            if result is not None:
+                print(format_result(args.graph, result))
+            else:
+                inside = args.composed or args.graph in composed
+                log = logs / (f"{CONTAINER}.log" if inside else f"{args.graph}.log")
+                print(
+                    f"vs launch: no result on {args.graph}/result"
+                    f" (start: {experiment.started or 'never called'}); from the log:"
+                )
+                _print_result(log)
+                code = code or 1
+    finally:
+        if experiment is not None:
+            experiment.close()
     if record and Path(record).exists() and args.graph == "servo":
         report = servo_report(record)
         print(report.text())
@@ -196,6 +216,27 @@ def cmd_launch(args: argparse.Namespace) -> int:
             )
             code = 1
     return code
+
+
+def format_result(graph: str, r: dict) -> str:
+    """The experiment's result (its JSON on <graph>/result) as the terminal shows it."""
+    if not r.get("ok"):
+        return f"{graph} failed: {r.get('error', 'no reason given')}"
+    if graph == "calibrate":
+        return (
+            f"K_M = {r['motor_velocity_gain']:.6g} rad/s per unit (rms {r['encoder_rms_rad']:.2g}"
+            f" rad), K_I = {r['interaction_gain']:.6g} px/rad (rms {r['image_rms_px']:.2g} px),"
+            f" loop gain K = T K_M K_I = {r['loop_gain']:.4g}"
+            + (f"; wrote {r['model_file']}" if r.get("model_file") else "")
+        )
+    lines = [
+        f"camera Bode (encoder -> centroid), K_I = {r['interaction_gain']:.4g} px/rad from "
+        f"{r['f_hz'][0]:g} Hz:",
+        "   f_hz  amp_rad   gain_db  phase_deg",
+    ]
+    for f, a, g, p in zip(r["f_hz"], r["amplitude_rad"], r["gain_db"], r["phase_deg"]):
+        lines.append(f"{f:7.2f} {a:8.3g} {g:9.3f} {p:10.2f}")
+    return "\n".join(lines)
 
 
 def _print_result(log: Path) -> None:
@@ -471,6 +512,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     la.add_argument(
         "--composed", action="store_true", help="run every node in one process on one executor"
+    )
+    la.add_argument(
+        "--namespace",
+        default="",
+        metavar="NS",
+        help="run the graph in this ROS namespace (e.g. /left: two instruments on one domain)",
     )
     la.add_argument(
         "--compose",

@@ -37,15 +37,16 @@ NODE_NAMES = {
 
 
 def container_main(argv: list[str] | None = None) -> int:
-    """`container_node --ros-args -p spec:=SPEC.json`: the nodes of SPEC.json in this process
-    (how `vs launch --compose` starts a container)."""
+    """`container_node --ros-args -p spec:=SPEC.json [-r __ns:=NS]`: the nodes of SPEC.json
+    in this process (how `vs launch --compose` starts a container)."""
     argv = sys.argv[1:] if argv is None else argv
     spec = next((a.partition(":=")[2] for a in argv if a.startswith("spec:=")), None)
+    ns = next((a.partition(":=")[2] for a in argv if a.startswith("__ns:=")), "")
     if spec is None:
         print("container_node: error: give the node list as -p spec:=SPEC.json", file=sys.stderr)
         return 2
     try:
-        return main([spec])
+        return main([spec, ns] if ns else [spec])
     except (OSError, ValueError, KeyError) as exc:
         print(f"container_node: error: cannot read {spec}: {exc}", file=sys.stderr)
         return 2
@@ -55,7 +56,8 @@ def main(argv: list[str] | None = None) -> int:
     """Run the composed graph described in the JSON file argv[0]."""
     argv = sys.argv[1:] if argv is None else argv
     spec = json.loads(open(argv[0]).read())
-    ros_args = ["--ros-args"]
+    namespace = argv[1] if len(argv) > 1 else spec.get("namespace", "")
+    ros_args = ["--ros-args", *(["-r", f"__ns:={namespace}"] if namespace else [])]
     for node in spec["nodes"]:
         name = NODE_NAMES[node["exe"]]
         for k, v in node["params"].items():

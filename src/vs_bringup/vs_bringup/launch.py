@@ -11,6 +11,7 @@ ROS_AUTOMATIC_DISCOVERY_RANGE is set otherwise. Ctrl-C or --duration stops every
 
 from __future__ import annotations
 
+import re
 import signal
 import subprocess
 import tempfile
@@ -18,6 +19,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from vs_common import topics as T
 from vs_model.errors import ModelError
 
 from .processes import Processes, node_environment, ros_environment
@@ -37,11 +39,12 @@ class NodeSpec:
     env: dict[str, str] = field(default_factory=dict)  # added to the process's environment
     spec: str | None = None  # a container's node list (vs_bringup.composed)
     members: list[str] = field(default_factory=list)  # a container's nodes
+    namespace: str = ""  # '' or '/left': the node's namespace (its names are relative)
 
     def args(self) -> list[str]:
+        out = ["-r", f"__ns:={self.namespace}"] if self.namespace else []
         if self.spec is not None:  # a container: its nodes' parameters are in the spec
-            return ["-p", f"spec:={self.spec}"]
-        out = []
+            return out + ["-p", f"spec:={self.spec}"]
         for f in self.params_files:
             out += ["--params-file", f]
         for k, v in self.params.items():
@@ -93,6 +96,7 @@ def build_graph(
     sets: list[str],
     params_files: list[str] | None = None,
     actuation_delay: float | None = None,
+    namespace: str = "",
 ) -> list[NodeSpec]:
     """The node specs of a graph, in start order (the frame source last).
 
@@ -128,7 +132,14 @@ def build_graph(
             )
         )
     if graph in ("ident", "calibrate"):
-        nodes.append(NodeSpec(graph, f"{graph}_node", {"frame_rate": str(fs), **time_params}))
+        # started through its service, as a stack starts it (vs_bringup.experiment)
+        nodes.append(
+            NodeSpec(
+                graph,
+                f"{graph}_node",
+                {"frame_rate": str(fs), "wait_for_start": "true", **time_params},
+            )
+        )
     if graph != "sense":
         # publication stays synchronous (the lowest latency) on rigs too: on the UDP-loopback
         # transport (vs_common.transport) no publish waits out Fast DDS's shared-memory checks
@@ -136,7 +147,14 @@ def build_graph(
             NodeSpec(
                 "actuator",
                 "actuator_node",
-                {"frame_rate": str(fs), "driver": driver, **timing, **time_params},
+                # configured and active at start: vs launch is its own lifecycle manager
+                {
+                    "frame_rate": str(fs),
+                    "driver": driver,
+                    "autostart": "true",
+                    **timing,
+                    **time_params,
+                },
             )
         )
     if record:
@@ -144,20 +162,20 @@ def build_graph(
             raise ModelError(f"bag {record} already exists: choose a new name")
         loop = {
             "servo": [
-                "/tracker/centroid",
-                "/control/command",
-                "/control/reference_active",
-                "/actuator/encoder",
-                "/actuator/applied",
+                T.CENTROID.name,
+                T.COMMAND.name,
+                T.REFERENCE_ACTIVE.name,
+                T.ENCODER.name,
+                T.APPLIED.name,
             ],
             "ident": [
-                "/tracker/centroid",
-                "/control/command",
-                "/actuator/encoder",
-                "/ident/reference",
+                T.CENTROID.name,
+                T.COMMAND.name,
+                T.ENCODER.name,
+                T.IDENT_REFERENCE.name,
             ],
-            "calibrate": ["/tracker/centroid", "/control/command", "/actuator/encoder"],
-            "sense": ["/tracker/centroid"],
+            "calibrate": [T.CENTROID.name, T.COMMAND.name, T.ENCODER.name],
+            "sense": [T.CENTROID.name],
         }[graph]
         params = {"bag": record}
         if not lock:  # live: the ground truth would cost the loop (recorded in lockstep)
@@ -175,15 +193,15 @@ def build_graph(
             src.params["lockstep_timeout"] = "5.0"
         # frame 0 once the whole chain is connected (in lockstep: deterministic runs)
         extra = 1 if record else 0
-        wait = [f"/tracker/centroid:{(0 if graph == 'sense' else 1) + extra}"]
+        wait = [f"{T.CENTROID.name}:{(0 if graph == 'sense' else 1) + extra}"]
         if graph != "sense":
-            wait.append(f"/control/command:{1 + extra}")
+            wait.append(f"{T.COMMAND.name}:{1 + extra}")
             # the experiment's encoder loop listens (the actuator only with position limits)
             readers = (0 if graph == "servo" else 1) + extra
             if readers:
-                wait.append(f"/actuator/encoder:{readers}")
+                wait.append(f"{T.ENCODER.name}:{readers}")
         if record:
-            wait.append("/vs/recorder_ready:1")
+            wait.append(f"{T.RECORDER_READY.name}:1")
         src.params["wait_for"] = "[" + ",".join(f"'{w}'" for w in wait) + "]"
         if duration > 0:
             src.params["duration"] = str(duration)
@@ -201,11 +219,24 @@ def build_graph(
             f"--set names node '{absent[0]}', which graph {graph} does not run "
             f"(it runs: {', '.join(n.name for n in nodes)})"
         )
+    namespace = check_namespace(namespace)
     for n in nodes:
+        n.namespace = namespace
         n.params.update({k: v for k, v in common.items()})
         n.params.update(per.get(n.name, {}))
         n.params_files = list(params_files or [])
     return nodes
+
+
+def check_namespace(namespace: str) -> str:
+    """'' (the root) or an absolute ROS namespace such as '/left' (ModelError otherwise)."""
+    ns = namespace.rstrip("/") if namespace not in ("", "/") else ""
+    if ns and not re.fullmatch(r"(/[A-Za-z][A-Za-z0-9_]*)+", ns):
+        raise ModelError(
+            "--namespace must look like /left or /robot/left (letters, digits, _),"
+            f" got '{namespace}'"
+        )
+    return ns
 
 
 def realtime_actuation_delay(fs: float) -> float:
@@ -258,7 +289,9 @@ def compose(nodes: list[NodeSpec], names: list[str], log_dir: Path) -> list[Node
     path = log_dir / f"{CONTAINER}.json"
     path.write_text(json.dumps(spec, indent=2))
     env = {k: v for n in inside for k, v in n.env.items()}
-    container = NodeSpec(CONTAINER, "container_node", env=env, spec=str(path))
+    container = NodeSpec(
+        CONTAINER, "container_node", env=env, spec=str(path), namespace=inside[0].namespace
+    )
     container.members = [n.name for n in inside]
     out = [n for i, n in enumerate(nodes) if n.name not in names or i == last]
     return [container if n.name in names else n for n in out]
@@ -276,6 +309,7 @@ def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None
         "nodes": [{"exe": n.exe, "params": n.params} for n in nodes],
         "params_files": sorted({f for n in nodes for f in n.params_files}),
         "ends_with": ends,
+        "namespace": nodes[0].namespace if nodes else "",
     }
     (log_dir / "composed.json").write_text(json.dumps(spec, indent=2))
     with open(log_dir / "composed.log", "w") as log:

@@ -1,11 +1,17 @@
-"""`recorder_node`: the loop topics into a rosbag2 bag (MCAP storage, written with rosbags).
+"""`recorder_node`: topics into a rosbag2 bag (MCAP storage, written with rosbags).
 
 Messages are stored as received (serialized CDR, no conversion); log times are the recorder's
-receive times. Each topic is subscribed at start with its known type, so nothing is missed while
-the graph discovers itself. The recorder keeps out of the loop's way: it lowers its own CPU
+receive times; topic names are resolved in the recorder's namespace (relative names: a
+recorder in /left records /left/tracker/centroid). The topics of the project's table
+(vs_common.topics) are subscribed at start with their known type, so nothing is missed while
+the graph discovers itself; any other topic is subscribed once a publisher offers it (its type
+from the graph, a QoS compatible with every publisher). Each topic's connection holds the QoS
+its publishers offer (a latched topic replays latched); metadata.yaml names the ROS
+distribution (ROS_DISTRO). The recorder keeps out of the loop's way: it lowers its own CPU
 priority (`niceness`) and the callbacks only queue what arrives, a writer thread writes it. The
 bag is closed (summary and metadata written) on Ctrl-C, SIGTERM or after `duration`; the
-closing line counts, per frame topic, the stamps missing between those recorded.
+closing line counts, per frame topic, the stamps missing between those recorded, and names the
+requested topics nobody offered.
 """
 
 from __future__ import annotations
@@ -17,33 +23,44 @@ import threading
 import time
 from pathlib import Path
 
-from rclpy.qos import HistoryPolicy, QoSProfile
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 from std_msgs.msg import Empty
 
-from vs_common.diagnostics import StampGaps
+from vs_common import topics as T
+from vs_common.diagnostics import StampGaps, StatusPublisher
 from vs_common.node import StartupError, VsNode, declare, run
 from vs_common.qos import profile
 
-# topic -> (type, QoS profile name of the subscription)
-KNOWN_TOPICS = {
-    "/actuator/encoder": ("sensor_msgs/msg/JointState", "sensor_data"),
-    "/tracker/centroid": ("geometry_msgs/msg/PointStamped", "sensor_data"),
-    "/control/command": ("sensor_msgs/msg/JointState", "sensor_data"),
-    "/control/reference_active": ("geometry_msgs/msg/PointStamped", "latched"),
-    "/control/reference": ("geometry_msgs/msg/PointStamped", "latched"),
-    "/actuator/applied": ("sensor_msgs/msg/JointState", "sensor_data"),
-    "/ident/reference": ("sensor_msgs/msg/JointState", "sensor_data"),
-    "/sim/true_position": ("sensor_msgs/msg/JointState", "reliable"),
-    "/sim/exposure_mean": ("geometry_msgs/msg/PointStamped", "reliable"),
-    "/diagnostics": ("diagnostic_msgs/msg/DiagnosticArray", "reliable"),
-    "/camera/image_raw": ("sensor_msgs/msg/Image", "reliable"),
-}
-DEFAULT_TOPICS = [t for t in KNOWN_TOPICS if t != "/camera/image_raw"]
-TRUTH_TOPICS = ("/sim/true_position", "/sim/exposure_mean")  # the sim's ground truth
-# one message per frame: gaps between their stamps are frames missing from the bag
-FRAME_TOPICS = ("/actuator/encoder", "/tracker/centroid", "/control/command", "/camera/image_raw")
+# the topics recorded by default (relative: resolved in the recorder's namespace), the
+# ground truth (left out of live recordings) and the topics with one message per frame
+RECORDED = (
+    T.ENCODER,
+    T.CENTROID,
+    T.COMMAND,
+    T.REFERENCE_ACTIVE,
+    T.REFERENCE,
+    T.APPLIED,
+    T.ACTUATOR_STATE,
+    T.IDENT_REFERENCE,
+    T.TRUE_POSITION,
+    T.EXPOSURE_MEAN,
+    T.CAMERA_INFO,
+)
+KNOWN_TOPICS = {t.name: t for t in (*RECORDED, T.IMAGE)}
+DEFAULT_TOPICS = [t.name for t in RECORDED] + [T.DIAGNOSTICS]
+TRUTH_TOPICS = tuple(t.name for t in RECORDED if t.truth)
+FRAME_TOPICS = tuple(t.name for t in T.TOPICS if t.per_frame)
+DIAGNOSTICS_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
 
 
 def header_stamp(data: bytes) -> float:
@@ -62,7 +79,46 @@ def message_class(msgtype: str) -> type:
     return getattr(importlib.import_module(f"{pkg}.msg"), name)
 
 
-READY_TOPIC = "/vs/recorder_ready"
+def compatible_qos(offered: list[QoSProfile]) -> QoSProfile:
+    """A subscription QoS that matches every publisher: best effort if any offers only that,
+    transient local if all of them do (what `ros2 bag record` does)."""
+    best_effort = any(q.reliability == ReliabilityPolicy.BEST_EFFORT for q in offered)
+    latched = bool(offered) and all(
+        q.durability == DurabilityPolicy.TRANSIENT_LOCAL for q in offered
+    )
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=10,
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
+
+
+def bag_qos(q: QoSProfile) -> Qos:
+    """An rclpy QoS profile as rosbags writes it into the bag's metadata."""
+    never = QosTime(sec=0, nsec=0)
+    return Qos(
+        history=QosHistory(int(q.history)),
+        depth=int(q.depth),
+        reliability=QosReliability(int(q.reliability)),
+        durability=QosDurability(int(q.durability)),
+        deadline=never,
+        lifespan=never,
+        liveliness=QosLiveliness(int(q.liveliness)),
+        liveliness_lease_duration=never,
+        avoid_ros_namespace_conventions=False,
+    )
+
+
+def set_distribution(bag: Path, distro: str) -> None:
+    """metadata.yaml's ros_distro: the distribution the graph ran (rosbags writes 'rosbags')."""
+    meta = bag / "metadata.yaml"
+    if meta.is_file():
+        text = meta.read_text()
+        meta.write_text(text.replace("ros_distro: rosbags", f"ros_distro: {distro}"))
+
+
+READY_TOPIC = T.RECORDER_READY.name
 # Messages the recorder's queue holds per topic while it falls behind (a stalled process, a
 # slow disk): 4 s of a 500 frames/s loop. The publishers' QoS is matched (best effort stays
 # best effort); only the depth of this side's queue changes. Images: 100 (6.5 MB at 256x256).
@@ -116,33 +172,30 @@ class RecorderNode(VsNode):
             raise StartupError("parameter 'bag' is required (the output folder)")
         if Path(bag).exists():
             raise StartupError(f"bag {bag} already exists: choose a new name")
-        unknown = [t for t in topics if t not in KNOWN_TOPICS]
-        if unknown:
-            raise StartupError(
-                f"cannot record {unknown[0]}: unknown type (known: {', '.join(KNOWN_TOPICS)})"
-            )
         self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.bag = Path(bag)
         self.writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.counts: dict[str, int] = {}
-        self.gaps = {t: StampGaps() for t in topics if t in FRAME_TOPICS}
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()  # (topic, receive ns, data)
         self.writer_thread = threading.Thread(target=self.write_loop, name="writer", daemon=True)
-        self.connections = {}
+        self.connections: dict[str, object] = {}  # added at each topic's first message
+        self.types: dict[str, str] = {}
         self.subscriptions_by_topic: dict[str, object] = {}
+        self.pending: list[str] = []  # not in the table: subscribed once the graph has them
+        self.names = {t: self.resolve_topic_name(t) for t in topics}  # as the bag holds them
+        self.gaps = {t: StampGaps() for t in topics if T.relative(t) in FRAME_TOPICS}
         for topic in topics:
-            msgtype, qos = KNOWN_TOPICS[topic]
-            self.connections[topic] = self.writer.add_connection(
-                topic, msgtype, typestore=self.typestore
-            )
             self.counts[topic] = 0
-            self.subscriptions_by_topic[topic] = self.create_subscription(
-                message_class(msgtype),
-                topic,
-                lambda data, t=topic: self.on_message(t, data),
-                deep(profile(qos), IMAGE_DEPTH if msgtype.endswith("/Image") else DEPTH),
-                raw=True,
-            )
+            known = KNOWN_TOPICS.get(T.relative(topic))
+            if topic == T.DIAGNOSTICS:
+                self.subscribe(topic, DIAGNOSTICS_TYPE, profile("reliable"))
+            elif known is not None and self.names[topic] == self.resolve_topic_name(known.name):
+                self.subscribe(topic, known.msgtype, profile(known.qos))
+            else:
+                self.pending.append(topic)
+        if self.pending:
+            self.create_timer(0.1, self.find_pending)
         missing = [t for t in self.required if t not in self.subscriptions_by_topic]
         if missing:
             raise StartupError(f"ready_when_matched names {missing[0]}, which is not recorded")
@@ -152,6 +205,7 @@ class RecorderNode(VsNode):
         self.started = time.monotonic()
         self.closed = False
         self.writer_thread.start()
+        self.status = StatusPublisher(self, self.diagnostics)
         if self.duration > 0:
             self.create_timer(0.05, self.check_duration)
         self.get_logger().info(f"recording {len(topics)} topics to {bag}")
@@ -166,7 +220,64 @@ class RecorderNode(VsNode):
             self.destroy_timer(self.ready_timer)
             self.get_logger().info(f"matched the publishers of {', '.join(self.required)}")
 
+    def diagnostics(self) -> tuple[str, str, dict[str, object]]:
+        """Level, message and values of this node's /diagnostics status."""
+        values: dict[str, object] = {f"messages {self.names[t]}": n for t, n in self.counts.items()}
+        values.update({f"missing {self.names[t]}": g.missing for t, g in self.gaps.items()})
+        values["queued"] = self.inbox.qsize()
+        if self.pending:
+            values["never_offered"] = ", ".join(self.names[t] for t in self.pending)
+        return "ok", f"recording to {self.bag}", values
+
+    def own_diagnostics(self, data: bytes) -> bool:
+        """A /diagnostics message from a node in this recorder's namespace (all of them in
+        the root namespace): /diagnostics is absolute, shared by every instrument."""
+        ns = self.get_namespace().rstrip("/")
+        if not ns:
+            return True
+        try:
+            msg = self.typestore.deserialize_cdr(data, DIAGNOSTICS_TYPE)
+        except Exception:  # noqa: BLE001 - not ours to judge: keep it
+            return True
+        return any(st.name.startswith(ns + "/") for st in msg.status)
+
+    def subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
+        """Record `topic` (its serialized messages, as received)."""
+        self.types[topic] = msgtype
+        self.subscriptions_by_topic[topic] = self.create_subscription(
+            message_class(msgtype),
+            topic,
+            lambda data, t=topic: self.on_message(t, data),
+            deep(qos, IMAGE_DEPTH if msgtype.endswith("/Image") else DEPTH),
+            raw=True,
+        )
+
+    def find_pending(self) -> None:
+        """Subscribe to requested topics outside the table once a publisher offers them:
+        their type from the graph, their QoS compatible with every publisher's."""
+        if not self.pending:
+            return
+        types = dict(self.get_topic_names_and_types())
+        for topic in list(self.pending):
+            name = self.names[topic]
+            if not types.get(name):
+                continue
+            infos = self.get_publishers_info_by_topic(name)
+            if not infos:
+                continue
+            msgtype = types[name][0]
+            try:
+                message_class(msgtype)
+            except (ImportError, AttributeError, ValueError):
+                self.report("warn", f"cannot record {name}: type {msgtype} is not installed")
+                continue
+            self.pending.remove(topic)
+            self.subscribe(topic, msgtype, compatible_qos([i.qos_profile for i in infos]))
+            self.get_logger().info(f"recording {name} ({msgtype}), found on the graph")
+
     def on_message(self, topic: str, data: bytes) -> None:
+        if topic == T.DIAGNOSTICS and not self.own_diagnostics(data):
+            return  # another instrument's status on the stack's shared topic
         if not self.closed:
             self.inbox.put((topic, time.time_ns(), data))
 
@@ -174,13 +285,30 @@ class RecorderNode(VsNode):
         """Write what the callbacks queued, until a None arrives."""
         while (item := self.inbox.get()) is not None:
             topic, received, data = item
-            self.writer.write(self.connections[topic], received, data)
+            conn = self.connections.get(topic)
+            if conn is None:  # the first message: the publishers' QoS into the metadata
+                conn = self.connections[topic] = self.writer.add_connection(
+                    self.names[topic],
+                    self.types[topic],
+                    typestore=self.typestore,
+                    offered_qos_profiles=self.offered_qos(topic),
+                )
+            self.writer.write(conn, received, data)
             self.counts[topic] += 1
             if topic in self.gaps:
                 try:
                     self.gaps[topic].add(header_stamp(data))
                 except struct.error:
                     pass  # shorter than a header: recorded, not counted
+
+    def offered_qos(self, topic: str) -> list:
+        """The QoS each publisher of `topic` offers, as rosbag2 metadata holds it (a latched
+        topic replays latched)."""
+        try:
+            infos = self.get_publishers_info_by_topic(self.names[topic])
+        except Exception:  # noqa: BLE001 - the graph may be going away
+            return []
+        return [bag_qos(i.qos_profile) for i in infos]
 
     def check_duration(self) -> None:
         if time.monotonic() - self.started > self.duration:
@@ -192,11 +320,15 @@ class RecorderNode(VsNode):
             self.inbox.put(None)
             self.writer_thread.join()
             self.writer.close()
+            set_distribution(self.bag, os.environ.get("ROS_DISTRO", "jazzy"))
             summary = ", ".join(
                 f"{t} {n}" + (f" ({self.gaps[t].missing} missing)" if t in self.gaps else "")
                 for t, n in self.counts.items()
                 if n
             )
+            never = [self.names[t] for t in self.pending]
+            if never:
+                summary += f"; never offered: {', '.join(never)}"
             self.get_logger().info(f"bag closed: {summary or 'no messages'}")
         super().destroy_node()
 

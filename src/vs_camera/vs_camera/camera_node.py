@@ -11,8 +11,11 @@ from __future__ import annotations
 import threading
 import time
 
-from sensor_msgs.msg import Image
+from sensor_msgs.msg import CameraInfo, Image
 
+from vs_common import topics as T
+from vs_common.camera_info import OPTICAL_FRAME, camera_info
+from vs_common.diagnostics import StatusPublisher
 from vs_common.node import StartupError, VsNode, declare, declare_qos, run, to_stamp
 
 from .source import Capture, SourceError, open_source
@@ -27,7 +30,9 @@ class CameraNode(VsNode):
         rate = float(declare(self, "frame_rate", 0.0, "Hz (0: the source's own)", 0.0, 10000.0))
         exposure = float(declare(self, "exposure", 0.0, "exposure, s (0: leave as is)", 0.0, 1.0))
         self.loop = bool(declare(self, "loop", False, "replay a file or folder forever"))
-        self.frame_id = str(declare(self, "frame_id", "camera", "frame_id of the images"))
+        self.frame_id = str(
+            declare(self, "frame_id", OPTICAL_FRAME, "frame_id of the images (an optical frame)")
+        )
         self.duration = float(declare(self, "duration", 0.0, "stop after s (0: never)", 0.0, 1e7))
         self.wait_subscribers = int(
             declare(
@@ -42,14 +47,27 @@ class CameraNode(VsNode):
             for line in self.source.report.lines():
                 self.get_logger().info(line)
         self.pub = self.create_publisher(
-            Image, "/camera/image_raw", declare_qos(self, "image", "reliable")
+            Image, T.IMAGE.name, declare_qos(self, "image", "reliable")
+        )
+        self.pub_info = self.create_publisher(
+            CameraInfo, T.CAMERA_INFO.name, declare_qos(self, "camera_info", "reliable")
         )
         self.published = 0
         self.started = time.monotonic()
+        self.status = StatusPublisher(self, self.diagnostics)
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self.capture_loop, daemon=True)
         self.thread.start()
         self.create_timer(0.05, self.check_done)
+
+    def diagnostics(self) -> tuple[str, str, dict[str, object]]:
+        """Level, message and values of this node's /diagnostics status."""
+        running = not self.stop.is_set()
+        return (
+            "ok" if running else "warn",
+            "capturing" if running else "source ended",
+            {"frames_published": self.published, "source": type(self.source).__name__},
+        )
 
     def capture_loop(self) -> None:
         deadline = time.monotonic() + 10.0
@@ -87,6 +105,7 @@ class CameraNode(VsNode):
         msg.step = msg.width
         msg.data = cap.image.tobytes()
         self.pub.publish(msg)
+        self.pub_info.publish(camera_info(msg.header, msg.width, msg.height))
         self.published += 1
 
     def check_done(self) -> None:

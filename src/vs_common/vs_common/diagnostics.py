@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
+from collections.abc import Callable
 
 import numpy as np
 
@@ -85,3 +86,36 @@ def diagnostic_array(
         arr.header.stamp = stamp
     arr.status = [st]
     return arr
+
+
+class StatusPublisher:
+    """A node's status on /diagnostics every `period` s (and on `publish()`), named by its
+    fully qualified name: `status()` returns (level 'ok'/'warn'/'error', message, values)."""
+
+    def __init__(
+        self,
+        node: object,
+        status: Callable[[], tuple[str, str, dict[str, object]]],
+        period: float = 1.0,
+    ) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        from .topics import DIAGNOSTICS
+
+        self.node = node
+        self.status = status
+        self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)  # type: ignore[attr-defined]
+        node.create_timer(period, self.publish)  # type: ignore[attr-defined]
+
+    def publish(self) -> None:
+        level, message, values = self.status()
+        node = self.node
+        self.pub.publish(
+            diagnostic_array(
+                node.get_fully_qualified_name(),  # type: ignore[attr-defined]
+                message,
+                values,
+                level=level,
+                stamp=node.get_clock().now().to_msg(),  # type: ignore[attr-defined]
+            )
+        )

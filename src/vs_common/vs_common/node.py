@@ -35,11 +35,14 @@ def declare(
     lo: float | None = None,
     hi: float | None = None,
     choices: Sequence[str] | None = None,
-    read_only: bool = False,
+    read_only: bool = True,
 ) -> object:
     """Declare a parameter with a descriptor (range or choices) and return its value.
 
-    Out-of-range or unknown values given at start-up raise StartupError with one line.
+    Read-only unless the node applies changes at runtime (read_only=False: the node's
+    on-set-parameters callback validates and applies them; list them in the node's
+    RUNTIME_PARAMETERS): no parameter is accepted and then ignored. Out-of-range or unknown
+    values given at start-up raise StartupError with one line.
     """
     desc = ParameterDescriptor(description=description, read_only=read_only)
     if choices:

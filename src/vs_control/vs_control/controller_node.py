@@ -6,6 +6,8 @@ the `reference` parameter (pixels), a /control/reference message, or, when neith
 The reference in force is published on /control/reference_active (latched) whenever it
 changes, stamped with the first frame it holds for: the reference at any frame is the latest one
 stamped at or before it (one message per step instead of one per frame keeps the loop light).
+While /actuator/state says the actuator is stopped or inactive, the law is held (zero commands,
+no integration) and restarts bumplessly when it is active again.
 """
 
 from __future__ import annotations
@@ -13,9 +15,12 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 
+from vs_common import topics as T
+from vs_common.diagnostics import LatencyWindow, StatusPublisher
 from vs_common.node import (
     CommandAnswer,
     StartupError,
@@ -25,6 +30,7 @@ from vs_common.node import (
     from_stamp,
     run,
 )
+from vs_common.qos import profile
 from vs_model.errors import ModelError
 
 from .servo import ServoSettings, VisualServo, build_controller, reference_schedule
@@ -63,7 +69,15 @@ class ControllerNode(VsNode):
             ),
         )
         ref = float(d("reference", math.nan, "reference, px (NaN: use reference_steps)"))
-        limit = float(d("command_limit", 1000.0, "|u| bound, remembered (anti-windup)", 1e-9, 1e12))
+        limit = float(
+            d(
+                "command_limit",
+                100.0,
+                "|u| bound, remembered (anti-windup); the actuator's default limit",
+                1e-9,
+                math.inf,
+            )
+        )
         self.steps = list(
             d(
                 "reference_steps",
@@ -86,26 +100,63 @@ class ControllerNode(VsNode):
             f" {self.controller.difference_equation()}"
         )
         self.pub = self.create_publisher(
-            JointState, "/control/command", declare_qos(self, "command", "best_effort")
+            JointState, T.COMMAND.name, declare_qos(self, "command", "best_effort")
         )
         self.answer = CommandAnswer(self.pub)
         self.pub_ref = self.create_publisher(
             PointStamped,
-            "/control/reference_active",
+            T.REFERENCE_ACTIVE.name,
             declare_qos(self, "reference_active", "latched"),
         )
         self.create_subscription(
             PointStamped,
-            "/tracker/centroid",
+            T.CENTROID.name,
             self.on_centroid,
             declare_qos(self, "centroid", "best_effort"),
         )
         self.create_subscription(
             PointStamped,
-            "/control/reference",
+            T.REFERENCE.name,
             self.on_reference,
             declare_qos(self, "reference", "latched"),
         )
+        # the actuator's state: the law is held while it is stopped or inactive
+        self.actuator_state = "unknown"
+        self.counts = {"commands": 0, "held": 0, "lost": 0, "at_limit": 0}
+        self.limit = limit
+        self.latency = LatencyWindow()  # image stamp to the command published, s
+        self.status = StatusPublisher(self, self.diagnostics)
+        self.create_subscription(
+            DiagnosticStatus, T.ACTUATOR_STATE.name, self.on_actuator_state, profile("latched")
+        )
+
+    def on_actuator_state(self, msg: DiagnosticStatus) -> None:
+        state = next((kv.value for kv in msg.values if kv.key == "state"), "unknown")
+        if state == self.actuator_state:
+            return
+        if state == "active" and self.actuator_state != "unknown":
+            self.get_logger().info(
+                "actuator active: the law restarts from the next centroid (bumpless)"
+            )
+        elif state != "active":
+            self.get_logger().warn(f"actuator {msg.message}: law held, commanding 0")
+        self.actuator_state = state
+
+    def diagnostics(self) -> tuple[str, str, dict[str, object]]:
+        """Level, message and values of this node's /diagnostics status."""
+        held = self.actuator_state not in ("active", "unknown")
+        level, message = (
+            ("warn", f"law held: actuator {self.actuator_state}")
+            if held
+            else (("warn", "marker lost") if self.servo.lost else ("ok", "servoing"))
+        )
+        values = {
+            **self.counts,
+            "reference_px": f"{self.servo.reference:.3f}",
+            "actuator_state": self.actuator_state,
+            **self.latency.summary(),
+        }
+        return level, message, values
 
     def on_reference(self, msg: PointStamped) -> None:
         if math.isfinite(msg.point.x):
@@ -125,7 +176,8 @@ class ControllerNode(VsNode):
             self.servo.set_reference(
                 reference_schedule(self.steps, self.origin[1], t - self.origin[0])
             )
-        out = self.servo.update(x)
+        held = self.actuator_state not in ("active", "unknown")
+        out = self.servo.hold() if held else self.servo.update(x)
         if out.status == "lost":
             self.report("warn", "marker lost: commanding the safe output (0) until it returns")
         elif out.status == "recovered":
@@ -135,6 +187,12 @@ class ControllerNode(VsNode):
         cmd.name = ["arm"]
         cmd.velocity = [out.command]
         self.answer.send(cmd)
+        self.latency.add(self.get_clock().now().nanoseconds * 1e-9 - t)
+        c = self.counts
+        c["commands"] += 1
+        c["held"] += out.status == "held"
+        c["lost"] += out.status == "lost"
+        c["at_limit"] += abs(out.command) >= self.limit
         if self.servo.reference != self.published_reference:  # a change (NaN: none yet)
             ref = PointStamped()
             ref.header = msg.header

@@ -1,10 +1,16 @@
 """Nodes that drive the arm from the encoder: `ident_node` (the paper's Fig. 5 experiment) and
 `calibrate_node` (the preliminary K_M, K_I procedure). Both publish /control/command stamped with
-the encoder sample, collect /tracker/centroid by stamp, print their result and finish.
+the encoder sample, collect /tracker/centroid by stamp, and publish their result as JSON on the
+latched topic `<name>/result` (std_msgs/String; also printed) before they finish.
+
+A stack starts them when it is ready: with `wait_for_start` true the node commands zero until
+a call of its `<name>/start` service (std_srvs/Trigger); otherwise it starts on the first
+encoder sample. A start while running, or after the end, is refused with the reason.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -12,7 +18,10 @@ import numpy as np
 import yaml
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
+from vs_common import topics as T
 from vs_common.node import (
     CommandAnswer,
     StartupError,
@@ -22,6 +31,7 @@ from vs_common.node import (
     from_stamp,
     run,
 )
+from vs_common.qos import profile
 from vs_model.errors import ModelError
 from vs_model.sine import phasor, ratio_db_deg
 
@@ -39,18 +49,18 @@ class EncoderLoopNode(VsNode):
             declare(self, "motor_velocity_gain", 1.0, "K_M, rad/s per unit", 1e-9, 1e9)
         )
         self.pub = self.create_publisher(
-            JointState, "/control/command", declare_qos(self, "command", "best_effort")
+            JointState, T.COMMAND.name, declare_qos(self, "command", "best_effort")
         )
         self.answer = CommandAnswer(self.pub)
         self.create_subscription(
             JointState,
-            "/actuator/encoder",
+            T.ENCODER.name,
             self.on_encoder,
             declare_qos(self, "encoder", "sensor_data"),
         )
         self.create_subscription(
             PointStamped,
-            "/tracker/centroid",
+            T.CENTROID.name,
             self.on_centroid,
             declare_qos(self, "centroid", "sensor_data"),
         )
@@ -58,6 +68,35 @@ class EncoderLoopNode(VsNode):
         self.stamps: list[float] = []
         self.encoder: list[float] = []
         self.centroids: dict[int, float] = {}
+        self.started = not bool(
+            declare(self, "wait_for_start", False, f"wait for a call of {name}/start")
+        )
+        self.pub_result = self.create_publisher(String, f"{name}/result", profile("latched"))
+        self.create_service(Trigger, f"{name}/start", self.srv_start)
+
+    def srv_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
+        if self.finished:
+            response.success, response.message = False, "already finished"
+        elif self.started:
+            response.success, response.message = False, "already running"
+        else:
+            self.started = True
+            response.success, response.message = True, "started"
+            self.get_logger().info("started by a call of the start service")
+        return response
+
+    def waiting(self, msg: JointState) -> bool:
+        """Not started yet: answer the frame with a zero command (a lockstep sim waits for
+        one) and do nothing else."""
+        if self.started:
+            return False
+        if not self.resent(msg):
+            self.command(msg.header, 0.0)
+        return True
+
+    def publish_result(self, result: dict[str, object]) -> None:
+        """The result, latched on `<name>/result` as JSON."""
+        self.pub_result.publish(String(data=json.dumps(result)))
 
     def frame_of(self, stamp: float) -> int:
         return round(stamp * self.fs)
@@ -109,7 +148,7 @@ class IdentNode(EncoderLoopNode):
         self.segments = self.plan.segments()
         self.reference = self.plan.reference()
         self.pub_ref = self.create_publisher(
-            JointState, "/ident/reference", declare_qos(self, "reference", "best_effort")
+            JointState, T.IDENT_REFERENCE.name, declare_qos(self, "reference", "best_effort")
         )
         self.seg = -1
         self.get_logger().info(
@@ -117,7 +156,7 @@ class IdentNode(EncoderLoopNode):
         )
 
     def on_encoder(self, msg: JointState) -> None:
-        if self.finished or not msg.position or self.resent(msg):
+        if self.finished or not msg.position or self.waiting(msg) or self.resent(msg):
             return
         if self.k >= self.reference.size:
             self.done()
@@ -163,8 +202,20 @@ class IdentNode(EncoderLoopNode):
             for f, a, g, p in rows:
                 lines.append(f"{f:7.2f} {a:8.3g} {g - 20 * math.log10(k_i):9.3f} {p:10.2f}")
             self.get_logger().info("\n".join(lines))
+            db = 20 * math.log10(k_i)
+            self.publish_result(
+                {
+                    "ok": True,
+                    "interaction_gain": k_i,
+                    "f_hz": [r[0] for r in rows],
+                    "amplitude_rad": [r[1] for r in rows],
+                    "gain_db": [r[2] - db for r in rows],
+                    "phase_deg": [r[3] for r in rows],
+                }
+            )
         else:
             self.get_logger().error("no centroids matched the encoder: is the tracker running?")
+            self.publish_result({"ok": False, "error": "no centroids matched the encoder"})
         self.finish(0 if rows else 1)
 
 
@@ -183,7 +234,7 @@ class CalibrateNode(EncoderLoopNode):
             raise StartupError(str(exc)) from None
 
     def on_encoder(self, msg: JointState) -> None:
-        if self.finished or not msg.position or self.resent(msg):
+        if self.finished or not msg.position or self.waiting(msg) or self.resent(msg):
             return
         if self.k >= self.plan.size + 2:
             self.done()
@@ -203,6 +254,7 @@ class CalibrateNode(EncoderLoopNode):
             cal = estimate(u, enc, cen, self.fs)
         except ModelError as exc:
             self.get_logger().error(f"calibration failed: {exc}")
+            self.publish_result({"ok": False, "error": str(exc)})
             self.finish(1)
             return
         self.get_logger().info(
@@ -216,6 +268,17 @@ class CalibrateNode(EncoderLoopNode):
                 yaml.safe_dump(cal.to_model_file(self.fs), sort_keys=False)
             )
             self.get_logger().info(f"wrote {self.output}")
+        self.publish_result(
+            {
+                "ok": True,
+                "motor_velocity_gain": cal.motor_velocity_gain,
+                "interaction_gain": cal.interaction_gain,
+                "encoder_rms_rad": cal.encoder_rms,
+                "image_rms_px": cal.image_rms,
+                "loop_gain": cal.motor_velocity_gain * cal.interaction_gain / self.fs,
+                "model_file": self.output or None,
+            }
+        )
         self.finish(0)
 
 

@@ -2,7 +2,8 @@
 
 A lost marker (NaN centroid) never becomes a command: the servo outputs `safe_output` (zero:
 the motor stops) and, on the next valid centroid, restarts the law bumplessly from that
-measurement, so the integrator does not act on errors it did not see.
+measurement, so the integrator does not act on errors it did not see. The same while the
+actuator is stopped (`hold`): the law does not wind up against a motor that cannot move.
 """
 
 from __future__ import annotations
@@ -70,7 +71,8 @@ def build_controller(s: ServoSettings) -> Controller:
 
 @dataclass(frozen=True)
 class ServoOutput:
-    """The command and what happened: 'ok', 'lost' (safe output) or 'recovered'."""
+    """The command and what happened: 'ok', 'lost' (safe output), 'recovered' or 'held'
+    (the actuator is stopped: safe output)."""
 
     command: float
     status: str
@@ -97,6 +99,12 @@ class VisualServo:
         if not math.isfinite(pixels):
             raise ModelError(f"reference must be finite, got {pixels}")
         self.reference = float(pixels)
+
+    def hold(self) -> ServoOutput:
+        """The actuator is stopped or inactive: the law is held (it sees no error), the output
+        is safe; the next `update` restarts it from that measurement (bumpless)."""
+        self.primed = False
+        return ServoOutput(self.safe_output, "held")
 
     def update(self, measurement: float) -> ServoOutput:
         """The command for this frame's centroid."""

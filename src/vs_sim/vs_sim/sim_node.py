@@ -30,8 +30,10 @@ from dataclasses import replace
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
-from sensor_msgs.msg import Image, JointState
+from sensor_msgs.msg import CameraInfo, Image, JointState
 
+from vs_common import topics as T
+from vs_common.camera_info import OPTICAL_FRAME, camera_info
 from vs_common.diagnostics import diagnostic_array
 from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run, to_stamp
 from vs_model.effects import ExposureAveraging, parse_effect
@@ -102,7 +104,9 @@ class SimNode(VsNode):
         )
         initial = float(p("initial_position", 0.0, "arm position at start, rad", -1e3, 1e3))
         seed = int(p("seed", 0, "noise seed", 0, 2**31 - 1))
-        self.frame_id = str(p("frame_id", "camera", "frame_id of the images"))
+        self.frame_id = str(
+            p("frame_id", OPTICAL_FRAME, "frame_id of the images (an optical frame, REP-103)")
+        )
         try:
             model = load(model_name, fs)
             model = replace(model, motor_velocity_gain=k_m, interaction_gain=k_i)
@@ -125,17 +129,20 @@ class SimNode(VsNode):
         self.get_logger().info(f"simulating {model.describe()}, clock {self.clock_mode}")
 
         self.pub_image = self.create_publisher(
-            Image, "/camera/image_raw", declare_qos(self, "image", "reliable")
+            Image, T.IMAGE.name, declare_qos(self, "image", "reliable")
+        )
+        self.pub_info = self.create_publisher(
+            CameraInfo, T.CAMERA_INFO.name, declare_qos(self, "camera_info", "reliable")
         )
         self.pub_encoder = self.create_publisher(
-            JointState, "/actuator/encoder", declare_qos(self, "encoder", "best_effort")
+            JointState, T.ENCODER.name, declare_qos(self, "encoder", "best_effort")
         )
         truth_qos = declare_qos(self, "truth", "reliable")
-        self.pub_true = self.create_publisher(JointState, "/sim/true_position", truth_qos)
-        self.pub_true_px = self.create_publisher(PointStamped, "/sim/true_pixel", truth_qos)
-        self.pub_mean_px = self.create_publisher(PointStamped, "/sim/exposure_mean", truth_qos)
+        self.pub_true = self.create_publisher(JointState, T.TRUE_POSITION.name, truth_qos)
+        self.pub_true_px = self.create_publisher(PointStamped, T.TRUE_PIXEL.name, truth_qos)
+        self.pub_mean_px = self.create_publisher(PointStamped, T.EXPOSURE_MEAN.name, truth_qos)
         self.sub_drive = self.create_subscription(
-            JointState, "/sim/drive", self.on_drive, declare_qos(self, "drive", "best_effort")
+            JointState, T.DRIVE.name, self.on_drive, declare_qos(self, "drive", "best_effort")
         )
         self.start_timeout = float(
             p(
@@ -169,7 +176,7 @@ class SimNode(VsNode):
         self.late_drives = 0  # of those, arrived after their instant (applied on arrival)
         self.late_drive_max = 0.0  # s
         self.last_drive_stamp = -math.inf  # lockstep: the apply instant accepted last
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, 10)
         self.create_timer(1.0, self.publish_status)
         self.current: Frame | None = None
         self.resends = 0
@@ -336,7 +343,10 @@ class SimNode(VsNode):
     def publish_loop(self, frame: Frame, origin: float = 0.0) -> object:
         """Send the frame's image and encoder (the loop's inputs); returns their stamp."""
         stamp = to_stamp(origin + frame.stamp)
-        self.pub_image.publish(self._image(frame, stamp))
+        img = self._image(frame, stamp)
+        self.pub_image.publish(img)
+        if self.pub_info.get_subscription_count():  # beside the image, for whoever listens
+            self.pub_info.publish(camera_info(img.header, img.width, img.height))
         enc = JointState()
         enc.header.stamp = stamp
         enc.name = ["arm"]

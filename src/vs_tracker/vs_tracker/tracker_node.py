@@ -19,6 +19,7 @@ from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import Image
 
+from vs_common import topics as T
 from vs_common.diagnostics import LatencyWindow, StampGaps, diagnostic_array
 from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run
 
@@ -64,30 +65,43 @@ def image_to_mono8(msg: Image) -> np.ndarray:
 class TrackerNode(VsNode):
     """Centroid of the marker in each image."""
 
+    RUNTIME_PARAMETERS = ("threshold", "weighting", "roi_half_size", "min_pixels")
+
     def __init__(self) -> None:
         super().__init__("tracker")
         try:
             self.config = TrackerConfig(
-                threshold=int(declare(self, "threshold", 20, "illuminated above, DN", 0, 254)),
+                threshold=int(
+                    declare(self, "threshold", 20, "illuminated above, DN", 0, 254, read_only=False)
+                ),
                 weighting=str(
                     declare(
-                        self, "weighting", "intensity", "centre-of-mass weights", choices=WEIGHTINGS
+                        self,
+                        "weighting",
+                        "intensity",
+                        "centre-of-mass weights",
+                        choices=WEIGHTINGS,
+                        read_only=False,
                     )
                 ),
                 roi_half_size=int(
-                    declare(self, "roi_half_size", 32, "area of interest, px", 2, 4096)
+                    declare(
+                        self, "roi_half_size", 32, "area of interest, px", 2, 4096, read_only=False
+                    )
                 ),
-                min_pixels=int(declare(self, "min_pixels", 3, "fewest lit pixels", 1, 100000)),
+                min_pixels=int(
+                    declare(self, "min_pixels", 3, "fewest lit pixels", 1, 100000, read_only=False)
+                ),
             )
         except ValueError as exc:
             raise StartupError(str(exc)) from None
         self.tracker = CentroidTracker(self.config)
         self.add_on_set_parameters_callback(self.on_parameters)
         self.pub = self.create_publisher(
-            PointStamped, "/tracker/centroid", declare_qos(self, "centroid", "best_effort")
+            PointStamped, T.CENTROID.name, declare_qos(self, "centroid", "best_effort")
         )
         self.create_subscription(
-            Image, "/camera/image_raw", self.on_image, declare_qos(self, "image", "newest")
+            Image, T.IMAGE.name, self.on_image, declare_qos(self, "image", "newest")
         )
         self.was_lost = False
         self.lost_count = 0
@@ -95,11 +109,11 @@ class TrackerNode(VsNode):
         self.images = 0
         self.gaps = StampGaps()  # images missing between stamps: dropped by the camera or skipped
         self.latency = LatencyWindow()  # image stamp to centroid published, s
-        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", 10)
+        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, 10)
         self.create_timer(1.0, self.publish_status)
 
     def on_parameters(self, params: list) -> SetParametersResult:
-        fields = {"threshold", "weighting", "roi_half_size", "min_pixels"}
+        fields = set(self.RUNTIME_PARAMETERS)
         try:
             changes = {p.name: p.value for p in params if p.name in fields}
             config = replace(self.config, **changes)
