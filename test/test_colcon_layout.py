@@ -69,6 +69,29 @@ def test_every_package_is_indexed_with_its_package_xml(install):
         assert (install / pkg / "share/ament_index/resource_index/packages" / pkg).exists()
 
 
+def test_the_parameter_and_launch_files_are_installed_where_vs_launch_finds_them(install):
+    share = install / "vs_bringup" / "share" / "vs_bringup"
+    assert (share / "config" / "servo.yaml").is_file()
+    assert {p.name for p in (share / "launch").glob("*.launch.xml")} == {
+        "servo.launch.xml",
+        "servo_sim.launch.xml",
+    }
+    env = install_env(install)
+    found = subprocess.run(
+        [
+            sys.executable,
+            "-c",
+            "from vs_bringup.launch import config_file as c; print(c('servo.yaml'))",
+        ],
+        env={**env, "PYTHONPATH": env.get("PYTHONPATH", "")},
+        capture_output=True,
+        text=True,
+        timeout=60,
+        cwd=install,
+    )
+    assert found.stdout.strip() == str(share / "config" / "servo.yaml"), found.stderr
+
+
 def test_every_node_starts_from_the_install_tree(install, peer, tmp_path):
     env = {
         **install_env(install),

@@ -13,6 +13,13 @@
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>std_srvs</exec_depend>
+  <test_depend>vs_sim</test_depend>
+  <test_depend>vs_tracker</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

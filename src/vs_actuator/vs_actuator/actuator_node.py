@@ -99,16 +99,18 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
                 read_only=True,
             )
         )
-        for name, text, lo in (
-            ("command_limit", "|drive| max, command units (.inf: none)", 1e-9),
-            ("rate_limit", "drive change per s, command units/s (.inf: none)", 1e-9),
-        ):
-            d(name, getattr(lim, name), text, lo, math.inf, read_only=False)
-        for name, text in (
-            ("position_min", "soft limit, rad or m (-.inf: none; NaN: not set)"),
-            ("position_max", "soft limit, rad or m (.inf: none; NaN: not set)"),
-        ):
-            d(name, math.nan, text, read_only=False)
+        runtime = {"read_only": False}
+        d("command_limit", lim.command_limit, "|drive| max (.inf: none)", 1e-9, math.inf, **runtime)
+        d(
+            "rate_limit",
+            lim.rate_limit,
+            "drive change per s (.inf: none)",
+            1e-9,
+            math.inf,
+            **runtime,
+        )
+        d("position_min", math.nan, "soft limit, rad or m (-.inf: none; NaN: unset)", **runtime)
+        d("position_max", math.nan, "soft limit, rad or m (.inf: none; NaN: unset)", **runtime)
         d(
             "watchdog_periods",
             lim.watchdog_periods,

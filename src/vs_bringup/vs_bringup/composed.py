@@ -58,12 +58,12 @@ def main(argv: list[str] | None = None) -> int:
     spec = json.loads(open(argv[0]).read())
     namespace = argv[1] if len(argv) > 1 else spec.get("namespace", "")
     ros_args = ["--ros-args", *(["-r", f"__ns:={namespace}"] if namespace else [])]
+    for f in spec.get("params_files", []):  # in order: a later file overrides an earlier
+        ros_args += ["--params-file", f]
     for node in spec["nodes"]:
         name = NODE_NAMES[node["exe"]]
         for k, v in node["params"].items():
             ros_args += ["-p", f"{name}:{k}:={v}"]
-        for f in spec.get("params_files", []):
-            ros_args += ["--params-file", f]
     stop = init_ros(["composed", *ros_args])
     from rclpy.experimental import EventsExecutor
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import re
 import signal
 import subprocess
+import sys
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -213,6 +214,9 @@ def build_graph(
     for f in params_files or []:
         if not Path(f).is_file():
             raise ModelError(f"parameter file {f} not found")
+    # the installed parameter file first (the one launch/servo.launch.xml reads), then the
+    # user's files, then --set and the launcher's own values (-p wins over files)
+    params_files = [str(config_file("servo.yaml")), *(params_files or [])]
     absent = sorted(set(per) - {n.name for n in nodes})
     if absent:
         raise ModelError(
@@ -226,6 +230,21 @@ def build_graph(
         n.params.update(per.get(n.name, {}))
         n.params_files = list(params_files or [])
     return nodes
+
+
+def config_file(name: str) -> Path:
+    """An installed parameter file of vs_bringup: share/vs_bringup/config/NAME in a colcon or
+    pip install, or the source tree's config/ (an editable install)."""
+    here = Path(__file__).resolve()
+    candidates = [
+        here.parents[1] / "config" / name,  # the source tree (editable install)
+        Path(sys.prefix) / "share" / "vs_bringup" / "config" / name,  # pip install
+        *(p / "share" / "vs_bringup" / "config" / name for p in here.parents),  # colcon
+    ]
+    for c in candidates:
+        if c.is_file():
+            return c
+    raise ModelError(f"vs_bringup's parameter file {name} is not installed (looked in {here})")
 
 
 def check_namespace(namespace: str) -> str:
@@ -282,7 +301,7 @@ def compose(nodes: list[NodeSpec], names: list[str], log_dir: Path) -> list[Node
         ends = [nodes[-1].name]
     spec = {
         "nodes": [{"exe": n.exe, "params": n.params} for n in inside],
-        "params_files": sorted({f for n in inside for f in n.params_files}),
+        "params_files": list(dict.fromkeys(f for n in inside for f in n.params_files)),
         "ends_with": ends,
     }
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -307,7 +326,7 @@ def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None
     ends = [n.name for n in nodes if n.name in ("ident", "calibrate")] or [nodes[-1].name]
     spec = {
         "nodes": [{"exe": n.exe, "params": n.params} for n in nodes],
-        "params_files": sorted({f for n in nodes for f in n.params_files}),
+        "params_files": list(dict.fromkeys(f for n in nodes for f in n.params_files)),
         "ends_with": ends,
         "namespace": nodes[0].namespace if nodes else "",
     }

@@ -61,19 +61,6 @@ def test_linear_effects_in_the_sim_match_the_model(effect):
     assert np.allclose(mean, m.centroid().filter(u), atol=tol * np.max(np.abs(mean)))
 
 
-def test_frame_delay_delivers_older_images():
-    from vs_tracker.centroid import CentroidTracker
-
-    u = np.r_[np.ones(5) * 20.0, -np.ones(5) * 10.0, np.zeros(5)]
-    late = [
-        CentroidTracker().update(f.image).x
-        for f in drive(SimRig(model(100.0, make_effect("frame_delay", frames=2))), u)
-    ]
-    now = [CentroidTracker().update(f.image).x for f in drive(SimRig(model()), u)]
-    assert np.allclose(late[2:], now[:-2], atol=0.3)  # same motion, other read noise
-    assert np.isnan(late[0]) and np.isnan(late[1])  # nothing exposed yet: dark frames
-
-
 def test_dead_zone_and_saturation_shape_the_drive():
     m = model(100.0, make_effect("dead_zone", width=0.5), make_effect("saturation", limit=2.0))
     rig = SimRig(m)

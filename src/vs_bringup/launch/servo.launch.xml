@@ -1,0 +1,35 @@
+<!-- The servo loop on a rig: camera, tracker, controller, actuator (ROS 2 XML launch format).
+     ros2 launch vs_bringup servo.launch.xml namespace:=/left driver:=serial port:=/dev/ttyUSB0
+     Parameters from config/servo.yaml (the file `vs launch` reads); `params` for your own.
+     With autostart:=false a lifecycle manager configures and activates the actuator. -->
+<launch>
+  <arg name="namespace" default="/"/>
+  <arg name="params" default="$(find-pkg-share vs_bringup)/config/servo.yaml"/>
+  <arg name="frame_rate" default="100.0"/>
+  <arg name="driver" default="null"/>
+  <arg name="port" default=""/>
+  <arg name="source" default="0"/>
+  <arg name="autostart" default="true"/>
+  <group>
+    <push_ros_namespace namespace="$(var namespace)"/>
+    <node pkg="vs_camera" exec="camera_node" name="camera">
+      <param from="$(var params)"/>
+      <param name="source" value="$(var source)"/>
+      <param name="frame_rate" value="$(var frame_rate)"/>
+    </node>
+    <node pkg="vs_tracker" exec="tracker_node" name="tracker">
+      <param from="$(var params)"/>
+    </node>
+    <node pkg="vs_control" exec="controller_node" name="controller">
+      <param from="$(var params)"/>
+      <param name="frame_rate" value="$(var frame_rate)"/>
+    </node>
+    <node pkg="vs_actuator" exec="actuator_node" name="actuator">
+      <param from="$(var params)"/>
+      <param name="frame_rate" value="$(var frame_rate)"/>
+      <param name="driver" value="$(var driver)"/>
+      <param name="port" value="$(var port)"/>
+      <param name="autostart" value="$(var autostart)"/>
+    </node>
+  </group>
+</launch>

@@ -1,0 +1,32 @@
+<!-- The servo loop on the simulated rig (no hardware), realtime clock, with a recording.
+     ros2 launch vs_bringup servo_sim.launch.xml namespace:=/left bag:=/tmp/left_bag -->
+<launch>
+  <arg name="namespace" default="/"/>
+  <arg name="params" default="$(find-pkg-share vs_bringup)/config/servo.yaml"/>
+  <arg name="frame_rate" default="100.0"/>
+  <arg name="bag" default="servo_bag"/>
+  <group>
+    <push_ros_namespace namespace="$(var namespace)"/>
+    <node pkg="vs_bringup" exec="recorder_node" name="recorder">
+      <param from="$(var params)"/>
+      <param name="bag" value="$(var bag)"/>
+    </node>
+    <node pkg="vs_tracker" exec="tracker_node" name="tracker">
+      <param from="$(var params)"/>
+    </node>
+    <node pkg="vs_control" exec="controller_node" name="controller">
+      <param from="$(var params)"/>
+      <param name="frame_rate" value="$(var frame_rate)"/>
+    </node>
+    <node pkg="vs_actuator" exec="actuator_node" name="actuator">
+      <param from="$(var params)"/>
+      <param name="frame_rate" value="$(var frame_rate)"/>
+      <param name="driver" value="sim"/>
+      <param name="autostart" value="true"/>
+    </node>
+    <node pkg="vs_sim" exec="sim_node" name="sim">
+      <param from="$(var params)"/>
+      <param name="frame_rate" value="$(var frame_rate)"/>
+    </node>
+  </group>
+</launch>

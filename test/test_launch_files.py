@@ -1,0 +1,110 @@
+"""The launch files and parameter files a full ROS install uses (they cannot be run here: no
+launch wheel): each names installed executables and parameters its nodes declare, and
+`vs launch` reads the same parameter file."""
+
+from __future__ import annotations
+
+import ast
+import re
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pytest
+import yaml
+
+from vs_bringup.launch import build_graph, config_file
+
+SRC = Path(__file__).resolve().parents[1] / "src"
+LAUNCH = sorted((SRC / "vs_bringup" / "launch").glob("*.launch.xml"))
+CONFIG = SRC / "vs_bringup" / "config" / "servo.yaml"
+
+
+def executables(pkg: str) -> dict[str, Path]:
+    """console script -> the module file that defines its node, from the package's setup.py."""
+    text = (SRC / pkg / "setup.py").read_text()
+    out = {}
+    for exe, module in re.findall(r'"(\w+) = ([\w.]+):\w+"', text):
+        out[exe] = SRC / pkg / (module.replace(".", "/") + ".py")
+    return out
+
+
+def declared(module: Path) -> set[str]:
+    """Parameter names a node module declares: declare(self, NAME, ...), its local shorthands
+    d(NAME, ...) / p(NAME, ...), and declare_qos(self, KEY, ...) as qos.KEY."""
+    names: set[str] = {"use_sim_time"}  # every rclpy node's
+    for node in ast.walk(ast.parse(module.read_text())):
+        if not isinstance(node, ast.Call) or not isinstance(node.func, ast.Name):
+            continue
+        args = [a.value for a in node.args if isinstance(a, ast.Constant)]
+        strs = [a for a in args if isinstance(a, str)]
+        if node.func.id == "declare" and strs:
+            names.add(strs[0])
+        elif node.func.id in ("d", "p") and node.args and isinstance(node.args[0], ast.Constant):
+            names.add(str(node.args[0].value))
+        elif node.func.id == "declare_qos" and strs:
+            names.add(f"qos.{strs[0]}")
+    return names
+
+
+NODE_EXE = {  # node name -> (package, executable), as vs launch starts them
+    "tracker": ("vs_tracker", "tracker_node"),
+    "controller": ("vs_control", "controller_node"),
+    "actuator": ("vs_actuator", "actuator_node"),
+    "camera": ("vs_camera", "camera_node"),
+    "sim": ("vs_sim", "sim_node"),
+    "recorder": ("vs_bringup", "recorder_node"),
+}
+
+
+def test_the_declared_parameter_finder_sees_the_parameters():
+    """The finder itself (a finder that found nothing would let every file pass)."""
+    found = declared(executables("vs_actuator")["actuator_node"])
+    assert {"driver", "command_limit", "position_min", "autostart", "qos.command"} <= found
+    assert "bogus" not in found
+
+
+@pytest.mark.parametrize("launch_file", LAUNCH, ids=lambda p: p.name)
+def test_each_launch_file_names_installed_executables_and_declared_parameters(launch_file):
+    root = ET.parse(launch_file).getroot()
+    nodes = list(root.iter("node"))
+    assert nodes, launch_file
+    for n in nodes:
+        pkg, exe, name = n.get("pkg"), n.get("exec"), n.get("name")
+        assert (SRC / pkg / "package.xml").is_file(), f"{launch_file.name}: no package {pkg}"
+        exes = executables(pkg)
+        assert exe in exes, f"{launch_file.name}: {pkg} installs no {exe} (has {sorted(exes)})"
+        have = declared(exes[exe])
+        for param in n.iter("param"):
+            if param.get("from"):
+                src = param.get("from")
+                assert src.endswith("/config/servo.yaml") or "$(var params)" == src, src
+                continue
+            assert param.get("name") in have, f"{name}: no parameter {param.get('name')}"
+    # the launch file's own default for `params` is the installed parameter file
+    default = next(a.get("default") for a in root.iter("arg") if a.get("name") == "params")
+    assert default == "$(find-pkg-share vs_bringup)/config/servo.yaml"
+
+
+def test_the_parameter_file_names_only_declared_parameters():
+    data = yaml.safe_load(CONFIG.read_text())
+    for key, section in data.items():
+        name = key.rsplit("/", 1)[-1]
+        assert key == f"/**/{name}", f"{key}: match the node in any namespace (/**/{name})"
+        pkg, exe = NODE_EXE[name]
+        have = declared(executables(pkg)[exe])
+        unknown = set(section["ros__parameters"]) - have
+        assert not unknown, f"{name} declares no {sorted(unknown)}"
+
+
+def test_vs_launch_reads_the_installed_parameter_file_first():
+    assert config_file("servo.yaml") == CONFIG
+    user = str(CONFIG)  # any existing file stands in for the user's
+    for n in build_graph("servo", True, "lockstep", 100.0, 1.0, None, [], [user]):
+        assert n.params_files[0] == str(CONFIG), n.name  # then the user's files, then -p
+        assert n.params_files[1:] == [user]
+
+
+def test_the_parameter_files_and_launch_files_are_installed():
+    text = (SRC / "vs_bringup" / "setup.py").read_text()
+    assert '("share/" + PACKAGE + "/config", glob("config/*.yaml"))' in text
+    assert '("share/" + PACKAGE + "/launch", glob("launch/*.launch.xml"))' in text
