@@ -108,3 +108,57 @@ def test_the_parameter_files_and_launch_files_are_installed():
     text = (SRC / "vs_bringup" / "setup.py").read_text()
     assert '("share/" + PACKAGE + "/config", glob("config/*.yaml"))' in text
     assert '("share/" + PACKAGE + "/launch", glob("launch/*.launch.xml"))' in text
+
+
+def runtime_declared(module: Path) -> tuple[set[str], set[str]]:
+    """(parameters declared with read_only=False, the node's RUNTIME_PARAMETERS) of a module."""
+    tree = ast.parse(module.read_text())
+    consts = {  # module-level tuples of names (CONFIGURE_PARAMETERS, ...)
+        t.id: node.value
+        for node in tree.body
+        if isinstance(node, ast.Assign)
+        for t in node.targets
+        if isinstance(t, ast.Name)
+    }
+
+    def names(value: ast.AST) -> set[str]:
+        if isinstance(value, ast.Tuple):
+            return {e.value for e in value.elts if isinstance(e, ast.Constant)}
+        if isinstance(value, ast.Name):
+            return names(consts[value.id])
+        if isinstance(value, ast.BinOp):
+            return names(value.left) | names(value.right)
+        return set()
+
+    writable, runtime = set(), set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
+            kw = {k.arg: k.value for k in node.keywords}
+            flag = kw.get("read_only")
+            star = [k.value for k in node.keywords if k.arg is None]  # **runtime
+            off = (isinstance(flag, ast.Constant) and flag.value is False) or star
+            first = node.args[1] if node.func.id == "declare" else (node.args or [None])[0]
+            if off and isinstance(first, ast.Constant):
+                writable.add(first.value)
+        if isinstance(node, ast.Assign) and any(
+            isinstance(t, ast.Name) and t.id == "RUNTIME_PARAMETERS" for t in node.targets
+        ):
+            runtime |= names(node.value)
+    return writable, runtime
+
+
+@pytest.mark.parametrize("name", sorted(NODE_EXE))
+def test_a_parameter_is_read_only_unless_its_node_applies_it_at_runtime(name):
+    """Every writable parameter is one the node's set-parameters callback handles
+    (RUNTIME_PARAMETERS); the rest are read-only, so a set is refused, never ignored."""
+    pkg, exe = NODE_EXE[name]
+    writable, runtime = runtime_declared(executables(pkg)[exe])
+    assert writable == runtime, (name, writable, runtime)
+
+
+def test_the_runtime_parameter_finder_sees_them():
+    writable, runtime = runtime_declared(executables("vs_actuator")["actuator_node"])
+    assert {"driver", "command_limit", "position_max"} <= writable
+    assert writable == runtime
+    writable, _ = runtime_declared(executables("vs_tracker")["tracker_node"])
+    assert writable == {"threshold", "weighting", "roi_half_size", "min_pixels"}

@@ -308,8 +308,8 @@ def test_recorder_stopped_by_sigterm_leaves_a_complete_bag(processes, peer, tmp_
     rec.send_signal(signal.SIGTERM)
     assert rec.wait(timeout=10) == 0
     (mcap_file,) = (tmp_path / "bag").glob("*.mcap")
-    with open(mcap_file, "rb") as f:
-        n = sum(1 for _ in make_reader(f).iter_messages())
+    with open(mcap_file, "rb") as f:  # (the recorder's own status on /diagnostics beside)
+        n = sum(1 for _ in make_reader(f).iter_messages(topics=["/actuator/encoder"]))
     assert n == 50
     series = read_series(tmp_path / "bag", {"/actuator/encoder": "position[0]"})
     assert np.allclose(series["/actuator/encoder"].value, 0.01 * np.arange(50))

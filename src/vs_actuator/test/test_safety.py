@@ -99,6 +99,15 @@ def test_after_a_reset_only_a_fresh_command_moves_the_motor():
     assert s.command(5.0, 1.003, 1.004) == Decision(5.0, "ok")
 
 
+def test_the_watchdog_stays_quiet_while_stopped():
+    """Commands refused by the stop are not valid commands, but the motor is stopped already:
+    no watchdog trip is reported on top of the stop."""
+    s = ActuatorSafety(LIM)
+    s.command(5.0, 1.0, 1.0)
+    s.emergency_stop("service")
+    assert s.tick(2.0) is None
+
+
 def test_a_second_stop_keeps_the_first_cause():
     s = ActuatorSafety(LIM)
     s.emergency_stop("driver", "port gone")

@@ -158,8 +158,8 @@ class ActuatorSafety:
     def tick(self, now: float) -> Decision | None:
         """Call periodically: a Decision when the watchdog trips, else None."""
         lim = self.limits
-        if self.last_valid is None or self.watchdog_tripped:
-            return None
+        if self.last_valid is None or self.watchdog_tripped or self.estopped:
+            return None  # nothing to stop: no command yet, tripped already, or stopped
         if now - self.last_valid > lim.watchdog_periods * lim.frame_period:
             self.watchdog_tripped = True
             return self._apply(0.0, "watchdog", now)

@@ -178,32 +178,29 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
     logs = Path(args.logs) if args.logs else Path(tempfile.mkdtemp(prefix="vs-launch-"))
     composed = [x for x in (args.compose or "").split(",") if x]
-    experiment = None
-    if args.graph in ("ident", "calibrate"):  # started and read through its interface
-        from .experiment import ExperimentClient
 
-        experiment = ExperimentClient(args.graph, nodes[0].namespace)
-    try:
+    def run() -> int:
         if args.composed:
-            code = launch_composed(nodes, args.duration, logs)
+            return launch_composed(nodes, args.duration, logs)
+        return launch(compose(nodes, composed, logs), args.duration, logs)
+
+    if args.graph in ("ident", "calibrate"):  # started and read through its interface
+        from .experiment import launch_experiment
+
+        code, result, started = launch_experiment(args.graph, run, nodes[0].namespace)
+        if result is not None:
+            print(format_result(args.graph, result))
         else:
-            code = launch(compose(nodes, composed, logs), args.duration, logs)
-        if experiment is not None:
-            result = experiment.wait_result(3.0)
-            if result is not None:
-                print(format_result(args.graph, result))
-            else:
-                inside = args.composed or args.graph in composed
-                log = logs / (f"{CONTAINER}.log" if inside else f"{args.graph}.log")
-                print(
-                    f"vs launch: no result on {args.graph}/result"
-                    f" (start: {experiment.started or 'never called'}); from the log:"
-                )
-                _print_result(log)
-                code = code or 1
-    finally:
-        if experiment is not None:
-            experiment.close()
+            inside = args.composed or args.graph in composed
+            log = logs / (f"{CONTAINER}.log" if inside else f"{args.graph}.log")
+            print(
+                f"vs launch: no result on {args.graph}/result"
+                f" (start: {started or 'never called'}); from the log:"
+            )
+            _print_result(log)
+            code = code or 1
+    else:
+        code = run()
     if record and Path(record).exists() and args.graph == "servo":
         report = servo_report(record)
         print(report.text())

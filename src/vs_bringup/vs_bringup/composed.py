@@ -9,9 +9,12 @@ from __future__ import annotations
 import importlib
 import json
 import sys
+from pathlib import Path
 
 import rclpy
+import yaml
 
+from vs_bringup.launch import namespace_args
 from vs_common.node import StartupError, init_ros, spin_until_stopped, warn_unknown_parameters
 
 CLASSES = {
@@ -36,6 +39,14 @@ NODE_NAMES = {
 }
 
 
+def typed(value: str) -> object:
+    """A command-line parameter value as rcl reads it (YAML), for a parameter file."""
+    try:
+        return yaml.safe_load(value) if value != "" else ""
+    except yaml.YAMLError:
+        return value
+
+
 def container_main(argv: list[str] | None = None) -> int:
     """`container_node --ros-args -p spec:=SPEC.json [-r __ns:=NS]`: the nodes of SPEC.json
     in this process (how `vs launch --compose` starts a container)."""
@@ -57,13 +68,20 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     spec = json.loads(open(argv[0]).read())
     namespace = argv[1] if len(argv) > 1 else spec.get("namespace", "")
-    ros_args = ["--ros-args", *(["-r", f"__ns:={namespace}"] if namespace else [])]
+    ros_args = ["--ros-args", *namespace_args(namespace)]
     for f in spec.get("params_files", []):  # in order: a later file overrides an earlier
         ros_args += ["--params-file", f]
+    # each node's own parameters, last (they override the files, as -p would): a parameter
+    # file keyed by the node's fully qualified name (rcl's node-scoped -p NODE:NAME:=VALUE
+    # cannot name a node in a namespace)
+    own = {}
     for node in spec["nodes"]:
-        name = NODE_NAMES[node["exe"]]
-        for k, v in node["params"].items():
-            ros_args += ["-p", f"{name}:{k}:={v}"]
+        fq = f"{namespace.rstrip('/')}/{NODE_NAMES[node['exe']]}"
+        own[fq] = {"ros__parameters": {k: typed(v) for k, v in node["params"].items()}}
+    if any(v["ros__parameters"] for v in own.values()):
+        path = Path(argv[0]).with_suffix(".params.yaml")
+        path.write_text(yaml.safe_dump(own, sort_keys=False))
+        ros_args += ["--params-file", str(path)]
     stop = init_ros(["composed", *ros_args])
     from rclpy.experimental import EventsExecutor
 

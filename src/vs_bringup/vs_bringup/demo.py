@@ -273,13 +273,16 @@ def _discrepancy(out: Path) -> dict[str, object]:
     from vs_analysis.report import write_report
     from vs_model.modelfile import save
 
+    from .experiment import launch_experiment
     from .launch import build_graph, launch
 
     bag = out / "ident_bag"
     shutil.rmtree(bag, ignore_errors=True)
     sets = [f"sim.effects=['{HIDDEN}','encoder_quantization:counts=2000']", "ident.frequencies=12"]
     nodes = build_graph("ident", True, "lockstep", 100.0, 0.0, str(bag), sets)
-    code = launch(nodes, 0.0, out / "ident_logs", quiet=True)
+    code, _, _ = launch_experiment(  # started through its service, as a stack would
+        "ident", lambda: launch(nodes, 0.0, out / "ident_logs", quiet=True)
+    )
     if code != 0 or not bag.exists():
         raise RuntimeError(f"the identification graph failed (exit {code}): see {out}/ident_logs")
     m = measure(bag)

@@ -10,6 +10,7 @@ import json
 import os
 import threading
 import time
+from collections.abc import Callable
 
 
 class ExperimentClient:
@@ -79,3 +80,17 @@ class ExperimentClient:
         self.executor.shutdown()
         self.node.destroy_node()
         self.context.try_shutdown()
+
+
+def launch_experiment(
+    graph: str, run: Callable[[], int], namespace: str = ""
+) -> tuple[int, dict | None, str | None]:
+    """Run a graph with an experiment node (`run()` starts it and returns its exit status)
+    while a client starts the experiment through its service and keeps its result:
+    (exit status, the result or None, what the start service answered)."""
+    client = ExperimentClient(graph, namespace)
+    try:
+        code = run()
+        return code, client.wait_result(3.0), client.started
+    finally:
+        client.close()

@@ -43,7 +43,7 @@ class NodeSpec:
     namespace: str = ""  # '' or '/left': the node's namespace (its names are relative)
 
     def args(self) -> list[str]:
-        out = ["-r", f"__ns:={self.namespace}"] if self.namespace else []
+        out = namespace_args(self.namespace)
         if self.spec is not None:  # a container: its nodes' parameters are in the spec
             return out + ["-p", f"spec:={self.spec}"]
         for f in self.params_files:
@@ -51,6 +51,14 @@ class NodeSpec:
         for k, v in self.params.items():
             out += ["-p", f"{k}:={v}"]
         return out
+
+
+def namespace_args(namespace: str) -> list[str]:
+    """ROS arguments that put a node in `namespace`, with the simulated clock of a lockstep
+    graph (/clock, absolute in rclpy) moved along: two instruments, two clocks."""
+    if not namespace:
+        return []
+    return ["-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock"]
 
 
 NODE_NAMES = (

@@ -1,0 +1,53 @@
+"""The recorder in a stack: any topic (its type from the graph), the publishers' QoS in the
+bag (a latched topic replays latched), the distribution's name, names resolved in its
+namespace."""
+
+from __future__ import annotations
+
+import signal
+
+import yaml
+from rosbags.rosbag2 import Reader
+
+
+def test_any_topic_with_its_offered_qos_and_the_distribution(processes, peer, tmp_path):
+    from geometry_msgs.msg import PointStamped
+    from std_msgs.msg import String
+
+    from vs_common.qos import profile
+
+    rec = processes.start(
+        "recorder_node",
+        *("-r", "__ns:=/left", "-p", f"bag:={tmp_path / 'bag'}"),
+        # a topic outside the project's table, a latched one of the table, one never offered
+        *("-p", "topics:=['operator/note','control/reference','nobody/here']"),
+        log=tmp_path / "recorder.log",
+    )
+    node = peer.node
+    note = node.create_publisher(String, "/left/operator/note", 10)
+    ref = node.create_publisher(PointStamped, "/left/control/reference", profile("latched"))
+    msg = PointStamped()
+    msg.point.x = 120.0
+    ref.publish(msg)  # before the recorder subscribes: latched, it still gets it
+    assert peer.spin_until(lambda: note.get_subscription_count() > 0, 30.0)
+    assert peer.spin_until(lambda: ref.get_subscription_count() > 0, 30.0)
+    peer.spin_until(lambda: False, 0.5)
+    for k in range(5):
+        note.publish(String(data=f"note {k}"))
+        peer.spin_until(lambda: False, 0.02)
+    peer.spin_until(lambda: False, 0.5)
+    rec.send_signal(signal.SIGTERM)
+    assert rec.wait(timeout=10) == 0
+    with Reader(tmp_path / "bag") as r:
+        conns = {c.topic: c for c in r.connections}
+        counts = {c.topic: c.msgcount for c in r.connections}
+    assert counts == {"/left/operator/note": 5, "/left/control/reference": 1}
+    assert conns["/left/operator/note"].msgtype == "std_msgs/msg/String"  # from the graph
+    qos = conns["/left/control/reference"].ext.offered_qos_profiles
+    assert [q.durability.name for q in qos] == ["TRANSIENT_LOCAL"]  # replays latched
+    assert [q.reliability.name for q in qos] == ["RELIABLE"]
+    meta = yaml.safe_load((tmp_path / "bag" / "metadata.yaml").read_text())
+    assert meta["rosbag2_bagfile_information"]["ros_distro"] == "jazzy"
+    log = (tmp_path / "recorder.log").read_text()
+    assert "recording /left/operator/note (std_msgs/msg/String), found on the graph" in log
+    assert "never offered: /left/nobody/here" in log
