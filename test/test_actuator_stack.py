@@ -196,17 +196,20 @@ def test_a_lifecycle_manager_configures_activates_and_reconfigures_it(processes,
     assert stack.send(1.0) == ("ok", 1.0)
 
 
+def serial_stack(peer, processes, tmp_path, slave: int, *params: str) -> Stack:
+    """An actuator on the serial driver, its board a pseudo-terminal (no board watchdog)."""
+    return Stack(
+        peer,
+        processes,
+        tmp_path / "actuator.log",
+        *("driver:=serial", f"port:={os.ttyname(slave)}", "board_watchdog_periods:=0", *params),
+    )
+
+
 def test_the_serial_driver_needs_explicit_soft_limits(processes, peer, tmp_path):
     master, slave = pty.openpty()
     try:
-        stack = Stack(
-            peer,
-            processes,
-            tmp_path / "actuator.log",
-            "driver:=serial",
-            f"port:={os.ttyname(slave)}",
-            "board_watchdog_periods:=0",
-        )
+        stack = serial_stack(peer, processes, tmp_path, slave)
         assert not stack.transition("configure")
         assert "the serial driver needs explicit soft limits" in stack.text()
         assert stack.lifecycle() == "unconfigured"
@@ -241,17 +244,12 @@ def test_a_driver_fault_latches_the_stop(processes, peer, tmp_path):
 
     threading.Thread(target=board, daemon=True).start()
     try:
-        stack = Stack(
+        stack = serial_stack(
             peer,
             processes,
-            tmp_path / "actuator.log",
-            "driver:=serial",
-            f"port:={os.ttyname(slave)}",
-            "expect_ack:=true",
-            "board_watchdog_periods:=0",
-            "position_min:=-.inf",
-            "position_max:=.inf",
-            "autostart:=true",
+            tmp_path,
+            slave,
+            *("expect_ack:=true", "position_min:=-.inf", "position_max:=.inf", "autostart:=true"),
         )
         assert stack.send(1.0) == ("ok", 1.0)
         answers["ok"] = False

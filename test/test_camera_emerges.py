@@ -67,24 +67,16 @@ def test_camera_effects_move_the_measurement_as_the_model_predicts(effect):
 def test_frame_delay_delivers_older_images():
     """A frame delay in the sim: the tracker measures the same motion two frames later."""
 
-    def model(fs=100.0, *effects):
-        m = replace(builtin("paper", fs), interaction_gain=K_I)
-        for e in effects:
-            m = m.with_effect(e)
-        return m
-
-    def drive(rig, u):
-        frames = []
-        for uk in u:
-            frames.append(rig.advance())
-            rig.respond(uk)
-        return frames
-
     u = np.r_[np.ones(5) * 20.0, -np.ones(5) * 10.0, np.zeros(5)]
-    late = [
-        CentroidTracker().update(f.image).x
-        for f in drive(SimRig(model(100.0, make_effect("frame_delay", frames=2))), u)
-    ]
-    now = [CentroidTracker().update(f.image).x for f in drive(SimRig(model()), u)]
+
+    def centroids(model) -> list[float]:
+        rig, out = SimRig(model), []
+        for uk in u:
+            out.append(CentroidTracker().update(rig.advance().image).x)
+            rig.respond(uk)
+        return out
+
+    late = centroids(rig_model(100.0).with_effect(make_effect("frame_delay", frames=2)))
+    now = centroids(rig_model(100.0))
     assert np.allclose(late[2:], now[:-2], atol=0.3)  # same motion, other read noise
     assert np.isnan(late[0]) and np.isnan(late[1])  # nothing exposed yet: dark frames
