@@ -264,3 +264,37 @@ def test_a_driver_fault_latches_the_stop(processes, peer, tmp_path):
     finally:
         os.close(master)
         os.close(slave)
+
+
+def test_a_board_that_fails_at_activation_sends_the_node_through_on_error(
+    processes, peer, tmp_path
+):
+    """Activation sends a zero drive first; a board that answers an error fails the transition:
+    on_error closes the driver and the node is back to unconfigured, ready to configure again."""
+    master, slave = pty.openpty()
+
+    def board() -> None:
+        while True:
+            try:
+                if not os.read(master, 64):
+                    return
+                os.write(master, b"FAULT\n")
+            except OSError:
+                return
+
+    threading.Thread(target=board, daemon=True).start()
+    try:
+        stack = serial_stack(
+            peer,
+            processes,
+            tmp_path,
+            slave,
+            *("expect_ack:=true", "position_min:=-1.0", "position_max:=1.0"),
+        )
+        assert stack.transition("configure")
+        assert not stack.transition("activate")
+        assert stack.lifecycle() == "unconfigured"
+        assert "not activated" in stack.text() and "error processing" in stack.text()
+    finally:
+        os.close(master)
+        os.close(slave)

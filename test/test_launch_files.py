@@ -162,3 +162,19 @@ def test_the_runtime_parameter_finder_sees_them():
     assert writable == runtime
     writable, _ = runtime_declared(executables("vs_tracker")["tracker_node"])
     assert writable == {"threshold", "weighting", "roi_half_size", "min_pixels"}
+
+
+def test_the_analysis_reads_the_topics_of_the_table():
+    """vs_analysis runs without ROS (no vs_common import), so it keeps its own copy of the
+    names; it must be the table's."""
+    from vs_analysis.compare import TOPICS as ANALYSIS
+    from vs_bringup.offline import TOPICS as OFFLINE
+    from vs_common import topics as T
+
+    assert ANALYSIS == {
+        "encoder": T.ENCODER.absolute,
+        "centroid": T.CENTROID.absolute,
+        "command": T.COMMAND.absolute,
+        "reference": T.IDENT_REFERENCE.absolute,
+    }
+    assert {k: v[0] for k, v in OFFLINE.items()} == ANALYSIS

@@ -128,3 +128,26 @@ def test_sim_node_bad_parameters_exit_2_with_one_line(ros_domain):
             timeout=30,
         )
         assert p.returncode == 2 and message in p.stderr and "Traceback" not in p.stderr
+
+
+def test_camera_info_beside_each_image_in_the_optical_frame(processes, peer):
+    """sensor_msgs/CameraInfo with each image's stamp, size and optical frame (REP-103/104),
+    published while someone listens."""
+    from sensor_msgs.msg import CameraInfo, Image
+
+    processes.start("sim_node", "-p", "frame_rate:=100.0", "-p", "duration:=3.0")
+    images, infos = {}, {}
+    node = peer.node
+    node.create_subscription(
+        Image, "/camera/image_raw", lambda m: images.setdefault(m.header.stamp.nanosec, m), 10
+    )
+    node.create_subscription(
+        CameraInfo, "/camera/camera_info", lambda m: infos.setdefault(m.header.stamp.nanosec, m), 10
+    )
+    assert peer.spin_until(lambda: len(set(images) & set(infos)) >= 20, 30.0)
+    both = sorted(set(images) & set(infos))
+    img, info = images[both[-1]], infos[both[-1]]
+    assert (info.width, info.height) == (img.width, img.height) == (256, 256)
+    assert info.header.frame_id == img.header.frame_id == "camera_optical_frame"
+    assert info.header.stamp == img.header.stamp
+    assert list(info.k) == [0.0] * 9  # uncalibrated, as the message documents

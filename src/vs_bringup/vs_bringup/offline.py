@@ -20,6 +20,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from vs_actuator.safety import ActuatorSafety, Limits
+from vs_common import topics as T
 from vs_control.identification import SteppedSine, encoder_loop_gain
 from vs_control.servo import ServoSettings, VisualServo, build_controller, reference_schedule
 from vs_model.loop import LoopModel
@@ -70,11 +71,14 @@ def simulate_ident(
     return out
 
 
-TOPICS = {
-    "reference": ("/ident/reference", "sensor_msgs/msg/JointState"),
-    "encoder": ("/actuator/encoder", "sensor_msgs/msg/JointState"),
-    "command": ("/control/command", "sensor_msgs/msg/JointState"),
-    "centroid": ("/tracker/centroid", "geometry_msgs/msg/PointStamped"),
+TOPICS = {  # the roles of an identification bag, from the topic table (root namespace)
+    role: (t.absolute, t.msgtype)
+    for role, t in (
+        ("reference", T.IDENT_REFERENCE),
+        ("encoder", T.ENCODER),
+        ("command", T.COMMAND),
+        ("centroid", T.CENTROID),
+    )
 }
 
 

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vs_analysis.bag import BagError, read_series
+from vs_common import topics as T
 from vs_common.diagnostics import StampGaps
 
 BAND = 0.02  # settling band, fraction of the step
@@ -136,7 +137,7 @@ def last_status(bag: str) -> dict[str, dict[str, str]]:
     out: dict[str, dict[str, str]] = {}
     try:
         with Reader(bag) as reader:
-            conns = [c for c in reader.connections if c.topic == "/diagnostics"]
+            conns = [c for c in reader.connections if c.topic == T.DIAGNOSTICS]
             for conn, _, raw in reader.messages(connections=conns) if conns else ():
                 for st in store.deserialize_cdr(raw, conn.msgtype).status:
                     out[st.name] = {kv.key: kv.value for kv in st.values}
@@ -162,14 +163,14 @@ def servo_report(bag: str, band: float = BAND) -> ServoReport:
     d = read_series(
         bag,
         {
-            "/tracker/centroid": "point.x",
-            "/control/reference_active": "point.x",
-            "/control/command": "velocity[0]",
-            "/actuator/applied": "velocity[0]",
-            "/actuator/encoder": "position[0]",
+            T.CENTROID.absolute: "point.x",
+            T.REFERENCE_ACTIVE.absolute: "point.x",
+            T.COMMAND.absolute: "velocity[0]",
+            T.APPLIED.absolute: "velocity[0]",
+            T.ENCODER.absolute: "position[0]",
         },
     )
-    y, r = d["/tracker/centroid"], d["/control/reference_active"]
+    y, r = d[T.CENTROID.absolute], d[T.REFERENCE_ACTIVE.absolute]
     t = y.stamp
     # the reference in force at each centroid: the latest one stamped at or before it
     ok = np.isfinite(r.value)
@@ -194,22 +195,22 @@ def servo_report(bag: str, band: float = BAND) -> ServoReport:
         dev = (seg - rv[i]) * np.sign(size)
         over = max(0.0, float(np.nanmax(dev))) / abs(size) * 100 if np.isfinite(dev).any() else 0.0
         steps.append(StepResult(float(t[i] - t[0]), float(size), settled, over))
-    u = d["/control/command"].value
-    frames = d["/actuator/encoder"].stamp if len(d["/actuator/encoder"]) else y.stamp
+    u = d[T.COMMAND.absolute].value
+    frames = d[T.ENCODER.absolute].stamp if len(d[T.ENCODER.absolute]) else y.stamp
     gaps = StampGaps()
     for x in frames:
         gaps.add(float(x))
     hops = {
         name: h
         for name, topic in (
-            ("centroid", "/tracker/centroid"),
-            ("command", "/control/command"),
-            ("applied", "/actuator/applied"),
+            ("centroid", T.CENTROID.absolute),
+            ("command", T.COMMAND.absolute),
+            ("applied", T.APPLIED.absolute),
         )
         if (h := _hop(d[topic].stamp, d[topic].received, frames)) is not None
     }
     lat = hops["applied"][:2] if "applied" in hops else None  # the applied hop's p50, p99
-    commanded = np.isin(np.round(frames, 6), np.round(d["/control/command"].stamp, 6))
+    commanded = np.isin(np.round(frames, 6), np.round(d[T.COMMAND.absolute].stamp, 6))
     return ServoReport(
         steps,
         float(np.nanmax(np.abs(u))) if u.size else 0.0,

@@ -1,7 +1,9 @@
 """`tracker_node`: /camera/image_raw -> /tracker/centroid (thin wrapper over CentroidTracker).
 
-The centroid is stamped with the image's stamp; x and y are NaN when the marker is lost and z is
-the number of pixels above threshold. Images that cannot be tracked (unsupported encoding, a
+The centroid (geometry_msgs/PointStamped) carries the image's header: its stamp and its optical
+frame (REP-103). x and y are in pixels, x to the right and y down from the centre of the
+top-left pixel; they are NaN when the marker is lost; z is the number of pixels above
+threshold. Images that cannot be tracked (unsupported encoding, a
 buffer shorter or longer than height x step) give a NaN centroid and a log line (each text at
 most once a second); the node keeps running. rgb8/bgr8/rgba8/bgra8 and mono16 images are
 converted to mono8.
