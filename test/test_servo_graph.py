@@ -223,7 +223,8 @@ def test_killing_the_actuator_the_motor_boards_own_watchdog_stops_the_motor(
     assert found, log
     stop, last = (float(x) for x in found[-1])
     print(f"board stopped the motor {stop - killed_at:.3f} s after the kill")
-    assert abs(stop - last - 0.1) < 1e-6  # board_watchdog_periods (10) frame periods
+    # board_watchdog_periods (10) frame periods; the log prints each instant to 1 us
+    assert abs(stop - last - 0.1) < 3e-6
     assert 0.0 < stop - killed_at < 0.5
     # and the motor stood still from then on, in every frame delivered after it
     after = stamps > stop + 1e-3
