@@ -1,5 +1,9 @@
 # Two commands for a fresh machine: `make demo` and `make test`. Both build .venv first.
-PYTHON ?= $(shell command -v python3.11 || command -v python3)
+# The first Python 3.11 to 3.13 on PATH (the ROS 2 Jazzy wheels are built for those; a pyenv shim
+# that refuses to run is skipped); PYTHON=/path/to/python overrides.
+PYTHON ?= $(shell for p in python3.11 python3.12 python3.13 python3; do \
+  command -v $$p >/dev/null 2>&1 && $$p -c 'import sys; sys.exit(not (3, 11) <= sys.version_info[:2] <= (3, 13))' >/dev/null 2>&1 \
+  && { command -v $$p; break; }; done)
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
@@ -8,23 +12,20 @@ DEMO_OUT ?= demo_out
 # DDS stays on this host unless the user says otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: all setup demo test lint bench clean
+.PHONY: all setup demo test lint bench clean browser
 
 all: demo
 
 setup: $(STAMP)
 
 $(STAMP): requirements.txt $(addsuffix /setup.py,$(PACKAGES))
-	@$(PYTHON) -c 'import sys; sys.exit(0 if sys.version_info[:2] == (3, 11) else "Python 3.11 is required (the ROS 2 Jazzy wheels are built for it); set PYTHON=/path/to/python3.11")'
+	@[ -n "$(PYTHON)" ] || { echo "no Python 3.11, 3.12 or 3.13 found on PATH: install one, or set PYTHON=/path/to/python3.12"; exit 1; }
+	@$(PYTHON) -c 'import sys; sys.exit(0 if (3, 11) <= sys.version_info[:2] <= (3, 13) else "Python 3.11 to 3.13 is required (the ROS 2 Jazzy wheels are built for them), got %d.%d: set PYTHON=/path/to/python3.12" % sys.version_info[:2])'
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check -r requirements.txt
 	$(BIN)/python -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation $(addprefix -e ,$(PACKAGES))
 	@# setup.cfg puts console scripts in lib/<package>/ (the layout `ros2 run` uses); put them on PATH too.
 	@for exe in $(VENV)/lib/vs_*/*; do ln -sf "$$(realpath $$exe)" $(BIN)/; done
-	@# Headless Chromium renders the HTML report in the tests (Debian package `chromium`).
-	@command -v chromium >/dev/null || { echo "installing chromium (apt) for the report test"; \
-	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo sudo ); \
-	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium >/dev/null; }
 	@touch $(STAMP)
 
 demo: $(STAMP)
@@ -33,7 +34,21 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check src test
 
-test: $(STAMP) lint
+# Headless Chromium renders the HTML report in one test (only `make test` needs it, never the
+# demo): found on PATH under its usual names or as $CHROMIUM; installed through apt only where
+# apt exists and we are root or may sudo without a password; otherwise one line says how.
+BROWSERS := chromium chromium-browser google-chrome google-chrome-stable
+browser:
+	@b="$${CHROMIUM:-}"; [ -n "$$b" ] && [ -x "$$b" ] && exit 0; \
+	for n in $(BROWSERS); do command -v $$n >/dev/null 2>&1 && exit 0; done; \
+	if command -v apt-get >/dev/null 2>&1 && { [ "$$(id -u)" = 0 ] || sudo -n true 2>/dev/null; }; then \
+	  SUDO=$$( [ "$$(id -u)" = 0 ] || echo "sudo -n" ); echo "installing chromium (apt) for the report test"; \
+	  $$SUDO apt-get update -qq && DEBIAN_FRONTEND=noninteractive $$SUDO apt-get install -y -qq chromium >/dev/null; \
+	else \
+	  echo "make test needs a headless Chromium for the report test: install it (apt install chromium, dnf install chromium, brew install --cask chromium) or set CHROMIUM=/path/to/chromium"; exit 1; \
+	fi
+
+test: $(STAMP) lint browser
 	$(BIN)/python -m pytest -q src test
 
 bench: $(STAMP)

@@ -48,9 +48,16 @@ def test_simulate_diagnose_write_model_compare(tmp_path):
     assert vs("simulate", "ident", "--record", str(bag)).returncode == 2  # never overwrites
 
 
+BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stable")  # Makefile
+
+
 def test_report_renders_in_headless_chromium(tmp_path):
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    assert chromium, "chromium is missing: `make setup` installs it (apt package chromium)"
+    import os
+
+    chromium = os.environ.get("CHROMIUM") or next(
+        filter(None, map(shutil.which, BROWSERS)), None
+    )
+    assert chromium, "no headless Chromium: `make test` says how to get one (or set CHROMIUM)"
     bag = tmp_path / "ident"
     assert (
         vs(
