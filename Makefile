@@ -12,7 +12,7 @@ DEMO_OUT ?= demo_out
 # DDS stays on this host unless the user says otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: all setup demo test lint bench clean browser
+.PHONY: all setup demo test lint bench clean browser smoke
 
 all: demo
 
@@ -51,8 +51,18 @@ browser:
 test: $(STAMP) lint browser
 	$(BIN)/python -m pytest -q src test
 
+# A smoke run on another Python (CI runs it on 3.12 and 3.13 beside the full suite on the
+# default one): `make smoke PYTHON=/path/to/python3.13 VENV=.venv-3.13`. Set-up, a lockstep
+# servo run with a bag, an identification with a bag, `vs analyze compare` on it.
+smoke: $(STAMP)
+	@d=$$(mktemp -d) && export ROS_DOMAIN_ID=$$(( $$$$ % 50 + 160 )) && \
+	$(BIN)/vs launch servo --sim --clock lockstep --fs 100 --duration 1.2 --record $$d/servo && \
+	$(BIN)/vs launch ident --sim --clock lockstep --set ident.frequencies=4 --record $$d/ident && \
+	$(BIN)/vs analyze compare $$d/ident --model paper && rm -rf $$d && \
+	echo "smoke passed on $$($(BIN)/python --version)"
+
 bench: $(STAMP)
 	$(BIN)/python -m vs_bringup.bench
 
 clean:
-	rm -rf $(VENV) $(DEMO_OUT) build install log .pytest_cache
+	rm -rf $(VENV) .venv-3.* $(DEMO_OUT) build install log .pytest_cache

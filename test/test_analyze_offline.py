@@ -54,9 +54,7 @@ BROWSERS = ("chromium", "chromium-browser", "google-chrome", "google-chrome-stab
 def test_report_renders_in_headless_chromium(tmp_path):
     import os
 
-    chromium = os.environ.get("CHROMIUM") or next(
-        filter(None, map(shutil.which, BROWSERS)), None
-    )
+    chromium = os.environ.get("CHROMIUM") or next(filter(None, map(shutil.which, BROWSERS)), None)
     assert chromium, "no headless Chromium: `make test` says how to get one (or set CHROMIUM)"
     bag = tmp_path / "ident"
     assert (

@@ -12,15 +12,15 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGES = sorted(p.name for p in SRC.glob("vs_*") if (p / "package.xml").is_file())
-# Python module -> the manifest's key (rosdep's name for the system package)
+# Python module -> the manifest's key: rosdep's name, as ros/rosdistro's rosdep/python.yaml
+# spells it (checked against its copy of 2026-08-22)
 KEYS = {
     "numpy": "python3-numpy",
     "scipy": "python3-scipy",
     "yaml": "python3-yaml",
     "cv2": "python3-opencv",
     "matplotlib": "python3-matplotlib",
-    "rosbags": "python3-rosbags",
-    "mcap": "python3-mcap",
+    "rosbags": "python3-rosbags-pip",  # rosdep's key (a pip package; no Debian package)
     "pytest": "python3-pytest",
 }
 
@@ -81,3 +81,35 @@ def test_the_manifest_declares_what_the_tests_import(pkg):
 def test_the_imports_are_found():
     """The check itself: it sees the imports it must (a parser that found none would pass)."""
     assert {"rclpy", "sensor_msgs", "vs_common"} <= imports(code("vs_actuator", tests=False))
+
+
+# every key the manifests use that is not a ROS package: those rosdep knows (rosdep/python.yaml
+# of ros/rosdistro, 2026-08-22); the ROS packages are in Jazzy's distribution
+ROSDEP_SYSTEM_KEYS = {
+    "python3-numpy",
+    "python3-scipy",
+    "python3-yaml",
+    "python3-opencv",
+    "python3-matplotlib",
+    "python3-pytest",
+    "python3-rosbags-pip",
+}
+ROS_PACKAGES = {
+    "rclpy",
+    "builtin_interfaces",
+    "std_msgs",
+    "std_srvs",
+    "sensor_msgs",
+    "geometry_msgs",
+    "diagnostic_msgs",
+    "rcl_interfaces",
+    "lifecycle_msgs",
+    "rosgraph_msgs",
+}
+
+
+@pytest.mark.parametrize("pkg", PACKAGES)
+def test_every_key_is_one_rosdep_resolves(pkg):
+    keys = declared(pkg, ("exec_depend", "depend", "test_depend", "build_depend"))
+    unknown = keys - ROSDEP_SYSTEM_KEYS - ROS_PACKAGES - set(PACKAGES)
+    assert not unknown, f"{pkg}/package.xml: keys rosdep does not know: {sorted(unknown)}"

@@ -12,7 +12,7 @@
   <exec_depend>python3-scipy</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-rosbags</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
   <test_depend>vs_control</test_depend>
 
   <export>

@@ -10,7 +10,9 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
+    # README, "Install")
+    install_requires=["setuptools", "vs_model", "numpy", "scipy", "rosbags", "matplotlib"],
     zip_safe=True,
     description="Bags to frequency responses, model comparison, diagnosis of the missing effect.",
     license="Apache-2.0",

@@ -10,7 +10,9 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
+    # README, "Install")
+    install_requires=["setuptools", "vs_common", "numpy", "opencv-python-headless"],
     zip_safe=True,
     description="Camera node for a real device, a video file or an image folder (OpenCV).",
     license="Apache-2.0",

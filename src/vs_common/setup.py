@@ -11,7 +11,9 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
+    # README, "Install")
+    install_requires=["setuptools", "numpy"],
     zip_safe=True,
     description="rclpy helpers shared by the nodes: QoS, ranged parameters, stamps, main.",
     license="Apache-2.0",

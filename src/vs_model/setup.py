@@ -10,7 +10,9 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
+    # README, "Install")
+    install_requires=["setuptools", "numpy", "scipy", "PyYAML"],
     zip_safe=True,
     description=(
         "Discrete-time loop models: camera and motor effects, frequency responses, model files."

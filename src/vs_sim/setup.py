@@ -10,7 +10,9 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
+    # README, "Install")
+    install_requires=["setuptools", "vs_model", "numpy", "scipy"],
     zip_safe=True,
     description=(
         "Simulated camera-and-motor rig with exposure-integrated rendering and switchable effects."

@@ -10,7 +10,9 @@ setup(
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
     ],
-    install_requires=["setuptools"],
+    # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
+    # README, "Install")
+    install_requires=["setuptools", "numpy", "opencv-python-headless"],
     zip_safe=True,
     description="Centroid extraction (pure) and the tracker node.",
     license="Apache-2.0",

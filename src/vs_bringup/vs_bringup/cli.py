@@ -597,9 +597,35 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ModelError, OSError, RuntimeError, ValueError, BagError) as exc:
         print(f"vs: error: {exc}", file=sys.stderr)
         return 2
+    except ModuleNotFoundError as exc:
+        if (exc.name or "").split(".")[0] not in ROS_MODULES:
+            raise
+        print(
+            f"vs: error: this command needs ROS 2 ({exc.name} is not installed): `make setup`"
+            " installs the ROS 2 Jazzy wheels, or source a ROS 2 install; `vs design`,"
+            " `vs bode`, `vs analyze` and `vs simulate` run without it",
+            file=sys.stderr,
+        )
+        return 2
     except KeyboardInterrupt:
         print("vs: interrupted", file=sys.stderr)
         return 130
+
+
+# what a ROS-free install (README, "Install") lacks
+ROS_MODULES = {
+    "rclpy",
+    "rosidl_runtime_py",
+    "builtin_interfaces",
+    "std_msgs",
+    "std_srvs",
+    "sensor_msgs",
+    "geometry_msgs",
+    "diagnostic_msgs",
+    "rcl_interfaces",
+    "lifecycle_msgs",
+    "rosgraph_msgs",
+}
 
 
 if __name__ == "__main__":
