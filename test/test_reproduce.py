@@ -16,18 +16,25 @@ VERDICTS = {
     "eq3": False,  # printed sign: no integrator, a pole at -1
     "eq4": True,
     "deadbeat_samples": True,
+    "half_frame_delay": True,  # the ideal delay: same phase, 0 dB (on ZOH motion: identical)
+    "delay_correction": False,  # a fixed 1 ms deviates more at 200 frames/s, not less
+    "deadbeat_fastest": True,
     "fig6": True,
     "fig10": True,
     "fig10_threshold": True,
     "fig11": True,
     "fig12": True,
     "rst_no_camera": False,  # a slow RST tolerates the missing half frame
+    "rst_no_camera_literal": True,  # omega_n T = 10 literally: radius 1.122
     "omega_n_T": False,  # literal reading contradicts 'higher is slower'
     "deadbeat500": True,
+    "stated_delay": True,  # 1 ms alone: eq. (3)'s deadbeat at 500 Hz has radius 1.106
     "fig13_settling": True,
     "fig13_overshoot": True,
     "fig14": True,
+    "linear_steady_state": True,
     "linear_no_camera": False,  # the step-type deadbeat without camera is stable (0.707)
+    "linear_no_camera_integrator": True,  # with an integrator (eq. 4's kind): 1.1228
 }
 
 
@@ -50,6 +57,24 @@ def test_quick_reproduce_gives_the_expected_verdicts(tmp_path):
     assert "step target: 2 samples" in claims["deadbeat_samples"]["project"]
     assert "eq. 3 derived): 3 samples" in claims["deadbeat_samples"]["project"]
     assert "radius 0.707" in claims["linear_no_camera"]["why"]
+    # each reading its own row, with the number behind it (computed independently in the issue)
+    assert "1.1224 at omega_n T = 10" in claims["rst_no_camera_literal"]["project"]
+    assert "unstable for omega_n T >= 1.319" in claims["rst_no_camera_literal"]["project"]
+    assert "radius 1.1228" in claims["linear_no_camera_integrator"]["project"]
+    # the stated 1 ms delay as a cause, beside saturation
+    assert "deadbeat, 500 Hz (eq. 3 derived) 0.0000 / 1.1058" in claims["stated_delay"]["project"]
+    assert "radius 1.106" in claims["deadbeat500"]["why"]
+    half = claims["half_frame_delay"]["project"]
+    assert "S(z) -1.84 dB, -36.0 deg" in half and "0.00 dB, -36.0 deg" in half
+    assert "(velocity held over each frame) -1.84 dB, -36.0 deg" in half  # identical on ZOH
+    assert "-7.2 deg at 20 Hz" in claims["delay_correction"]["project"]
+    assert "-14.4 deg at 40 Hz" in claims["delay_correction"]["project"]
+    fast = claims["deadbeat_fastest"]["project"]
+    assert (
+        "RST N = 10: 0.5" in fast
+        and "RST N = 1: 4.9" in fast
+        and "deadbeat (eq. 3 derived): 25.0" in fast
+    )
     md = (out / "claims.md").read_text()
     assert md.count("\n| ") == len(VERDICTS) + 1  # header and one row per claim
     for fig in ("fig6", "fig10_11", "fig12", "deadbeat500", "fig13_14"):

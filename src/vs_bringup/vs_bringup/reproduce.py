@@ -32,9 +32,10 @@ from vs_analysis.compare import measure
 from vs_analysis.report import finish_bode, pyplot
 from vs_control.design import settling_samples
 from vs_control.identification import SteppedSine
-from vs_control.loop_simulation import LoopRun, step_metrics
+from vs_control.loop_simulation import ControlLaw, LoopRun, simulate, step_metrics
 from vs_control.paper import printed_eq3, printed_eq4
 from vs_control.servo import ServoSettings, build_controller
+from vs_model.effects import ComputeDelay, TransportDelay
 from vs_model.loop import LoopModel
 from vs_model.modelfile import builtin
 
@@ -204,6 +205,16 @@ def _radius(s: ServoSettings) -> float:
     return float(np.max(np.abs(build_controller(s).poles(_true_plant(s).plant()))))
 
 
+STATED_DELAY = 1e-3  # s: the paper's "about 1 ms" of internal delay
+
+
+def _radius_delayed(s: ServoSettings, delay: float) -> float:
+    """Largest closed-loop pole radius on the real plant with `delay` s more in the loop (a
+    compute delay: between the sample and the command taking effect)."""
+    plant = _true_plant(s).with_effect(ComputeDelay(seconds=delay)).plant()
+    return float(np.max(np.abs(build_controller(s).poles(plant))))
+
+
 def reproduce(
     out: Path, quick: bool = False, say: Callable[[str], None] = print
 ) -> list[dict[str, object]]:
@@ -300,6 +311,83 @@ def reproduce(
             f"(integrator, eq. 3 derived): {n_ramp} samples",
             n_step is not None and n_ramp is not None,
             "closed-loop poles all at z = 0 (vs_control.design.settling_samples)",
+        )
+    )
+
+    cam100 = builtin("paper", 100.0)
+    half = LoopModel(100.0, effects=(TransportDelay(seconds=0.005),), name="half-frame delay")
+    (g_s,), (p_s,) = cam100.camera().bode([20.0])
+    (g_d,), (p_d,) = half.camera().bode([20.0])
+    ideal = math.degrees(-2 * math.pi * 20.0 * 0.005)  # e^{-j w T/2}: 0 dB at any f
+    claims.append(
+        _claim(
+            "half_frame_delay",
+            "A delay of T/2 has the same phase as S(z) but no gain loss: the camera is not a "
+            "delay.",
+            "same phase, no attenuation",
+            f"at 20 Hz, 100 frames/s: S(z) {g_s:.2f} dB, {p_s:.1f} deg; an ideal half-frame "
+            f"delay e^(-j w T/2) 0.00 dB, {ideal:.1f} deg; but a 5 ms transport delay on this "
+            f"rig's motion (velocity held over each frame) {g_d:.2f} dB, {p_d:.1f} deg",
+            abs(p_s - ideal) < 0.05 and g_s < -1.0,
+            "true of the ideal delay (S(e^{jwT}) = cos(wT/2) e^{-jwT/2}: its phase times a real "
+            "gain below 1). On the loop's own signals it is not a contrast: with the velocity "
+            "held over each frame the position is piecewise linear, so a sample half a frame "
+            "late is the mean of two samples, exactly S(z). Exposure and delay are then "
+            "indistinguishable (only d/T + a/2 is seen); smooth motion or a motor lag "
+            "separates them",
+        )
+    )
+    lag = {
+        fs: float(
+            cam100.with_frame_rate(fs)
+            .with_effect(TransportDelay(seconds=STATED_DELAY))
+            .camera()
+            .bode([f])[1][0]
+            - cam100.with_frame_rate(fs).camera().bode([f])[1][0]
+        )
+        for fs, f in ((100.0, 20.0), (200.0, 40.0))
+    }
+    claims.append(
+        _claim(
+            "delay_correction",
+            "The measured Bode needed about 1 ms of internal delay compensated; at 100 "
+            "frames/s it deviates at high frequency while at 200 frames/s it fits very well.",
+            "~1 ms compensated; 200 frames/s fits better",
+            "an uncorrected 1 ms lowers the phase by 360 f x 1 ms: -7.2 deg at 20 Hz (100 "
+            "frames/s, top of its range), -14.4 deg at 40 Hz (200 frames/s); on the loop's "
+            f"piecewise-linear motion {lag[100.0]:.1f} and {lag[200.0]:.1f} deg",
+            False,
+            "a fixed delay moves the phase by the same angle at a given frequency whatever the "
+            "frame rate, so over each rate's range (to 0.2 fs) it deviates twice as much at "
+            "200 frames/s: a 1 ms delay cannot be why 100 frames/s fits worse. Something "
+            "scaling with the frame period would (an exposure not lasting the whole frame, "
+            "a delay of a fixed fraction of a frame); the paper does not say which",
+        )
+    )
+    peaks = []
+    for n in (10.0, 5.0, 2.0, 1.0):
+        sr = ServoSettings("rst", "paper", 100.0, natural_period=n, integrator=True)
+        c = build_controller(sr)
+        plant = _true_plant(sr)
+        run = simulate(plant.plant(), ControlLaw(c), np.r_[np.zeros(5), np.full(95, 10.0)])
+        peaks.append((n, settling_samples(c, plant), float(np.nanmax(np.abs(run.command)))))
+    db_c = build_controller(s3)
+    db_run = simulate(
+        _true_plant(s3).plant(), ControlLaw(db_c), np.r_[np.zeros(5), np.full(95, 10.0)]
+    )
+    db_peak = float(np.nanmax(np.abs(db_run.command)))
+    claims.append(
+        _claim(
+            "deadbeat_fastest",
+            "Deadbeat is the fastest RST, with the strongest control signals.",
+            "fastest, largest commands",
+            "peak |u| for a 10 px step at 100 frames/s (integrating designs): "
+            + ", ".join(f"RST N = {n:g}: {pk:.1f}" for n, _, pk in peaks)
+            + f"; deadbeat (eq. 3 derived): {db_peak:.1f}, settling in {n_ramp} samples",
+            db_peak >= max(pk for _, _, pk in peaks)
+            and all(a[2] <= b[2] for a, b in zip(peaks, peaks[1:])),
+            "the command grows as the target gets faster, and deadbeat (all poles at 0) is the "
+            "limit of the RST family",
         )
     )
 
@@ -424,6 +512,34 @@ def reproduce(
             rst_why,
         )
     )
+    lit = [(w, _radius(replace(s12n, natural_period=1.0 / w))) for w in (1.0, 2.0, 5.0, 10.0)]
+    w_lo, w_hi = 1.0, 2.0  # the omega_n T where the radius crosses 1 (bisection)
+    for _ in range(40):
+        mid = 0.5 * (w_lo + w_hi)
+        w_lo, w_hi = (
+            (w_lo, mid)
+            if _radius(replace(s12n, natural_period=1.0 / mid)) > 1
+            else (
+                mid,
+                w_hi,
+            )
+        )
+    claims.append(
+        _claim(
+            "rst_no_camera_literal",
+            "RST designed with the simplified camera model is totally unstable (omega_n T read "
+            "literally: omega_n = 10/T).",
+            "unstable",
+            "pole radius on the real plant "
+            + ", ".join(f"{r:.4f} at omega_n T = {w:g}" for w, r in lit)
+            + f"; unstable for omega_n T >= {w_hi:.3f}",
+            lit[-1][1] > 1.0,
+            "under the literal reading the paper is right; under N = 1/(omega_n T) = 10 samples "
+            "(the reading the project adopts: only it gives Fig. 12's 0.1 s and 'higher is "
+            "slower', see 'omega_n_T') this claim fails ('rst_no_camera'). No single reading "
+            "makes Fig. 12 and this claim both hold",
+        )
+    )
     wn_literal = 10.0 * 500.0  # omega_n T = 10 literally, T = 2 ms
     s_lit = ServoSettings("rst", "paper", 500.0, natural_period=1.0 / 10.0, integrator=True)
     rad_lit = _radius(s_lit)
@@ -468,6 +584,38 @@ def reproduce(
                 else ": not reproduced at these limits"
             ),
         )
+    )
+
+    delay_cases = [
+        ("deadbeat, 500 Hz (eq. 3 derived)", sdb),
+        ("deadbeat without camera, 100 Hz (eq. 4, Fig. 11)", s11),
+        ("RST N = 10 without camera, 500 Hz", s12n),
+        (
+            "step deadbeat without camera, 500 Hz (linear stage)",
+            ServoSettings("deadbeat", "paper-no-camera", 500.0, reference="step"),
+        ),
+        ("deadbeat with camera, 100 Hz (Fig. 10)", s10),
+    ]
+    delayed = [(name, _radius(st), _radius_delayed(st, STATED_DELAY)) for name, st in delay_cases]
+    claims.append(
+        _claim(
+            "stated_delay",
+            "About 1 ms of internal delay (the paper's own figure) as a cause of the "
+            "instabilities it reports.",
+            "~1 ms internal delay (compensated in the identification)",
+            "largest pole radius without / with 1 ms: "
+            + "; ".join(f"{n} {a:.4f} / {b:.4f}" for n, a, b in delayed),
+            delayed[0][2] > 1.0,
+            "at 500 frames/s 1 ms is half a frame: eq. (3)'s deadbeat, stable without it, is "
+            f"unstable with it (radius {delayed[0][2]:.3f}) with no saturation at all; the RST "
+            "at N = 10 and the step deadbeat stay stable; at 100 frames/s the camera-model "
+            "deadbeat keeps a margin (0.36 T = 3.6 ms)",
+        )
+    )
+    next(c for c in claims if c["id"] == "deadbeat500")["why"] += (
+        f". A second cause the paper states: its ~1 ms internal delay alone makes this deadbeat "
+        f"unstable (radius {delayed[0][2]:.3f}, see 'stated_delay'); the data cannot tell which"
+        " of the two (or both) acted"
     )
 
     step("Fig. 13 and 14: linear stage at 500 Hz, deadbeat and RST without integrator")
@@ -531,6 +679,20 @@ def reproduce(
             "N = 10 samples, so 0.11 s against the deadbeat's 0.008 s",
         )
     )
+    err_lin = max(r["final_error_px"] for r in (*m13, *m14))
+    claims.append(
+        _claim(
+            "linear_steady_state",
+            "On the linear stage, the steady-state error is almost zero without an integrator.",
+            "near zero",
+            f"mean |error| over the last 0.1 s of each step: at most {err_lin:.3f} px "
+            "(deadbeat and RST, no integrator)",
+            err_lin < 0.2,
+            "the stage integrates velocity itself (eq. 2 has the pole at 1), so a type-1 loop "
+            "follows a step with zero error without an integrator in the controller; only noise"
+            " remains",
+        )
+    )
     claims.append(
         _claim(
             "linear_no_camera",
@@ -545,6 +707,22 @@ def reproduce(
             "integrating deadbeat (eq. 4, radius 1.1228) diverges; the paper's linear-stage "
             "controllers had no integrator, so their instability is not explained by the "
             "camera model alone",
+        )
+    )
+    s13i = ServoSettings("deadbeat", "paper-no-camera", 500.0, reference="ramp")
+    rad13i = _radius(s13i)
+    claims.append(
+        _claim(
+            "linear_no_camera_integrator",
+            "On the linear stage, controllers tuned with the simplified camera model are "
+            "totally unstable (read: the controllers had an integrator, as eq. 4).",
+            "unstable",
+            f"integrating deadbeat without the camera model (eq. 4's kind) at 500 Hz: pole "
+            f"radius {rad13i:.4f} on the camera plant",
+            rad13i > 1.0,
+            "under this reading the paper is right; the project adopts the paper's own words "
+            "for the linear stage (its controllers without integrator, Fig. 13 and 14), under "
+            "which the claim fails ('linear_no_camera')",
         )
     )
     (out / "claims.json").write_text(json.dumps(claims, indent=2) + "\n")
