@@ -20,6 +20,7 @@ VERDICTS = {
     "delay_correction": False,  # a fixed 1 ms deviates more at 200 frames/s, not less
     "deadbeat_fastest": True,
     "fig6": True,
+    "ident_independent": True,  # from 0.1 rad up; a small amplitude meets the quantisation
     "fig10": True,
     "fig10_threshold": True,
     "fig11": True,
@@ -69,6 +70,13 @@ def test_quick_reproduce_gives_the_expected_verdicts(tmp_path):
     assert "(velocity held over each frame) -1.84 dB, -36.0 deg" in half  # identical on ZOH
     assert "-7.2 deg at 20 Hz" in claims["delay_correction"]["project"]
     assert "-14.4 deg at 40 Hz" in claims["delay_correction"]["project"]
+    import re
+
+    ident = {
+        float(a): float(g)
+        for a, g in re.findall(r"([\d.]+) rad: ([\d.]+) dB", claims["ident_independent"]["project"])
+    }
+    assert ident[0.03] > 3 * ident[0.3]  # quantisation weighs more at a small amplitude
     fast = claims["deadbeat_fastest"]["project"]
     assert (
         "RST N = 10: 0.5" in fast
