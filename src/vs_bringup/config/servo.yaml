@@ -9,7 +9,7 @@
     min_pixels: 3            # fewest lit pixels of a marker (runtime)
 /**/controller:
   ros__parameters:
-    kind: deadbeat           # p, deadbeat or rst
+    kind: auto               # auto (deadbeat up to one frame of actuation delay, else rst), p, deadbeat, rst
     model: paper             # design model: a model file or a built-in
     interaction_gain: 100.0  # K_I, px/rad (from `vs launch calibrate`)
     motor_velocity_gain: 1.0 # K_M, rad/s per unit command

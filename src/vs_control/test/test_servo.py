@@ -1,6 +1,7 @@
 """The visual servo: a lost marker never becomes a command; the reference schedule."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -72,3 +73,25 @@ def test_a_compute_delay_of_the_model_file_adds_to_the_actuation_delay(tmp_path)
     )
     m = design_model(ServoSettings(model=str(f), frame_rate=500.0, actuation_delay=0.004))
     assert m.effect("compute_delay")["seconds"] == pytest.approx(0.0045)
+
+
+def test_auto_chooses_deadbeat_up_to_one_frame_of_delay_and_the_rst_beyond():
+    """Fig. 10's deadbeat at 100 frames/s with its one-frame delay; at 500 frames/s the live
+    graph's 6 ms (3 frames) gets Fig. 12's RST with an integrator, whose command stays small."""
+    from vs_control.servo import resolve_kind
+
+    live100 = resolve_kind(ServoSettings(kind="auto", frame_rate=100.0, actuation_delay=0.01))
+    assert live100.kind == "deadbeat"
+    lock500 = resolve_kind(ServoSettings(kind="auto", frame_rate=500.0, actuation_delay=0.0))
+    assert lock500.kind == "deadbeat"
+    live500 = resolve_kind(ServoSettings(kind="auto", frame_rate=500.0, actuation_delay=0.006))
+    assert (live500.kind, live500.integrator, live500.natural_period) == ("rst", True, 10.0)
+    explicit = ServoSettings(kind="deadbeat", frame_rate=500.0, actuation_delay=0.006)
+    assert resolve_kind(explicit) is explicit  # an explicit choice is kept
+    # the reason, in numbers: the deadbeat's error gain (per px, over K) at 1 and 3 frames
+    one = build_controller(replace(live100, kind="deadbeat"))
+    three = build_controller(
+        ServoSettings(kind="deadbeat", frame_rate=500.0, actuation_delay=0.006)
+    )
+    assert "7/2 e[k]" in one.difference_equation()
+    assert "55/2 e[k]" in three.difference_equation()

@@ -33,7 +33,14 @@ from vs_common.node import (
 from vs_common.qos import profile
 from vs_model.errors import ModelError
 
-from .servo import ServoSettings, VisualServo, build_controller, reference_schedule
+from .servo import (
+    KINDS,
+    ServoSettings,
+    VisualServo,
+    build_controller,
+    reference_schedule,
+    resolve_kind,
+)
 
 
 class ControllerNode(VsNode):
@@ -43,7 +50,15 @@ class ControllerNode(VsNode):
         super().__init__("controller")
         d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
         s = ServoSettings(
-            kind=str(d("kind", "deadbeat", "controller", choices=("p", "deadbeat", "rst"))),
+            kind=str(
+                d(
+                    "kind",
+                    "auto",
+                    "controller (auto: deadbeat up to one frame of actuation delay, else rst"
+                    " with an integrator)",
+                    choices=KINDS,
+                )
+            ),
             model=str(d("model", "paper", "design model: file or built-in")),
             frame_rate=float(d("frame_rate", 100.0, "loop rate, Hz", 1.0, 5000.0)),
             motor_velocity_gain=float(d("motor_velocity_gain", 1.0, "K_M", 1e-9, 1e9)),
@@ -85,6 +100,8 @@ class ControllerNode(VsNode):
                 "[t, offset px, ...] after the first centroid",
             )
         )
+        asked = s.kind
+        s = resolve_kind(s)
         try:
             self.controller = build_controller(s)
             self.servo = VisualServo(self.controller, s.threshold, limit=limit)
@@ -96,7 +113,8 @@ class ControllerNode(VsNode):
         self.origin: tuple[float, float] | None = None
         self.published_reference = math.nan
         self.get_logger().info(
-            f"{s.kind} for an actuation delay of {s.actuation_delay * 1e3:.3g} ms:"
+            ("auto: " if asked == "auto" else "")
+            + f"{s.kind} for an actuation delay of {s.actuation_delay * 1e3:.3g} ms:"
             f" {self.controller.difference_equation()}"
         )
         self.pub = self.create_publisher(

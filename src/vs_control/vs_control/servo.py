@@ -27,7 +27,7 @@ from .synthesis import Controller, proportional
 class ServoSettings:
     """How the controller is designed at start-up (SI units; K_I in pixels per rad)."""
 
-    kind: str = "deadbeat"  # p, deadbeat or rst
+    kind: str = "deadbeat"  # p, deadbeat, rst or auto (resolve_kind)
     model: str = "paper"
     frame_rate: float = 100.0
     motor_velocity_gain: float = 1.0
@@ -38,6 +38,25 @@ class ServoSettings:
     threshold: float = 0.0
     p_gain: float = 0.5  # p: fraction of the loop gain, u = p_gain / K * e
     actuation_delay: float = 0.0  # s from the image's instant to the command taking effect
+
+
+KINDS = ("auto", "p", "deadbeat", "rst")
+# `auto` chooses deadbeat up to this actuation delay, in frame periods, and the RST beyond it
+AUTO_DEADBEAT_MAX_DELAY_FRAMES = 1.0
+
+
+def resolve_kind(s: ServoSettings) -> ServoSettings:
+    """`kind` auto made concrete: deadbeat while the actuation delay is at most one frame
+    period (Fig. 10: 100 frames/s live, 40 ms), else the RST with an integrator at the
+    settings' natural period (Fig. 12). A deadbeat designed for d frames of delay has an
+    error gain that grows with d (3.5 per px at 1 frame, 27.5 at 3 frames, 500 frames/s with
+    6 ms): it amplifies the tracker's noise into the command limit and overshoots 200 to 570 %
+    on the live clock (50 % and 1.3 s to settle even in lockstep with that delay)."""
+    if s.kind != "auto":
+        return s
+    if s.actuation_delay * s.frame_rate <= AUTO_DEADBEAT_MAX_DELAY_FRAMES + 1e-9:
+        return replace(s, kind="deadbeat")
+    return replace(s, kind="rst", integrator=True)
 
 
 def design_model(s: ServoSettings) -> LoopModel:
@@ -58,6 +77,7 @@ def design_model(s: ServoSettings) -> LoopModel:
 
 def build_controller(s: ServoSettings) -> Controller:
     """The controller the settings ask for, synthesised from the design model."""
+    s = resolve_kind(s)
     model = design_model(s)
     if s.kind == "p":
         return proportional(s.p_gain / model.loop_gain, model.period, model.plant())
