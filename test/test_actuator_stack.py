@@ -196,6 +196,27 @@ def test_a_lifecycle_manager_configures_activates_and_reconfigures_it(processes,
     assert stack.send(1.0) == ("ok", 1.0)
 
 
+def answering_board(master: int, answer) -> None:
+    """A motor board on the pseudo-terminal's `master` end: each line it reads gets
+    `answer()`; it ends when the test closes the terminal."""
+
+    def serve() -> None:
+        buf = b""
+        while True:
+            try:
+                chunk = os.read(master, 64)
+                if not chunk:
+                    return
+                buf += chunk
+                while b"\n" in buf:
+                    _, buf = buf.split(b"\n", 1)
+                    os.write(master, answer())
+            except OSError:  # the test closed the terminal
+                return
+
+    threading.Thread(target=serve, daemon=True).start()
+
+
 def serial_stack(peer, processes, tmp_path, slave: int, *params: str) -> Stack:
     """An actuator on the serial driver, its board a pseudo-terminal (no board watchdog)."""
     return Stack(
@@ -224,25 +245,7 @@ def test_a_driver_fault_latches_the_stop(processes, peer, tmp_path):
     nothing; a reset does."""
     master, slave = pty.openpty()
     answers = {"ok": True}
-
-    def board() -> None:
-        buf = b""
-        while True:
-            try:
-                chunk = os.read(master, 64)
-            except OSError:
-                return
-            if not chunk:
-                return
-            buf += chunk
-            while b"\n" in buf:
-                _, buf = buf.split(b"\n", 1)
-                try:
-                    os.write(master, b"OK\n" if answers["ok"] else b"FAULT overcurrent\n")
-                except OSError:  # the test closed the terminal
-                    return
-
-    threading.Thread(target=board, daemon=True).start()
+    answering_board(master, lambda: b"OK\n" if answers["ok"] else b"FAULT overcurrent\n")
     try:
         stack = serial_stack(
             peer,
@@ -272,17 +275,7 @@ def test_a_board_that_fails_at_activation_sends_the_node_through_on_error(
     """Activation sends a zero drive first; a board that answers an error fails the transition:
     on_error closes the driver and the node is back to unconfigured, ready to configure again."""
     master, slave = pty.openpty()
-
-    def board() -> None:
-        while True:
-            try:
-                if not os.read(master, 64):
-                    return
-                os.write(master, b"FAULT\n")
-            except OSError:
-                return
-
-    threading.Thread(target=board, daemon=True).start()
+    answering_board(master, lambda: b"FAULT\n")
     try:
         stack = serial_stack(
             peer,

@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from vs_bringup.cli import ROS_MODULES
+
 SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGES = sorted(p.name for p in SRC.glob("vs_*") if (p / "package.xml").is_file())
 # Python module -> the manifest's key: rosdep's name, as ros/rosdistro's rosdep/python.yaml
@@ -94,18 +96,7 @@ ROSDEP_SYSTEM_KEYS = {
     "python3-pytest",
     "python3-rosbags-pip",
 }
-ROS_PACKAGES = {
-    "rclpy",
-    "builtin_interfaces",
-    "std_msgs",
-    "std_srvs",
-    "sensor_msgs",
-    "geometry_msgs",
-    "diagnostic_msgs",
-    "rcl_interfaces",
-    "lifecycle_msgs",
-    "rosgraph_msgs",
-}
+ROS_PACKAGES = ROS_MODULES  # the ROS 2 packages a ROS-free install lacks (vs_bringup.cli)
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)

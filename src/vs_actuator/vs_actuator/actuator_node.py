@@ -608,7 +608,6 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         )
         arr.status[0].hardware_id = self.driver_name
         self.pub_diag.publish(arr)
-        self.publish_state()  # a stop latched on the timing thread (driver fault)
 
     def destroy_node(self) -> None:
         self.stopping.set()

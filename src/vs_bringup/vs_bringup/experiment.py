@@ -23,7 +23,6 @@ class ExperimentClient:
         from std_msgs.msg import String
         from std_srvs.srv import Trigger
 
-        from vs_common import topics as T
         from vs_common.qos import profile
         from vs_common.transport import default_transport
 
@@ -44,7 +43,6 @@ class ExperimentClient:
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self.run, daemon=True)
         self.thread.start()
-        del T
 
     def on_result(self, msg: object) -> None:
         try:

@@ -317,9 +317,13 @@ def compose(nodes: list[NodeSpec], names: list[str], log_dir: Path) -> list[Node
     path.write_text(json.dumps(spec, indent=2))
     env = {k: v for n in inside for k, v in n.env.items()}
     container = NodeSpec(
-        CONTAINER, "container_node", env=env, spec=str(path), namespace=inside[0].namespace
+        CONTAINER,
+        "container_node",
+        env=env,
+        spec=str(path),
+        members=[n.name for n in inside],
+        namespace=inside[0].namespace,
     )
-    container.members = [n.name for n in inside]
     out = [n for i, n in enumerate(nodes) if n.name not in names or i == last]
     return [container if n.name in names else n for n in out]
 

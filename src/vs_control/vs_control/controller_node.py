@@ -160,12 +160,16 @@ class ControllerNode(VsNode):
             self.get_logger().warn(f"actuator {msg.message}: law held, commanding 0")
         self.actuator_state = state
 
+    @property
+    def held(self) -> bool:
+        """The actuator is known and not active: the law is held."""
+        return self.actuator_state not in ("active", "unknown")
+
     def diagnostics(self) -> tuple[str, str, dict[str, object]]:
         """Level, message and values of this node's /diagnostics status."""
-        held = self.actuator_state not in ("active", "unknown")
         level, message = (
             ("warn", f"law held: actuator {self.actuator_state}")
-            if held
+            if self.held
             else (("warn", "marker lost") if self.servo.lost else ("ok", "servoing"))
         )
         values = {
@@ -194,8 +198,7 @@ class ControllerNode(VsNode):
             self.servo.set_reference(
                 reference_schedule(self.steps, self.origin[1], t - self.origin[0])
             )
-        held = self.actuator_state not in ("active", "unknown")
-        out = self.servo.hold() if held else self.servo.update(x)
+        out = self.servo.hold() if self.held else self.servo.update(x)
         if out.status == "lost":
             self.report("warn", "marker lost: commanding the safe output (0) until it returns")
         elif out.status == "recovered":
