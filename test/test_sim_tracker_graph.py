@@ -151,3 +151,48 @@ def test_camera_info_beside_each_image_in_the_optical_frame(processes, peer):
     assert info.header.frame_id == img.header.frame_id == "camera_optical_frame"
     assert info.header.stamp == img.header.stamp
     assert list(info.k) == [0.0] * 9  # uncalibrated, as the message documents
+
+
+def test_realtime_duration_counts_from_the_loop_closing(processes, peer, tmp_path):
+    """A command source on the graph whose first drive comes 0.4 s after frame 0 (discovery
+    completing late under load): the sim runs its 0.5 s duration from that drive on, so the
+    last frame is 0.5 s after the loop closed (not after frame 0), and it logs the frame."""
+    fs, duration, late = 100.0, 0.5, 0.4
+    node = peer.node
+    drive = node.create_publisher(JointState, "/sim/drive", 10)
+    stamps: list[float] = []
+    first_drive: list[float] = []
+
+    def on_encoder(msg: JointState) -> None:
+        t = msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9
+        stamps.append(t)
+        if t - stamps[0] >= late - 1e-6:
+            first_drive.append(first_drive[0] if first_drive else t)
+            cmd = JointState()
+            cmd.header.stamp = msg.header.stamp
+            cmd.velocity = [0.0]
+            drive.publish(cmd)
+
+    node.create_subscription(JointState, "/actuator/encoder", on_encoder, EVERY_MESSAGE)
+    log = tmp_path / "sim.log"
+    sim = processes.start(
+        "sim_node",
+        "-p",
+        f"frame_rate:={fs}",
+        "-p",
+        f"duration:={duration}",
+        "-p",
+        "wait_image_subscribers:=0",
+        "-p",
+        "wait_for:=['/actuator/encoder:1']",
+        log=log,
+    )
+    peer.spin_until(lambda: sim.poll() is not None, 30.0)
+    peer.spin_until(lambda: False, 0.2)
+    assert sim.poll() == 0
+    assert first_drive, "no frame reached the peer"
+    # the drive for frame 40 closed the loop; frames to 40 + 50 follow (some may drop late)
+    assert stamps[-1] - first_drive[0] >= duration - 1.5 / fs
+    assert stamps[-1] - stamps[0] < late + duration + 0.1
+    text = log.read_text()
+    assert "loop closed at frame 4" in text and "the duration counts from here" in text

@@ -38,7 +38,7 @@ class ServoReport:
     commands: int = 0
     hops_ms: dict[str, tuple[float, float, float]] = field(default_factory=dict)
     frames_missing: int = 0  # gaps between the encoder's stamps (dropped by the camera)
-    frames_without_command: int = 0  # frames recorded whose stamp no command carries
+    frames_without_command: int = 0  # frames from the first command whose stamp none carries
     status: dict[str, dict[str, str]] = field(default_factory=dict)  # last /diagnostics
 
     def text(self) -> str:
@@ -82,11 +82,13 @@ class ServoReport:
         """The frame instants of the run (produced and dropped) and the share of them without
         a drive reaching the motor, and without one in time for its instant, from the
         simulated board's last status (published when the run ends, so its counts are
-        complete; a rig's motor board has no such status: then {}). The actuator's counts
+        complete; a rig's motor board has no such status: then {}), from the loop closing
+        (the sim's first drive) on. The actuator's counts
         are not used here: its last status may be up to half a second older than the end."""
         sim = next((v for k, v in self.status.items() if k.rsplit("/", 1)[-1] == "sim"), None)
         try:
             instants = float(sim["frames"]) + float(sim["frames_dropped"])  # type: ignore[index]
+            instants -= float(sim.get("frames_before_loop_closed", 0))  # type: ignore[union-attr]
             drives = float(sim["drives"])  # type: ignore[index]
             late = float(sim["drives_late"])  # type: ignore[index]
         except (TypeError, KeyError, ValueError):
@@ -117,6 +119,7 @@ class ServoReport:
 # the /diagnostics values the report prints (all are kept in the JSON)
 TIMING_KEYS = (
     "frames_dropped",
+    "frames_before_loop_closed",
     "drives_late",
     "drives_late_max_ms",
     "images_missing",
@@ -210,7 +213,10 @@ def servo_report(bag: str, band: float = BAND) -> ServoReport:
         if (h := _hop(d[topic].stamp, d[topic].received, frames)) is not None
     }
     lat = hops["applied"][:2] if "applied" in hops else None  # the applied hop's p50, p99
-    commanded = np.isin(np.round(frames, 6), np.round(d[T.COMMAND.absolute].stamp, 6))
+    cmd_stamps = d[T.COMMAND.absolute].stamp
+    if cmd_stamps.size:  # from the first command on: the frames before it are start-up
+        frames = frames[frames >= cmd_stamps.min() - 1e-6]
+    commanded = np.isin(np.round(frames, 6), np.round(cmd_stamps, 6))
     return ServoReport(
         steps,
         float(np.nanmax(np.abs(u))) if u.size else 0.0,

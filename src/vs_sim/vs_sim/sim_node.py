@@ -12,7 +12,10 @@ Clock modes:
   timer drifts: each period counts from the previous callback). Like a real camera it never
   falls behind: a frame whose instant passed by more than `frame_deadline` periods is dropped
   (counted), the motion goes on. A drive takes effect at its stamp, or on arrival when it
-  arrives later (counted late), plus any `compute_delay` effect of the rig;
+  arrives later (counted late), plus any `compute_delay` effect of the rig. With a command
+  source on the graph, `duration` counts from the loop closing (the first drive), so a loop
+  whose discovery completes late under load still runs for the whole duration; the frames
+  before it are counted (`frames_before_loop_closed`);
 - lockstep: sim time, published on /clock; frame k+1 is produced as soon as the drive for
   frame k (stamped at or after frame k's instant) arrives. Without it for RESEND_AFTER s (a
   message lost, e.g. while DDS discovery completes), frame k's image and encoder are sent
@@ -176,6 +179,8 @@ class SimNode(VsNode):
         self.late_drives = 0  # of those, arrived after their instant (applied on arrival)
         self.late_drive_max = 0.0  # s
         self.last_drive_stamp = -math.inf  # lockstep: the apply instant accepted last
+        self.expect_drives = False  # realtime: a command source was on the graph at frame 0
+        self.closed_k: int | None = None  # realtime: the frame the first drive arrived for
         self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, 10)
         self.create_timer(1.0, self.publish_status)
         self.current: Frame | None = None
@@ -210,6 +215,7 @@ class SimNode(VsNode):
                 break
             time.sleep(0.01)
         with self.lock:  # drives stamped against the start from here on
+            self.expect_drives = self.count_publishers(self.sub_drive.topic_name) > 0
             self.start = time.time()
             self.running = True
         period = self.model.period
@@ -235,7 +241,8 @@ class SimNode(VsNode):
                     return
                 self.report("error", f"publishing frame {frame.index} failed: {exc}")
             k += 1
-            if self.duration > 0.0 and k * self.model.period > self.duration + 1e-9:
+            origin = self.duration_origin()
+            if origin is not None and (k - origin) * period > self.duration + 1e-9:
                 return
 
     def on_drive(self, msg: JointState) -> None:
@@ -255,6 +262,12 @@ class SimNode(VsNode):
                 now = time.time() - self.start
                 at = stamp - self.start
                 self.drives += 1
+                if self.closed_k is None:  # the drive for the frame just produced
+                    self.closed_k = self.rig.k
+                    self.get_logger().info(
+                        f"loop closed at frame {self.closed_k} ({now * 1e3:.0f} ms after frame 0)"
+                        + (": the duration counts from here" if self.duration > 0 else "")
+                    )
                 if at < now:  # late (stops too: they are stamped when decided)
                     self.late_drives += 1
                     self.late_drive_max = max(self.late_drive_max, now - at)
@@ -394,15 +407,37 @@ class SimNode(VsNode):
             self.clock_thread.join(timeout=2.0)
         super().destroy_node()
 
+    def duration_origin(self) -> int | None:
+        """The frame `duration` counts from: 0, or in realtime with a command source the frame
+        the loop closed at; None while that is awaited (at most `start_timeout` s of frames,
+        then 0) or without a duration."""
+        if self.duration <= 0.0:
+            return None
+        if self.clock_mode == "lockstep" or not self.expect_drives:
+            return 0
+        if self.closed_k is not None:
+            return self.closed_k
+        if self.rig.k * self.model.period <= self.start_timeout:
+            return None
+        self.expect_drives = False
+        self.report(
+            "warn", f"no drive in {self.start_timeout:g} s of frames: duration counted from frame 0"
+        )
+        return 0
+
     def duration_reached(self) -> bool:
         """The last frame of `duration` has been produced."""
-        return self.duration > 0.0 and self.rig.k * self.model.period >= self.duration - 1e-12
+        origin = self.duration_origin()
+        return origin is not None and (
+            (self.rig.k - origin) * self.model.period >= self.duration - 1e-12
+        )
 
     def status_values(self) -> dict[str, object]:
         """The timing figures of /diagnostics and the closing line."""
         return {
             "frames": self.frames,
             "frames_dropped": self.dropped,
+            "frames_before_loop_closed": self.closed_k or 0,
             "frames_without_command": self.late_frames,
             "drives": self.drives,
             "drives_late": self.late_drives,
