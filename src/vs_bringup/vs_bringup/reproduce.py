@@ -38,6 +38,7 @@ from vs_control.servo import ServoSettings, build_controller
 from vs_model.effects import ComputeDelay, TransportDelay
 from vs_model.loop import LoopModel
 from vs_model.modelfile import builtin
+from vs_sim.render import SensorConfig
 
 from .offline import ServoRun, sim_model, simulate_ident, simulate_servo, write_bag
 
@@ -45,6 +46,74 @@ STEPS = [0.2, 10.0, 0.7, 0.0]  # reference: +10 px at 0.2 s, back at 0.7 s (afte
 DURATION = 1.2
 DEAD_ZONE = 0.05
 FORWARD_GAIN = 1.3
+# the limit-cycle rows: a minimum speed of 0.5 rad/s (50 px/s), which the tracker's noise does
+# not mask (at 0.05 the noise alone, times the deadbeat's error gain of 3.5, crosses it)
+LIMIT_CYCLE_DEAD_ZONE = 0.5
+HOLD = (4.0, 2.0)  # s: a +10 px step held for 4 s; the arm watched over the last 2 s
+
+# The hardware figures the rigs take from the paper (Section IV-A)
+PAPER_MAX_FRAME_RATE = 955.0  # frames/s, DALSA CAD6
+PAPER_SENSOR = (256, 256)  # pixels
+PAPER_ENCODER_PULSES = 500  # per revolution (Faulhaber), read in quadrature: x4 counts
+PAPER_STAGE_TRAVEL = 20.0  # mm, M-661
+
+# What each row's computation needs that the paper does not give, and the value chosen
+_DESIGN = {"K_M": "1 rad/s per unit", "K_I": "100 px/rad"}
+_ROT = {
+    **_DESIGN,
+    "dead zone": f"{DEAD_ZONE} units",
+    "encoder": f"{4 * PAPER_ENCODER_PULSES} counts ({PAPER_ENCODER_PULSES} pulses x4)",
+    "marker and noise": "the sim's defaults (blur, read noise)",
+}
+_STEPS = {"steps": "+10 px at 0.2 s, back at 0.7 s"}
+_LIN = {
+    "K_M": "1 mm/s per unit",
+    "K_I": "100 px/mm",
+    "direction-dependent gain": f"forward {FORWARD_GAIN} x design, backward the design gain",
+    **_STEPS,
+}
+_IDENT = {"frequencies": "0.01 to 0.2 fs", "periods": "2 settling, 5 measured"}
+_HUNT = {
+    **_ROT,
+    "dead zone": f"{LIMIT_CYCLE_DEAD_ZONE} units (the rig's 0.05 is masked by tracker noise)",
+    "step": f"+10 px held {HOLD[0]:g} s, the last {HOLD[1]:g} s watched",
+}
+PARAMETERS: dict[str, dict[str, str]] = {
+    "eq1": {},
+    "eq2": {"K_M": "1 (the form holds for any K)"},
+    "att20": {},
+    "eq3": _DESIGN,
+    "eq4": _DESIGN,
+    "deadbeat_samples": _DESIGN,
+    "half_frame_delay": {},
+    "delay_correction": {"delay": "1 ms (the paper's 'about 1 ms')"},
+    "deadbeat_fastest": {**_DESIGN, "step": "10 px"},
+    "fig6": {**_ROT, **_IDENT, "amplitude": "0.1 rad", "P gain": "encoder-loop pole at 0.5"},
+    "ident_independent": {
+        **_ROT,
+        **_IDENT,
+        "amplitudes": "0.03, 0.1, 0.3 rad",
+        "P gains": "encoder-loop poles at 0.2, 0.5, 0.75",
+    },
+    "fig10": {**_ROT, **_STEPS, "threshold": "0.5 px"},
+    "fig10_threshold": {**_ROT, **_STEPS, "threshold": "0.5 px"},
+    "limit_cycle": {**_HUNT, "threshold": "0.5 px"},
+    "fig11": {**_ROT, **_STEPS, "command limit": "40 units", "position limits": "+-0.6 rad"},
+    "fig12": {**_ROT, **_STEPS},
+    "rst_limit_cycle": {**_HUNT, "targets": "N = 1, 3, 10 samples"},
+    "rst_no_camera": {**_ROT, **_STEPS, "command limit": "40 units"},
+    "rst_no_camera_literal": _DESIGN,
+    "omega_n_T": _DESIGN,
+    "deadbeat500": {**_ROT, **_STEPS, "saturation": "20, 5, 2, 1 units"},
+    "stated_delay": {**_DESIGN, "delay": "1 ms as a compute delay"},
+    "fig13_settling": _LIN,
+    "fig13_overshoot": _LIN,
+    "fig14": _LIN,
+    "linear_steady_state": _LIN,
+    "linear_no_camera": _LIN,
+    "linear_no_camera_integrator": _DESIGN,
+    "hardware": {**_ROT, **_STEPS, "threshold": "0.5 px"},
+}
 
 
 def rotational(fs: float, extra: tuple[str, ...] = ()) -> LoopModel:
@@ -210,7 +279,21 @@ def _claim(cid: str, statement: str, paper: str, project: str, agrees: bool, why
         "project": project,
         "agrees": bool(agrees),
         "why": why,
+        "parameters": PARAMETERS[cid],
     }
+
+
+def hunting(fs: float, s: ServoSettings, seed: int = 0) -> tuple[float, float]:
+    """The arm's direction reversals per second and its travel (px) over the last HOLD[1] s
+    of a +10 px step held HOLD[0] s, on the rotational rig with the LIMIT_CYCLE_DEAD_ZONE: a
+    limit cycle moves the arm back and forth; a loop at rest does not move it."""
+    rig = sim_model(fs, [f"dead_zone:width={LIMIT_CYCLE_DEAD_ZONE}"])
+    run = simulate_servo(rig, s, [0.2, 10.0], HOLD[0], seed=seed)
+    x = run.position[int((HOLD[0] - HOLD[1]) * fs) :] * rig.interaction_gain
+    dx = np.diff(x)
+    moves = np.sign(dx[np.abs(dx) > 1e-9])
+    reversals = int(np.count_nonzero(moves[1:] != moves[:-1]))
+    return reversals / HOLD[1], float(np.sum(np.abs(dx)))
 
 
 def _true_plant(s: ServoSettings) -> LoopModel:
@@ -491,6 +574,25 @@ def reproduce(
             "error stays below the threshold (plus tracker noise)",
         )
     )
+    hunt = hunting(100.0, replace(s10, threshold=0.0))
+    rest = hunting(100.0, s10)
+    claims.append(
+        _claim(
+            "limit_cycle",
+            "The integrator yields a limit cycle (the output oscillates around the desired "
+            "value); a threshold on the integrator avoids it.",
+            "limit cycle without the threshold, none with it",
+            f"Fig. 10's deadbeat, dead zone {LIMIT_CYCLE_DEAD_ZONE}: without a threshold the arm "
+            f"reverses {hunt[0]:.1f} times/s and travels {hunt[1]:.2f} px in the last "
+            f"{HOLD[1]:g} s of the hold; with the 0.5 px threshold {rest[0]:.1f} times/s, "
+            f"{rest[1]:.2f} px",
+            hunt[0] > 0.0 and hunt[1] > 0.05 and rest == (0.0, 0.0),
+            "the integrator winds the command up until it crosses the dead zone; the arm jumps "
+            "past the target and the integrator winds back (hunting). Inside the threshold "
+            "the integrator stops and the dead zone holds the arm still, off the target by "
+            "less than the threshold",
+        )
+    )
     clipped = r11.reasons.get("clipped", 0) + r11.reasons.get("position_limit", 0)
     claims.append(
         _claim(
@@ -529,6 +631,22 @@ def reproduce(
             _fmt_steps(m12),
             _settled(m12, 0.15),
             "omega_n T = 10 read as N = 1/(omega_n T) = 10 samples (see 'omega_n_T')",
+        )
+    )
+    rst_hunt = [(n, *hunting(500.0, replace(s12, natural_period=n))) for n in (1.0, 3.0, 10.0)]
+    claims.append(
+        _claim(
+            "rst_limit_cycle",
+            "With the RST the loop can be slowed down until the limit cycle vanishes, at "
+            "omega_n T = 10.",
+            "no limit cycle at omega_n T = 10",
+            f"RST with an integrator at 500 Hz, dead zone {LIMIT_CYCLE_DEAD_ZONE}, arm "
+            f"reversals and travel in the last {HOLD[1]:g} s: "
+            + "; ".join(f"N = {n:g}: {r:.1f}/s, {t:.2f} px" for n, r, t in rst_hunt),
+            rst_hunt[0][1] > 1.0 and rst_hunt[-1][1] == 0.0,
+            "a slower target gives the integrator a smaller gain: it winds the command across "
+            "the dead zone slowly enough for the arm to creep onto the target instead of "
+            "jumping past it; N = 10 samples (the reading adopted) is the first without reversals",
         )
     )
     sweep = [(n, _radius(replace(s12n, natural_period=n))) for n in (10.0, 5.0, 3.0, 2.0, 1.0)]
@@ -769,21 +887,50 @@ def reproduce(
             "which the claim fails ('linear_no_camera')",
         )
     )
+    step(f"the paper's hardware figures: the loop at {PAPER_MAX_FRAME_RATE:g} frames/s")
+    s955 = replace(s10, frame_rate=PAPER_MAX_FRAME_RATE)
+    m955 = metrics(_servo(rotational(PAPER_MAX_FRAME_RATE), s955))
+    sensor = SensorConfig()
+    fov = sensor.width / 100.0  # mm: the linear rig's K_I is 100 px/mm
+    claims.append(
+        _claim(
+            "hardware",
+            "The test beds: a 256 x 256 camera up to 955 frames/s, a 500-pulse encoder, a "
+            "linear stage with 20 mm of travel.",
+            f"{PAPER_SENSOR[0]} x {PAPER_SENSOR[1]}, {PAPER_MAX_FRAME_RATE:g} frames/s, "
+            f"{PAPER_ENCODER_PULSES} pulses, {PAPER_STAGE_TRAVEL:g} mm",
+            f"sensor {sensor.width} x {sensor.height} (every rig); encoder "
+            f"{4 * PAPER_ENCODER_PULSES} counts; Fig. 10's deadbeat at "
+            f"{PAPER_MAX_FRAME_RATE:g} frames/s (T = {1e3 / PAPER_MAX_FRAME_RATE:.3f} ms): "
+            f"{_fmt_steps(m955)}; the linear stage's image spans {fov:.2f} mm of its "
+            f"{PAPER_STAGE_TRAVEL:g} mm",
+            (sensor.width, sensor.height) == PAPER_SENSOR
+            and _settled(m955, 0.1)
+            and fov < PAPER_STAGE_TRAVEL,
+            "the encoder is read in quadrature (4 counts per pulse: 2000, the reading adopted; "
+            "the paper gives pulses only); the frame rate is a parameter of every rig and the "
+            "top one runs like the others; the stage's travel never binds: at 100 px/mm the "
+            f"marker leaves the image after {fov / 2:.2f} mm either way, so the linear runs "
+            "need no position limit",
+        )
+    )
     (out / "claims.json").write_text(json.dumps(claims, indent=2) + "\n")
     lines = [
         "# The paper's claims, checked in the simulator",
         "",
-        "| id | statement | paper | project | agrees | why |",
-        "|---|---|---|---|---|---|",
+        "| id | statement | paper | project | agrees | why | parameters the paper does not "
+        "give (chosen) |",
+        "|---|---|---|---|---|---|---|",
     ]
     for c in claims:
         cells = [str(c[k]).replace("|", "/") for k in ("id", "statement", "paper", "project")]
+        chosen = "; ".join(f"{k} {v}" for k, v in c["parameters"].items()) or "none"
         lines.append(
             "| "
             + " | ".join(cells)
             + f" | {'yes' if c['agrees'] else 'no'} | "
             + str(c["why"]).replace("|", "/")
-            + " |"
+            + f" | {chosen.replace('|', '/')} |"
         )
     (out / "claims.md").write_text("\n".join(lines) + "\n")
     step(
