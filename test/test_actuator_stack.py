@@ -4,9 +4,11 @@ the lifecycle (configure, activate, cleanup, configure again, a driver fault).""
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pty
 import threading
+from collections.abc import Iterator
 
 import pytest
 
@@ -196,6 +198,20 @@ def test_a_lifecycle_manager_configures_activates_and_reconfigures_it(processes,
     assert stack.send(1.0) == ("ok", 1.0)
 
 
+@contextlib.contextmanager
+def serial_board(answer=None) -> Iterator[int]:
+    """A pseudo-terminal for the serial driver (its slave end yielded), with a motor board
+    answering each line with `answer()` when given; closed at the end."""
+    master, slave = pty.openpty()
+    if answer is not None:
+        answering_board(master, answer)
+    try:
+        yield slave
+    finally:
+        os.close(master)
+        os.close(slave)
+
+
 def answering_board(master: int, answer) -> None:
     """A motor board on the pseudo-terminal's `master` end: each line it reads gets
     `answer()`; it ends when the test closes the terminal."""
@@ -228,25 +244,19 @@ def serial_stack(peer, processes, tmp_path, slave: int, *params: str) -> Stack:
 
 
 def test_the_serial_driver_needs_explicit_soft_limits(processes, peer, tmp_path):
-    master, slave = pty.openpty()
-    try:
+    with serial_board() as slave:
         stack = serial_stack(peer, processes, tmp_path, slave)
         assert not stack.transition("configure")
         assert "the serial driver needs explicit soft limits" in stack.text()
         assert stack.lifecycle() == "unconfigured"
-    finally:
-        os.close(master)
-        os.close(slave)
 
 
 def test_a_driver_fault_latches_the_stop(processes, peer, tmp_path):
     """The board stops acknowledging: the stop latches with the driver as its source and the
     state says so; the zero drive is still tried on each command; the board's recovery clears
     nothing; a reset does."""
-    master, slave = pty.openpty()
     answers = {"ok": True}
-    answering_board(master, lambda: b"OK\n" if answers["ok"] else b"FAULT overcurrent\n")
-    try:
+    with serial_board(lambda: b"OK\n" if answers["ok"] else b"FAULT overcurrent\n") as slave:
         stack = serial_stack(
             peer,
             processes,
@@ -264,9 +274,6 @@ def test_a_driver_fault_latches_the_stop(processes, peer, tmp_path):
         assert stack.send(1.0) == ("estop", 0.0)
         assert stack.trigger("reset").success
         assert stack.send(1.0) == ("ok", 1.0)
-    finally:
-        os.close(master)
-        os.close(slave)
 
 
 def test_a_board_that_fails_at_activation_sends_the_node_through_on_error(
@@ -274,9 +281,7 @@ def test_a_board_that_fails_at_activation_sends_the_node_through_on_error(
 ):
     """Activation sends a zero drive first; a board that answers an error fails the transition:
     on_error closes the driver and the node is back to unconfigured, ready to configure again."""
-    master, slave = pty.openpty()
-    answering_board(master, lambda: b"FAULT\n")
-    try:
+    with serial_board(lambda: b"FAULT\n") as slave:
         stack = serial_stack(
             peer,
             processes,
@@ -288,6 +293,3 @@ def test_a_board_that_fails_at_activation_sends_the_node_through_on_error(
         assert not stack.transition("activate")
         assert stack.lifecycle() == "unconfigured"
         assert "not activated" in stack.text() and "error processing" in stack.text()
-    finally:
-        os.close(master)
-        os.close(slave)

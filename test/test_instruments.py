@@ -12,7 +12,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from vs_analysis.bag import read_series
 from vs_bringup.processes import BIN
-from vs_bringup.servo_report import servo_report
+from vs_bringup.servo_report import last_status, servo_report
 
 
 def start(ns: str, tmp_path) -> subprocess.Popen:
@@ -38,13 +38,7 @@ STORE = get_typestore(Stores.ROS2_JAZZY)
 
 
 def diagnostics_names(bag) -> set[str]:
-    store = STORE
-    names = set()
-    with Reader(bag) as r:
-        conns = [c for c in r.connections if c.topic == "/diagnostics"]
-        for conn, _, raw in r.messages(connections=conns):
-            names |= {s.name for s in store.deserialize_cdr(raw, conn.msgtype).status}
-    return names
+    return set(last_status(str(bag)))
 
 
 def test_two_instruments_without_cross_talk_and_a_stop_in_one(peer, tmp_path):
@@ -95,10 +89,9 @@ def test_two_instruments_without_cross_talk_and_a_stop_in_one(peer, tmp_path):
     # the right one stopped: every drive after the stop is zero, its motor still
     d = read_series(right, {"/actuator/applied": "velocity[0]", "/actuator/encoder": "position[0]"})
     with Reader(right) as r:
-        store = STORE
         conns = [c for c in r.connections if c.topic == "/right/actuator/applied"]
         reasons = [
-            store.deserialize_cdr(raw, c.msgtype).name[0]
+            STORE.deserialize_cdr(raw, c.msgtype).name[0]
             for c, _, raw in r.messages(connections=conns)
         ]
     first = reasons.index("estop")

@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from vs_bringup.composed import CLASSES, NODE_NAMES
 from vs_bringup.launch import build_graph, config_file
 
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -46,14 +47,8 @@ def declared(module: Path) -> set[str]:
     return names
 
 
-NODE_EXE = {  # node name -> (package, executable), as vs launch starts them
-    "tracker": ("vs_tracker", "tracker_node"),
-    "controller": ("vs_control", "controller_node"),
-    "actuator": ("vs_actuator", "actuator_node"),
-    "camera": ("vs_camera", "camera_node"),
-    "sim": ("vs_sim", "sim_node"),
-    "recorder": ("vs_bringup", "recorder_node"),
-}
+# node name -> (package, executable), as vs launch starts them (its own tables)
+NODE_EXE = {NODE_NAMES[exe]: (cls.split(".")[0], exe) for exe, cls in CLASSES.items()}
 
 
 def test_the_declared_parameter_finder_sees_the_parameters():

@@ -26,7 +26,7 @@ import math
 import threading
 import time
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from sensor_msgs.msg import JointState
@@ -34,7 +34,7 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
 from vs_common import topics as T
-from vs_common.diagnostics import LatencyWindow, diagnostic_array
+from vs_common.diagnostics import LatencyWindow, StatusPublisher
 from vs_common.node import (
     GuardedCallbacks,
     StartupError,
@@ -117,7 +117,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             "frames without command",
             1,
             10000,
-            read_only=False,
+            **runtime,
         )
         d(
             "max_command_age",
@@ -125,7 +125,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             "older commands refused, s",
             1e-6,
             1e3,
-            read_only=False,
+            **runtime,
         )
         self.frame_period = 1.0 / fs
         try:
@@ -150,7 +150,6 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.active = False
         self.encoder_sub = None
         self.counts: dict[str, int] = {}
-        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, 10)
         self.pub_state = self.create_publisher(
             DiagnosticStatus, T.ACTUATOR_STATE.name, profile("latched")
         )
@@ -181,7 +180,9 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.watchdog_late_max = 0.0  # s, the latest a check ran after its deadline
         self.timing = threading.Thread(target=self.timing_loop, name="timing", daemon=True)
         self.timing.start()
-        self.create_timer(0.5, self.publish_status)
+        self.status = StatusPublisher(
+            self, self.diagnostics, period=0.5, hardware_id=lambda: self.driver_name
+        )
         self.last_reason = "idle"
         self.publish_state()
         if self.autostart:
@@ -234,8 +235,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             limits = self.limits_from(changes)
         except (ValueError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        bounded = math.isfinite(limits.position_min) or math.isfinite(limits.position_max)
-        if bounded and self.encoder_sub is None and self.configured:
+        if limits.bounded and self.encoder_sub is None and self.configured:
             return SetParametersResult(
                 successful=False,
                 reason="position limits need the encoder subscription made at configure:"
@@ -275,9 +275,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             return TransitionCallbackReturn.FAILURE
         self.driver_name = name
         lim = self.limits
-        if (math.isfinite(lim.position_min) or math.isfinite(lim.position_max)) and (
-            self.encoder_sub is None
-        ):
+        if lim.bounded and self.encoder_sub is None:
             # the soft position limits need the encoder; without them it would be one more
             # callback a frame on the loop's CPU for nothing
             self.encoder_sub = self.create_subscription(
@@ -384,7 +382,11 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
                 key="late_command",
             )
         if decision.reason not in ("ok", "clipped", "rate"):
-            self.report("warn", f"command {u!r} stamped {stamp:.6f} s: {decision.reason}, drive 0")
+            self.report(  # once a second per reason: a held controller sends one per frame
+                "warn",
+                f"command {u!r} stamped {stamp:.6f} s: {decision.reason}, drive 0",
+                key=f"refused:{decision.reason}",
+            )
 
     def on_tick(self) -> None:
         """One watchdog check: drive zero when commands stopped for watchdog_periods frames."""
@@ -493,9 +495,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
     def estop(self, source: str, why: str = "") -> None:
         with self.lock:
             self.schedule.clear()
-            if source == "topic":
-                self.safety.stop_request(True, why)
-            self.apply(self.safety.emergency_stop(source, why), self.now())
+            d = self.safety.stop_request(True, why) if source == "topic" else None
+            self.apply(d or self.safety.emergency_stop(source, why), self.now())
         try:
             with self.output_lock:
                 self.driver.stop()
@@ -503,7 +504,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             self.report("warn", f"driver: {exc}")
         self.get_logger().error(f"EMERGENCY STOP ({source}): drive 0 until reset")
         self.publish_state()
-        self.publish_status()
+        self.status.publish()
 
     def srv_estop(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         self.estop("service")
@@ -518,7 +519,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         found = []
         try:
             for name, ns in self.get_node_names_and_namespaces():
-                fq = (ns.rstrip("/") + "/" + name) if ns != "/" else "/" + name
+                fq = T.in_namespace(name, ns)
                 if fq == me:
                     continue
                 clients = self.get_client_names_and_types_by_node(name, ns)
@@ -577,7 +578,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         ]
         self.pub_state.publish(msg)
 
-    def publish_status(self) -> None:
+    def diagnostics(self) -> tuple[str, str, dict[str, object]]:
         if self.safety.estopped:
             level, message = "error", "emergency stop"
         elif self.safety.watchdog_tripped:
@@ -599,15 +600,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             # image stamp to the command's arrival: the last 1000 commands
             **self.arrival.summary(),
         }
-        arr = diagnostic_array(
-            self.get_fully_qualified_name(),
-            message,
-            values,
-            level=level,
-            stamp=self.get_clock().now().to_msg(),
-        )
-        arr.status[0].hardware_id = self.driver_name
-        self.pub_diag.publish(arr)
+        return level, message, values
 
     def destroy_node(self) -> None:
         self.stopping.set()

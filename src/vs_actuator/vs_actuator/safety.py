@@ -41,6 +41,11 @@ class Limits:
         if not (self.frame_period > 0 and self.watchdog_periods >= 1 and self.max_command_age > 0):
             raise ValueError("frame_period, watchdog_periods and max_command_age must be positive")
 
+    @property
+    def bounded(self) -> bool:
+        """Soft position limits are set (they need the encoder)."""
+        return math.isfinite(self.position_min) or math.isfinite(self.position_max)
+
 
 # The defaults a rig starts with (README, "Safe defaults"); unlimited is an explicit .inf.
 # Command units are the motor's (rad/s at K_M = 1 rad/s per unit). The project's largest

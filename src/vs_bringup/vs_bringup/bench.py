@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vs_common import topics as T
 from vs_model.modelfile import builtin
 from vs_sim.render import Sensor, SensorConfig
 from vs_sim.rig import SimRig
@@ -123,7 +124,7 @@ def bench_graph(
         arrivals.setdefault(round(t * fs), time.time() - t)
 
     sub = node.create_subscription(
-        PointStamped, "/tracker/centroid", on_centroid, qos_profile_sensor_data
+        PointStamped, T.CENTROID.absolute, on_centroid, qos_profile_sensor_data
     )
     import re
     import tempfile
@@ -289,10 +290,10 @@ def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float]:
         read_series(
             tmp / "bag",
             {
-                "/actuator/encoder": "position[0]",
-                "/tracker/centroid": "point.x",
-                "/control/command": "velocity[0]",
-                "/ident/reference": "position[0]",
+                T.ENCODER.absolute: "position[0]",
+                T.CENTROID.absolute: "point.x",
+                T.COMMAND.absolute: "velocity[0]",
+                T.IDENT_REFERENCE.absolute: "position[0]",
             },
         )
         t_read = time.perf_counter() - t0

@@ -185,6 +185,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
         return launch(compose(nodes, composed, logs), args.duration, logs)
 
     if args.graph in ("ident", "calibrate"):  # started and read through its interface
+        from vs_control.identification import format_result
+
         from .experiment import launch_experiment
 
         code, result, started = launch_experiment(args.graph, run, nodes[0].namespace)
@@ -213,27 +215,6 @@ def cmd_launch(args: argparse.Namespace) -> int:
             )
             code = 1
     return code
-
-
-def format_result(graph: str, r: dict) -> str:
-    """The experiment's result (its JSON on <graph>/result) as the terminal shows it."""
-    if not r.get("ok"):
-        return f"{graph} failed: {r.get('error', 'no reason given')}"
-    if graph == "calibrate":
-        return (
-            f"K_M = {r['motor_velocity_gain']:.6g} rad/s per unit (rms {r['encoder_rms_rad']:.2g}"
-            f" rad), K_I = {r['interaction_gain']:.6g} px/rad (rms {r['image_rms_px']:.2g} px),"
-            f" loop gain K = T K_M K_I = {r['loop_gain']:.4g}"
-            + (f"; wrote {r['model_file']}" if r.get("model_file") else "")
-        )
-    lines = [
-        f"camera Bode (encoder -> centroid), K_I = {r['interaction_gain']:.4g} px/rad from "
-        f"{r['f_hz'][0]:g} Hz:",
-        "   f_hz  amp_rad   gain_db  phase_deg",
-    ]
-    for f, a, g, p in zip(r["f_hz"], r["amplitude_rad"], r["gain_db"], r["phase_deg"]):
-        lines.append(f"{f:7.2f} {a:8.3g} {g:9.3f} {p:10.2f}")
-    return "\n".join(lines)
 
 
 def _print_result(log: Path) -> None:

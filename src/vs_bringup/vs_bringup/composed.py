@@ -15,6 +15,7 @@ import rclpy
 import yaml
 
 from vs_bringup.launch import namespace_args
+from vs_common import topics as T
 from vs_common.node import StartupError, init_ros, spin_until_stopped, warn_unknown_parameters
 
 CLASSES = {
@@ -49,15 +50,14 @@ def typed(value: str) -> object:
 
 def container_main(argv: list[str] | None = None) -> int:
     """`container_node --ros-args -p spec:=SPEC.json [-r __ns:=NS]`: the nodes of SPEC.json
-    in this process (how `vs launch --compose` starts a container)."""
+    in this process, in the spec's namespace (how `vs launch --compose` starts a container)."""
     argv = sys.argv[1:] if argv is None else argv
     spec = next((a.partition(":=")[2] for a in argv if a.startswith("spec:=")), None)
-    ns = next((a.partition(":=")[2] for a in argv if a.startswith("__ns:=")), "")
     if spec is None:
         print("container_node: error: give the node list as -p spec:=SPEC.json", file=sys.stderr)
         return 2
     try:
-        return main([spec, ns] if ns else [spec])
+        return main([spec])
     except (OSError, ValueError, KeyError) as exc:
         print(f"container_node: error: cannot read {spec}: {exc}", file=sys.stderr)
         return 2
@@ -67,7 +67,7 @@ def main(argv: list[str] | None = None) -> int:
     """Run the composed graph described in the JSON file argv[0]."""
     argv = sys.argv[1:] if argv is None else argv
     spec = json.loads(open(argv[0]).read())
-    namespace = argv[1] if len(argv) > 1 else spec.get("namespace", "")
+    namespace = spec.get("namespace", "")  # the container's -r __ns:= says the same
     ros_args = ["--ros-args", *namespace_args(namespace)]
     for f in spec.get("params_files", []):  # in order: a later file overrides an earlier
         ros_args += ["--params-file", f]
@@ -76,7 +76,7 @@ def main(argv: list[str] | None = None) -> int:
     # cannot name a node in a namespace)
     own = {}
     for node in spec["nodes"]:
-        fq = f"{namespace.rstrip('/')}/{NODE_NAMES[node['exe']]}"
+        fq = T.in_namespace(NODE_NAMES[node["exe"]], namespace)
         own[fq] = {"ros__parameters": {k: typed(v) for k, v in node["params"].items()}}
     if any(v["ros__parameters"] for v in own.values()):
         path = Path(argv[0]).with_suffix(".params.yaml")

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vs_common import topics as T
 from vs_control.design import DesignRequest, design, poles_json
 from vs_control.loop_simulation import ControlLaw, simulate, step_metrics, steps
 from vs_control.paper import printed_eq3
@@ -228,9 +229,9 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
         print(f"\n{label}  (exit {code}, bag {bag})\n{rep.text()}")
         rows.append({"case": label, "clock": clock, "exit": code, **rep.to_json()})
         d = read_series(
-            bag, {"/tracker/centroid": "point.x", "/control/reference_active": "point.x"}
+            bag, {T.CENTROID.absolute: "point.x", T.REFERENCE_ACTIVE.absolute: "point.x"}
         )
-        c, r = d["/tracker/centroid"], d["/control/reference_active"]
+        c, r = d[T.CENTROID.absolute], d[T.REFERENCE_ACTIVE.absolute]
         if not len(c) or not np.isfinite(r.value).any():
             continue
         t0 = c.stamp[0]

@@ -307,14 +307,9 @@ def compose(nodes: list[NodeSpec], names: list[str], log_dir: Path) -> list[Node
     ends = [x for x in ("ident", "calibrate") if x in names]
     if not ends and last == len(nodes) - 1:
         ends = [nodes[-1].name]
-    spec = {
-        "nodes": [{"exe": n.exe, "params": n.params} for n in inside],
-        "params_files": list(dict.fromkeys(f for n in inside for f in n.params_files)),
-        "ends_with": ends,
-    }
     log_dir.mkdir(parents=True, exist_ok=True)
     path = log_dir / f"{CONTAINER}.json"
-    path.write_text(json.dumps(spec, indent=2))
+    path.write_text(json.dumps(container_spec(inside, ends), indent=2))
     env = {k: v for n in inside for k, v in n.env.items()}
     container = NodeSpec(
         CONTAINER,
@@ -328,6 +323,17 @@ def compose(nodes: list[NodeSpec], names: list[str], log_dir: Path) -> list[Node
     return [container if n.name in names else n for n in out]
 
 
+def container_spec(nodes: list[NodeSpec], ends: list[str]) -> dict[str, object]:
+    """What vs_bringup.composed runs: the nodes with their parameters, the parameter files
+    in order (each once), the nodes whose end ends the run and the namespace."""
+    return {
+        "nodes": [{"exe": n.exe, "params": n.params} for n in nodes],
+        "params_files": list(dict.fromkeys(f for n in nodes for f in n.params_files)),
+        "ends_with": ends,
+        "namespace": nodes[0].namespace if nodes else "",
+    }
+
+
 def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None = None) -> int:
     """All nodes in one process (vs_bringup.composed); ends like `launch`."""
     import json
@@ -336,13 +342,7 @@ def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None
     log_dir = log_dir or Path(tempfile.mkdtemp(prefix="vs-launch-"))
     log_dir.mkdir(parents=True, exist_ok=True)
     ends = [n.name for n in nodes if n.name in ("ident", "calibrate")] or [nodes[-1].name]
-    spec = {
-        "nodes": [{"exe": n.exe, "params": n.params} for n in nodes],
-        "params_files": list(dict.fromkeys(f for n in nodes for f in n.params_files)),
-        "ends_with": ends,
-        "namespace": nodes[0].namespace if nodes else "",
-    }
-    (log_dir / "composed.json").write_text(json.dumps(spec, indent=2))
+    (log_dir / "composed.json").write_text(json.dumps(container_spec(nodes, ends), indent=2))
     with open(log_dir / "composed.log", "w") as log:
         p = subprocess.Popen(
             [sys.executable, "-m", "vs_bringup.composed", str(log_dir / "composed.json")],
@@ -414,7 +414,8 @@ def launch(
     except KeyboardInterrupt:
         interrupted = True
     finally:
-        codes_before = {k: p.poll() for k, p in started.items() if k not in _members(nodes)}
+        members = _members(nodes)
+        codes_before = {k: p.poll() for k, p in started.items() if k not in members}
         procs.stop_all()
         signal.signal(signal.SIGTERM, previous)
     failed = {k: c for k, c in codes_before.items() if c not in (None, 0)}

@@ -206,51 +206,15 @@ def _plot_runs(path: Path, runs: list[tuple[str, ServoRun]]) -> None:
     plt.close(fig)
 
 
-def fig6(out: Path, quick: bool) -> dict[str, object]:
-    """Camera Bode at 100 and 200 frames/s from tracked images (Fig. 5 loop) against eq. (1)."""
-    plt = pyplot()
-    fig, (ag, ap) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    res: dict[str, object] = {}
-    tmp = Path(tempfile.mkdtemp(prefix="vs-reproduce-"))
-    try:
-        for fs, color in ((100.0, "C0"), (200.0, "C1")):
-            n = 5 if quick else 20
-            freqs = tuple(float(f) for f in np.round(np.linspace(0.01, 0.2, n) * fs, 6))
-            plan = SteppedSine(fs, freqs, (0.1,), 2.0, 4.0 if quick else 5.0)
-            run = simulate_ident(rotational(fs), plan, seed=int(fs))
-            write_bag(run, tmp / f"b{fs:g}")
-            m = measure(tmp / f"b{fs:g}")
-            k_i = abs(m.camera[0].h)
-            f = np.array([p.f_hz for p in m.camera])
-            h = np.array([p.h for p in m.camera]) / k_i
-            eq1 = builtin("paper", fs).camera().frequency_response(f)
-            dg = 20 * np.log10(np.abs(h) / np.abs(eq1))
-            dp = np.degrees(np.angle(h / eq1))
-            res[f"{fs:g}"] = {
-                "f_hz": f.tolist(),
-                "max_gain_error_db": float(np.max(np.abs(dg))),
-                "max_phase_error_deg": float(np.max(np.abs(dp))),
-            }
-            fd = np.linspace(0.2, fs / 2 * 0.999, 300)
-            g, p = builtin("paper", fs).camera().bode(fd)
-            ag.plot(fd, g, "-", color=color, label=f"eq. (1), {fs:g} frames/s")
-            ap.plot(fd, p, "-", color=color)
-            ag.plot(f, 20 * np.log10(np.abs(h)), "x", color=color, label=f"measured, {fs:g}")
-            ap.plot(f, np.degrees(np.angle(h)), "x", color=color)
-    finally:
-        shutil.rmtree(tmp, ignore_errors=True)
-    ag.set_ylim(-6.0, 0.5)  # the measured range; eq. (1) falls to -inf at Nyquist
-    title = "Fig. 6: camera Bode (encoder -> centroid), simulated rotational rig"
-    finish_bode(fig, ag, ap, title, out / "fig6.png")
-    return res
-
-
-def camera_bode_error(fs: float, bandwidth: float, amplitude: float, n: int) -> tuple:
-    """The encoder-loop identification (Fig. 5) on the rotational rig with this P gain
-    (`bandwidth`: the encoder loop's pole at 1 - b) and amplitude (rad): the largest gain (dB)
-    and phase (deg) deviation of the tracked camera Bode from eq. (1)."""
+def tracked_camera(
+    fs: float, n: int, amplitude: float = 0.1, bandwidth: float = 0.5, periods: float = 4.0
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The encoder-loop identification (Fig. 5) on the rotational rig at `n` frequencies from
+    0.01 to 0.2 fs, with this amplitude (rad), P gain (`bandwidth`: the encoder loop's pole at
+    1 - b) and measured periods: the frequencies, the tracked camera response over its
+    lowest-frequency gain, and eq. (1) there."""
     freqs = tuple(float(f) for f in np.round(np.linspace(0.01, 0.2, n) * fs, 6))
-    plan = SteppedSine(fs, freqs, (amplitude,), 2.0, 4.0)
+    plan = SteppedSine(fs, freqs, (amplitude,), 2.0, periods)
     run = simulate_ident(rotational(fs), plan, bandwidth=bandwidth, seed=int(fs))
     tmp = Path(tempfile.mkdtemp(prefix="vs-reproduce-"))
     try:
@@ -260,11 +224,47 @@ def camera_bode_error(fs: float, bandwidth: float, amplitude: float, n: int) -> 
         shutil.rmtree(tmp, ignore_errors=True)
     f = np.array([pt.f_hz for pt in m.camera])
     h = np.array([pt.h for pt in m.camera]) / abs(m.camera[0].h)
-    eq1 = builtin("paper", fs).camera().frequency_response(f)
+    return f, h, builtin("paper", fs).camera().frequency_response(f)
+
+
+def _deviation(h: np.ndarray, eq1: np.ndarray) -> tuple[float, float]:
+    """The largest gain (dB) and phase (deg) deviation of `h` from eq. (1)."""
     return (
         float(np.max(np.abs(20 * np.log10(np.abs(h) / np.abs(eq1))))),
         float(np.max(np.abs(np.degrees(np.angle(h / eq1))))),
     )
+
+
+def fig6(out: Path, quick: bool) -> dict[str, object]:
+    """Camera Bode at 100 and 200 frames/s from tracked images (Fig. 5 loop) against eq. (1)."""
+    plt = pyplot()
+    fig, (ag, ap) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    res: dict[str, object] = {}
+    for fs, color in ((100.0, "C0"), (200.0, "C1")):
+        f, h, eq1 = tracked_camera(fs, 5 if quick else 20, periods=4.0 if quick else 5.0)
+        gain, phase = _deviation(h, eq1)
+        res[f"{fs:g}"] = {
+            "f_hz": f.tolist(),
+            "max_gain_error_db": gain,
+            "max_phase_error_deg": phase,
+        }
+        fd = np.linspace(0.2, fs / 2 * 0.999, 300)
+        g, p = builtin("paper", fs).camera().bode(fd)
+        ag.plot(fd, g, "-", color=color, label=f"eq. (1), {fs:g} frames/s")
+        ap.plot(fd, p, "-", color=color)
+        ag.plot(f, 20 * np.log10(np.abs(h)), "x", color=color, label=f"measured, {fs:g}")
+        ap.plot(f, np.degrees(np.angle(h)), "x", color=color)
+    ag.set_ylim(-6.0, 0.5)  # the measured range; eq. (1) falls to -inf at Nyquist
+    title = "Fig. 6: camera Bode (encoder -> centroid), simulated rotational rig"
+    finish_bode(fig, ag, ap, title, out / "fig6.png")
+    return res
+
+
+def camera_bode_error(fs: float, bandwidth: float, amplitude: float, n: int) -> tuple:
+    """The largest gain (dB) and phase (deg) deviation of the tracked camera Bode from eq. (1)
+    with this P gain and amplitude (tracked_camera)."""
+    _, h, eq1 = tracked_camera(fs, n, amplitude, bandwidth)
+    return _deviation(h, eq1)
 
 
 def _servo(rig: LoopModel, s: ServoSettings, limits: Limits | None = None) -> ServoRun:
@@ -305,19 +305,17 @@ def _true_plant(s: ServoSettings) -> LoopModel:
     )
 
 
-def _radius(s: ServoSettings) -> float:
-    """Largest closed-loop pole radius of the controller the settings design, on the real plant."""
-    return float(np.max(np.abs(build_controller(s).poles(_true_plant(s).plant()))))
+def _radius(s: ServoSettings, delay: float = 0.0) -> float:
+    """Largest closed-loop pole radius of the controller the settings design, on the real
+    plant, with `delay` s more in the loop (a compute delay: between the sample and the
+    command taking effect)."""
+    plant = _true_plant(s)
+    if delay:
+        plant = plant.with_effect(ComputeDelay(seconds=delay))
+    return float(np.max(np.abs(build_controller(s).poles(plant.plant()))))
 
 
 STATED_DELAY = 1e-3  # s: the paper's "about 1 ms" of internal delay
-
-
-def _radius_delayed(s: ServoSettings, delay: float) -> float:
-    """Largest closed-loop pole radius on the real plant with `delay` s more in the loop (a
-    compute delay: between the sample and the command taking effect)."""
-    plant = _true_plant(s).with_effect(ComputeDelay(seconds=delay)).plant()
-    return float(np.max(np.abs(build_controller(s).poles(plant))))
 
 
 def reproduce(
@@ -442,16 +440,14 @@ def reproduce(
             "separates them",
         )
     )
-    lag = {
-        fs: float(
-            cam100.with_frame_rate(fs)
-            .with_effect(TransportDelay(seconds=STATED_DELAY))
-            .camera()
-            .bode([f])[1][0]
-            - cam100.with_frame_rate(fs).camera().bode([f])[1][0]
-        )
-        for fs, f in ((100.0, 20.0), (200.0, 40.0))
-    }
+
+    def phase_of_delay(fs: float, f: float) -> float:
+        """deg the stated delay adds to the camera's phase at f."""
+        cam = cam100.with_frame_rate(fs)
+        delayed = cam.with_effect(TransportDelay(seconds=STATED_DELAY))
+        return float(delayed.camera().bode([f])[1][0] - cam.camera().bode([f])[1][0])
+
+    lag = {fs: phase_of_delay(fs, f) for fs, f in ((100.0, 20.0), (200.0, 40.0))}
     claims.append(
         _claim(
             "delay_correction",
@@ -469,18 +465,18 @@ def reproduce(
             "a delay of a fixed fraction of a frame); the paper does not say which",
         )
     )
+
+    def peak_command(sr: ServoSettings) -> float:
+        """max |u| of the linear loop's 10 px step."""
+        step10 = np.r_[np.zeros(5), np.full(95, 10.0)]
+        run = simulate(_true_plant(sr).plant(), ControlLaw(build_controller(sr)), step10)
+        return float(np.nanmax(np.abs(run.command)))
+
     peaks = []
     for n in (10.0, 5.0, 2.0, 1.0):
         sr = ServoSettings("rst", "paper", 100.0, natural_period=n, integrator=True)
-        c = build_controller(sr)
-        plant = _true_plant(sr)
-        run = simulate(plant.plant(), ControlLaw(c), np.r_[np.zeros(5), np.full(95, 10.0)])
-        peaks.append((n, settling_samples(c, plant), float(np.nanmax(np.abs(run.command)))))
-    db_c = build_controller(s3)
-    db_run = simulate(
-        _true_plant(s3).plant(), ControlLaw(db_c), np.r_[np.zeros(5), np.full(95, 10.0)]
-    )
-    db_peak = float(np.nanmax(np.abs(db_run.command)))
+        peaks.append((n, settling_samples(build_controller(sr), _true_plant(sr)), peak_command(sr)))
+    db_peak = peak_command(s3)
     claims.append(
         _claim(
             "deadbeat_fastest",
@@ -678,14 +674,10 @@ def reproduce(
     w_lo, w_hi = 1.0, 2.0  # the omega_n T where the radius crosses 1 (bisection)
     for _ in range(40):
         mid = 0.5 * (w_lo + w_hi)
-        w_lo, w_hi = (
-            (w_lo, mid)
-            if _radius(replace(s12n, natural_period=1.0 / mid)) > 1
-            else (
-                mid,
-                w_hi,
-            )
-        )
+        if _radius(replace(s12n, natural_period=1.0 / mid)) > 1:
+            w_hi = mid
+        else:
+            w_lo = mid
     claims.append(
         _claim(
             "rst_no_camera_literal",
@@ -758,7 +750,7 @@ def reproduce(
         ),
         ("deadbeat with camera, 100 Hz (Fig. 10)", s10),
     ]
-    delayed = [(name, _radius(st), _radius_delayed(st, STATED_DELAY)) for name, st in delay_cases]
+    delayed = [(name, _radius(st), _radius(st, STATED_DELAY)) for name, st in delay_cases]
     claims.append(
         _claim(
             "stated_delay",
@@ -892,6 +884,7 @@ def reproduce(
     m955 = metrics(_servo(rotational(PAPER_MAX_FRAME_RATE), s955))
     sensor = SensorConfig()
     fov = sensor.width / 100.0  # mm: the linear rig's K_I is 100 px/mm
+    counts = rotational(PAPER_MAX_FRAME_RATE).effect("encoder_quantization")["counts"]  # type: ignore[index]
     claims.append(
         _claim(
             "hardware",
@@ -900,11 +893,12 @@ def reproduce(
             f"{PAPER_SENSOR[0]} x {PAPER_SENSOR[1]}, {PAPER_MAX_FRAME_RATE:g} frames/s, "
             f"{PAPER_ENCODER_PULSES} pulses, {PAPER_STAGE_TRAVEL:g} mm",
             f"sensor {sensor.width} x {sensor.height} (every rig); encoder "
-            f"{4 * PAPER_ENCODER_PULSES} counts; Fig. 10's deadbeat at "
+            f"{counts:g} counts; Fig. 10's deadbeat at "
             f"{PAPER_MAX_FRAME_RATE:g} frames/s (T = {1e3 / PAPER_MAX_FRAME_RATE:.3f} ms): "
             f"{_fmt_steps(m955)}; the linear stage's image spans {fov:.2f} mm of its "
             f"{PAPER_STAGE_TRAVEL:g} mm",
             (sensor.width, sensor.height) == PAPER_SENSOR
+            and counts == 4 * PAPER_ENCODER_PULSES
             and _settled(m955, 0.1)
             and fov < PAPER_STAGE_TRAVEL,
             "the encoder is read in quadrature (4 counts per pulse: 2000, the reading adopted; "

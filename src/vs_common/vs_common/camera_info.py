@@ -9,15 +9,25 @@ message's documentation asks for an uncalibrated camera; a calibration tool fill
 
 from __future__ import annotations
 
+import functools
+
 OPTICAL_FRAME = "camera_optical_frame"
 
 
-def camera_info(header: object, width: int, height: int) -> object:
-    """An uncalibrated CameraInfo for an image of `width` x `height` pixels with `header`."""
+@functools.lru_cache(maxsize=4)
+def _uncalibrated(width: int, height: int) -> object:
     from sensor_msgs.msg import CameraInfo
 
     info = CameraInfo()
-    info.header = header
-    info.width, info.height = int(width), int(height)
+    info.width, info.height = width, height
     info.distortion_model = "plumb_bob"
+    return info
+
+
+def camera_info(header: object, width: int, height: int) -> object:
+    """An uncalibrated CameraInfo for an image of `width` x `height` pixels with `header`:
+    one message per size, built once and given each image's header (publish it before the
+    next call; the per-frame path allocates nothing)."""
+    info = _uncalibrated(int(width), int(height))
+    info.header = header  # type: ignore[attr-defined]
     return info

@@ -90,13 +90,15 @@ def diagnostic_array(
 
 class StatusPublisher:
     """A node's status on /diagnostics every `period` s (and on `publish()`), named by its
-    fully qualified name: `status()` returns (level 'ok'/'warn'/'error', message, values)."""
+    fully qualified name: `status()` returns (level 'ok'/'warn'/'error', message, values);
+    `hardware_id()`, when given, names the hardware."""
 
     def __init__(
         self,
         node: object,
         status: Callable[[], tuple[str, str, dict[str, object]]],
         period: float = 1.0,
+        hardware_id: Callable[[], str] | None = None,
     ) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
 
@@ -104,18 +106,20 @@ class StatusPublisher:
 
         self.node = node
         self.status = status
+        self.hardware_id = hardware_id
         self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)  # type: ignore[attr-defined]
         node.create_timer(period, self.publish)  # type: ignore[attr-defined]
 
     def publish(self) -> None:
         level, message, values = self.status()
         node = self.node
-        self.pub.publish(
-            diagnostic_array(
-                node.get_fully_qualified_name(),  # type: ignore[attr-defined]
-                message,
-                values,
-                level=level,
-                stamp=node.get_clock().now().to_msg(),  # type: ignore[attr-defined]
-            )
+        arr = diagnostic_array(
+            node.get_fully_qualified_name(),  # type: ignore[attr-defined]
+            message,
+            values,
+            level=level,
+            stamp=node.get_clock().now().to_msg(),  # type: ignore[attr-defined]
         )
+        if self.hardware_id is not None:
+            arr.status[0].hardware_id = self.hardware_id()  # type: ignore[attr-defined]
+        self.pub.publish(arr)

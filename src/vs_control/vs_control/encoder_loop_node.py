@@ -36,7 +36,7 @@ from vs_model.errors import ModelError
 from vs_model.sine import phasor, ratio_db_deg
 
 from .calibration import calibration_commands, estimate
-from .identification import SteppedSine, encoder_loop_gain
+from .identification import SteppedSine, encoder_loop_gain, format_result
 
 
 class EncoderLoopNode(VsNode):
@@ -193,26 +193,17 @@ class IdentNode(EncoderLoopNode):
                 continue
             rows.append((s.frequency, s.amplitude, *ratio_db_deg(pc, pe)))
         if rows:
-            k_i = 10 ** (rows[0][2] / 20)  # pixels per rad, from the lowest frequency
-            lines = [
-                f"camera Bode (encoder -> centroid), K_I = {k_i:.4g} px/rad from "
-                f"{rows[0][0]:g} Hz:",
-                "   f_hz  amp_rad   gain_db  phase_deg",
-            ]
-            for f, a, g, p in rows:
-                lines.append(f"{f:7.2f} {a:8.3g} {g - 20 * math.log10(k_i):9.3f} {p:10.2f}")
-            self.get_logger().info("\n".join(lines))
-            db = 20 * math.log10(k_i)
-            self.publish_result(
-                {
-                    "ok": True,
-                    "interaction_gain": k_i,
-                    "f_hz": [r[0] for r in rows],
-                    "amplitude_rad": [r[1] for r in rows],
-                    "gain_db": [r[2] - db for r in rows],
-                    "phase_deg": [r[3] for r in rows],
-                }
-            )
+            db = rows[0][2]  # K_I in dB (pixels per rad), from the lowest frequency
+            result = {
+                "ok": True,
+                "interaction_gain": 10 ** (db / 20),
+                "f_hz": [r[0] for r in rows],
+                "amplitude_rad": [r[1] for r in rows],
+                "gain_db": [r[2] - db for r in rows],
+                "phase_deg": [r[3] for r in rows],
+            }
+            self.get_logger().info(format_result("ident", result))
+            self.publish_result(result)
         else:
             self.get_logger().error("no centroids matched the encoder: is the tracker running?")
             self.publish_result({"ok": False, "error": "no centroids matched the encoder"})
@@ -257,28 +248,21 @@ class CalibrateNode(EncoderLoopNode):
             self.publish_result({"ok": False, "error": str(exc)})
             self.finish(1)
             return
-        self.get_logger().info(
-            f"K_M = {cal.motor_velocity_gain:.6g} rad/s per unit (rms {cal.encoder_rms:.2g} rad),"
-            f" K_I = {cal.interaction_gain:.6g} px/rad (rms {cal.image_rms:.2g} px), "
-            f"loop gain K = T K_M K_I = "
-            f"{cal.motor_velocity_gain * cal.interaction_gain / self.fs:.4g}"
-        )
         if self.output:
             Path(self.output).write_text(
                 yaml.safe_dump(cal.to_model_file(self.fs), sort_keys=False)
             )
-            self.get_logger().info(f"wrote {self.output}")
-        self.publish_result(
-            {
-                "ok": True,
-                "motor_velocity_gain": cal.motor_velocity_gain,
-                "interaction_gain": cal.interaction_gain,
-                "encoder_rms_rad": cal.encoder_rms,
-                "image_rms_px": cal.image_rms,
-                "loop_gain": cal.motor_velocity_gain * cal.interaction_gain / self.fs,
-                "model_file": self.output or None,
-            }
-        )
+        result = {
+            "ok": True,
+            "motor_velocity_gain": cal.motor_velocity_gain,
+            "interaction_gain": cal.interaction_gain,
+            "encoder_rms_rad": cal.encoder_rms,
+            "image_rms_px": cal.image_rms,
+            "loop_gain": cal.motor_velocity_gain * cal.interaction_gain / self.fs,
+            "model_file": self.output or None,
+        }
+        self.get_logger().info(format_result("calibrate", result))
+        self.publish_result(result)
         self.finish(0)
 
 

@@ -87,3 +87,25 @@ def encoder_loop_gain(model_loop_gain_per_rad: float, bandwidth_fraction: float 
     if not 0.0 < bandwidth_fraction < 2.0:
         raise ModelError("bandwidth_fraction must be in (0, 2) for a stable encoder loop")
     return bandwidth_fraction / model_loop_gain_per_rad
+
+
+def format_result(graph: str, r: dict) -> str:
+    """An encoder-loop experiment's result (its JSON on <graph>/result: `ident` or
+    `calibrate`) as the node logs it and the terminal shows it."""
+    if not r.get("ok"):
+        return f"{graph} failed: {r.get('error', 'no reason given')}"
+    if graph == "calibrate":
+        return (
+            f"K_M = {r['motor_velocity_gain']:.6g} rad/s per unit (rms {r['encoder_rms_rad']:.2g}"
+            f" rad), K_I = {r['interaction_gain']:.6g} px/rad (rms {r['image_rms_px']:.2g} px),"
+            f" loop gain K = T K_M K_I = {r['loop_gain']:.4g}"
+            + (f"; wrote {r['model_file']}" if r.get("model_file") else "")
+        )
+    lines = [
+        f"camera Bode (encoder -> centroid), K_I = {r['interaction_gain']:.4g} px/rad from "
+        f"{r['f_hz'][0]:g} Hz:",
+        "   f_hz  amp_rad   gain_db  phase_deg",
+    ]
+    for f, a, g, p in zip(r["f_hz"], r["amplitude_rad"], r["gain_db"], r["phase_deg"]):
+        lines.append(f"{f:7.2f} {a:8.3g} {g:9.3f} {p:10.2f}")
+    return "\n".join(lines)

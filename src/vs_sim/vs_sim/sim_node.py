@@ -30,14 +30,13 @@ import threading
 import time
 from dataclasses import replace
 
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from vs_common import topics as T
 from vs_common.camera_info import OPTICAL_FRAME, camera_info
-from vs_common.diagnostics import diagnostic_array
+from vs_common.diagnostics import StatusPublisher
 from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run, to_stamp
 from vs_model.effects import ExposureAveraging, parse_effect
 from vs_model.errors import ModelError
@@ -181,8 +180,7 @@ class SimNode(VsNode):
         self.last_drive_stamp = -math.inf  # lockstep: the apply instant accepted last
         self.expect_drives = False  # realtime: a command source was on the graph at frame 0
         self.closed_k: int | None = None  # realtime: the frame the first drive arrived for
-        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, 10)
-        self.create_timer(1.0, self.publish_status)
+        self.status = StatusPublisher(self, self.diagnostics)
         self.current: Frame | None = None
         self.resends = 0
         self.lock = threading.Lock()
@@ -241,6 +239,13 @@ class SimNode(VsNode):
                     return
                 self.report("error", f"publishing frame {frame.index} failed: {exc}")
             k += 1
+            if self.expect_drives and self.closed_k is None and k * period > self.start_timeout:
+                self.expect_drives = False  # no command source after all
+                self.report(
+                    "warn",
+                    f"no drive in {self.start_timeout:g} s of frames: the duration counts from"
+                    " frame 0",
+                )
             origin = self.duration_origin()
             if origin is not None and (k - origin) * period > self.duration + 1e-9:
                 return
@@ -409,21 +414,13 @@ class SimNode(VsNode):
 
     def duration_origin(self) -> int | None:
         """The frame `duration` counts from: 0, or in realtime with a command source the frame
-        the loop closed at; None while that is awaited (at most `start_timeout` s of frames,
-        then 0) or without a duration."""
+        the loop closed at; None while that is awaited (the frame clock gives up waiting after
+        `start_timeout` s of frames) or without a duration."""
         if self.duration <= 0.0:
             return None
         if self.clock_mode == "lockstep" or not self.expect_drives:
             return 0
-        if self.closed_k is not None:
-            return self.closed_k
-        if self.rig.k * self.model.period <= self.start_timeout:
-            return None
-        self.expect_drives = False
-        self.report(
-            "warn", f"no drive in {self.start_timeout:g} s of frames: duration counted from frame 0"
-        )
-        return 0
+        return self.closed_k
 
     def duration_reached(self) -> bool:
         """The last frame of `duration` has been produced."""
@@ -445,17 +442,10 @@ class SimNode(VsNode):
             "board_watchdog_stops": self.board_stops,
         }
 
-    def publish_status(self) -> None:
-        late = self.dropped or self.late_frames or self.late_drives
-        self.pub_diag.publish(
-            diagnostic_array(
-                self.get_fully_qualified_name(),
-                "frames dropped or drives late" if late else "on schedule",
-                self.status_values(),
-                level="warn" if late else "ok",
-                stamp=self.get_clock().now().to_msg(),
-            )
-        )
+    def diagnostics(self) -> tuple[str, str, dict[str, object]]:
+        if self.dropped or self.late_frames or self.late_drives:
+            return "warn", "frames dropped or drives late", self.status_values()
+        return "ok", "on schedule", self.status_values()
 
     def _report_end(self) -> None:
         v = self.status_values()
@@ -465,7 +455,7 @@ class SimNode(VsNode):
             f" {v['drives_late']} drives late (at most {v['drives_late_max_ms']} ms),"
             f" {v['board_watchdog_stops']} board watchdog stops"
         )
-        self.publish_status()
+        self.status.publish()
         self.finish(0)
 
     def _check_duration(self) -> None:

@@ -16,13 +16,12 @@ from dataclasses import replace
 
 import cv2
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import SetParametersResult
 from sensor_msgs.msg import Image
 
 from vs_common import topics as T
-from vs_common.diagnostics import LatencyWindow, StampGaps, diagnostic_array
+from vs_common.diagnostics import LatencyWindow, StampGaps, StatusPublisher
 from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run
 
 from .centroid import WEIGHTINGS, CentroidTracker, ImageError, TrackerConfig
@@ -111,8 +110,7 @@ class TrackerNode(VsNode):
         self.images = 0
         self.gaps = StampGaps()  # images missing between stamps: dropped by the camera or skipped
         self.latency = LatencyWindow()  # image stamp to centroid published, s
-        self.pub_diag = self.create_publisher(DiagnosticArray, T.DIAGNOSTICS, 10)
-        self.create_timer(1.0, self.publish_status)
+        self.status = StatusPublisher(self, self.diagnostics)
 
     def on_parameters(self, params: list) -> SetParametersResult:
         fields = set(self.RUNTIME_PARAMETERS)
@@ -151,22 +149,16 @@ class TrackerNode(VsNode):
         self.pub.publish(out)
         self.latency.add(self.get_clock().now().nanoseconds * 1e-9 - t)
 
-    def publish_status(self) -> None:
+    def diagnostics(self) -> tuple[str, str, dict[str, object]]:
         values = {
             "images": self.images,
             "images_missing": self.gaps.missing,
             "marker_lost_frames": self.lost_count,
             **self.latency.summary(),
         }
-        self.pub_diag.publish(
-            diagnostic_array(
-                self.get_fully_qualified_name(),
-                "marker lost" if self.was_lost else "tracking",
-                values,
-                level="warn" if self.was_lost else "ok",
-                stamp=self.get_clock().now().to_msg(),
-            )
-        )
+        if self.was_lost:
+            return "warn", "marker lost", values
+        return "ok", "tracking", values
 
     def destroy_node(self) -> None:
         self.get_logger().info(
