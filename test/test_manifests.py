@@ -57,7 +57,12 @@ def declared(pkg: str, tags: tuple[str, ...]) -> set[str]:
 
 
 def code(pkg: str, tests: bool) -> list[Path]:
-    files = [f for f in (SRC / pkg).rglob("*.py") if ".egg-info" not in str(f)]
+    # the package's own sources: not the egg-info or a build/ copy (stale in a used tree)
+    files = [
+        f
+        for f in (SRC / pkg).rglob("*.py")
+        if ".egg-info" not in str(f) and "build" not in f.relative_to(SRC / pkg).parts
+    ]
     is_test = lambda f: "test" in f.relative_to(SRC / pkg).parts[:-1]  # noqa: E731
     return [f for f in files if is_test(f) == tests and f.name != "setup.py"]
 
