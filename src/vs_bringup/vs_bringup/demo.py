@@ -250,7 +250,11 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
             "does not settle" if st.settling is None else f"settles in {st.settling * 1e3:.0f} ms"
             for st in rep.steps
         )
-        lat = f"; image to drive p50 {rep.latency_ms[0]:.1f} ms" if rep.latency_ms else ""
+        lat = (
+            f"\nimage to drive p50 {rep.latency_ms[0]:.1f} ms, p99 {rep.latency_ms[1]:.1f} ms"
+            if rep.latency_ms
+            else ""
+        )
         ax.set_title(f"{label}: {settle or '-'}{lat}", fontsize=8)
         ax.set_ylabel("pixels")
         ax.grid(True, alpha=0.3)
