@@ -13,6 +13,8 @@ import numpy as np
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
+from .cdr import decode
+
 
 class BagError(Exception):
     """The bag cannot be read or lacks what the analysis needs."""
@@ -69,10 +71,12 @@ def match_topics(
 
 
 def read_series(
-    bag: str | Path, wanted: dict[str, str], namespace: str | None = None
+    bag: str | Path, wanted: dict[str, str], namespace: str | None = None, bulk: bool = True
 ) -> dict[str, Series]:
     """{topic: field} -> {topic: Series}; fields like 'position[0]' or 'point.x'. Topics are
-    found in whichever namespace the bag recorded them (match_topics)."""
+    found in whichever namespace the bag recorded them (match_topics). PointStamped and
+    JointState are decoded in bulk from their raw CDR (vs_analysis.cdr; the same values),
+    other types message by message with rosbags; bulk=False: every message with rosbags."""
     path = Path(bag)
     if not path.exists():
         raise BagError(f"no bag at {bag}")
@@ -86,32 +90,55 @@ def read_series(
             "(is it complete? a bag killed with SIGKILL may lack its index)"
         ) from None
     try:
-        rows: dict[str, list[tuple[float, float, float]]] = {t: [] for t in wanted}
+        raws: dict[str, list[bytes]] = {t: [] for t in wanted}
+        times: dict[str, list[int]] = {t: [] for t in wanted}
         found = match_topics([c.topic for c in reader.connections], list(wanted), namespace)
         key = {v: k for k, v in found.items()}  # the bag's topic -> the wanted name
         conns = [c for c in reader.connections if c.topic in key]
+        types = {key[c.topic]: c.msgtype for c in conns}
+        if len({(c.topic, c.msgtype) for c in conns}) > len({c.topic for c in conns}):
+            raise BagError(f"bag {bag} records one topic with several message types")
         # (an empty list would make rosbags read every topic)
         for conn, t_ns, raw in reader.messages(connections=conns) if conns else ():
-            msg = store.deserialize_cdr(raw, conn.msgtype)
-            st = msg.header.stamp
             want = key[conn.topic]
-            rows[want].append((st.sec + st.nanosec * 1e-9, t_ns * 1e-9, _value(msg, wanted[want])))
+            raws[want].append(raw)
+            times[want].append(t_ns)
         for conn in conns:  # a damaged chunk can lose messages silently: count them
-            got, expected = len(rows[key[conn.topic]]), conn.msgcount
+            got, expected = len(raws[key[conn.topic]]), conn.msgcount
             if expected and got < expected:
                 raise BagError(
                     f"bag {bag} is corrupt: read {got} of {expected} messages on {conn.topic}"
                     " (re-record it, or repair it with `mcap recover`)"
                 )
+        out = {}
+        for topic in wanted:
+            out[topic] = _series(
+                raws[topic], times[topic], types.get(topic, ""), wanted[topic], store, bulk
+            )
     except BagError:
         raise
     except Exception as exc:
         raise BagError(f"bag {bag} is corrupt or truncated: {str(exc).splitlines()[0]}") from None
     finally:
         reader.close()
-    out = {}
-    for topic, r in rows.items():
-        a = np.array(r, dtype=float).reshape(-1, 3)
-        order = np.argsort(a[:, 0], kind="stable")
-        out[topic] = Series(a[order, 0], a[order, 1], a[order, 2])
     return out
+
+
+def _series(
+    raws: list[bytes], times: list[int], msgtype: str, field: str, store: object, bulk: bool
+) -> Series:
+    """One topic's messages as a Series sorted by header stamp (stable: ties keep bag order)."""
+
+    def slow(raw: bytes) -> tuple[float, float]:
+        msg = store.deserialize_cdr(raw, msgtype)  # type: ignore[attr-defined]
+        st = msg.header.stamp
+        return st.sec + st.nanosec * 1e-9, _value(msg, field)
+
+    if bulk:
+        stamp, value, _ = decode(raws, msgtype, field, slow)
+    else:
+        pairs = np.array([slow(r) for r in raws], dtype=float).reshape(-1, 2)
+        stamp, value = pairs[:, 0], pairs[:, 1]
+    received = np.asarray(times, dtype=np.int64) * 1e-9
+    order = np.argsort(stamp, kind="stable")
+    return Series(stamp[order], received[order], value[order])
