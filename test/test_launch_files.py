@@ -14,6 +14,7 @@ import yaml
 
 from vs_bringup.composed import CLASSES, NODE_NAMES
 from vs_bringup.launch import build_graph, config_file
+from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 LAUNCH = sorted((SRC / "vs_bringup" / "launch").glob("*.launch.xml"))
@@ -173,3 +174,16 @@ def test_the_analysis_reads_the_topics_of_the_table():
         "reference": T.IDENT_REFERENCE.absolute,
     }
     assert {k: v[0] for k, v in OFFLINE.items()} == ANALYSIS
+
+
+@pytest.mark.parametrize("launch_file", LAUNCH, ids=lambda p: p.name)
+def test_each_launch_file_runs_the_loop_at_real_time_priority_and_the_recorder_below(launch_file):
+    """As `vs launch` does on the live clock: VS_RT_PRIORITY from the rt_priority argument
+    (default vs launch's) for every node, 0 (normal scheduling) for the recorder."""
+    root = ET.parse(launch_file).getroot()
+    default = next(a.get("default") for a in root.iter("arg") if a.get("name") == "rt_priority")
+    assert default == str(LOOP_RT_PRIORITY)
+    for n in root.iter("node"):
+        env = {e.get("name"): e.get("value") for e in n.iter("env")}
+        want = "0" if n.get("name") == "recorder" else "$(var rt_priority)"
+        assert env == {RT_PRIORITY_ENV: want}, n.get("name")

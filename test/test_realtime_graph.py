@@ -6,6 +6,7 @@ command reach the motor. Bounds are the physics' (settling, limits), not timing.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 import time
@@ -66,6 +67,22 @@ def test_rst_with_integrator_at_500_frames_per_second_settles_on_the_live_clock(
     """Fig. 12 live: RST (N = 10) with an integrator, designed for the actuation delay."""
     rep = live_servo(tmp_path, 500.0, 1.3, "controller.kind=rst", "controller.integrator=true")
     settled_within(rep, 0.2)
+    # the loop's nodes at real-time priority where permitted (root here), the recorder below
+    logs = tmp_path / "logs"
+    permitted = os.geteuid() == 0
+    for node in ("sim", "tracker", "controller", "actuator"):
+        said = (logs / f"{node}.log").read_text()
+        assert ("real-time priority 10 (SCHED_FIFO)" in said) == permitted, node
+        assert ("real-time priority 10 not permitted" in said) == (not permitted), node
+    assert "normal scheduling" in (logs / "recorder.log").read_text()
+    # the hops as the nodes measured them, for the whole run
+    hops = rep["node_hops_ms"]
+    assert set(hops) == {
+        "centroid published (tracker)",
+        "command published (controller)",
+        "command received (actuator)",
+    }
+    assert 0 < hops["centroid published (tracker)"][0] < hops["command received (actuator)"][0]
 
 
 def test_a_cpu_hog_beside_the_graph_leaves_the_loop_stable_and_no_stale_command_applied(

@@ -10,21 +10,27 @@
   <arg name="port" default=""/>
   <arg name="source" default="0"/>
   <arg name="autostart" default="true"/>
+  <!-- the loop nodes' SCHED_FIFO priority where permitted (0: normal scheduling) -->
+  <arg name="rt_priority" default="10"/>
   <group>
     <push_ros_namespace namespace="$(var namespace)"/>
     <node pkg="vs_camera" exec="camera_node" name="camera">
+      <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
       <param name="source" value="$(var source)"/>
       <param name="frame_rate" value="$(var frame_rate)"/>
     </node>
     <node pkg="vs_tracker" exec="tracker_node" name="tracker">
+      <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
     </node>
     <node pkg="vs_control" exec="controller_node" name="controller">
+      <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
       <param name="frame_rate" value="$(var frame_rate)"/>
     </node>
     <node pkg="vs_actuator" exec="actuator_node" name="actuator">
+      <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
       <param name="frame_rate" value="$(var frame_rate)"/>
       <param name="driver" value="$(var driver)"/>

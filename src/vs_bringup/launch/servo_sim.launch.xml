@@ -5,26 +5,33 @@
   <arg name="params" default="$(find-pkg-share vs_bringup)/config/servo.yaml"/>
   <arg name="frame_rate" default="100.0"/>
   <arg name="bag" default="servo_bag"/>
+  <!-- the loop nodes' SCHED_FIFO priority where permitted (0: normal scheduling) -->
+  <arg name="rt_priority" default="10"/>
   <group>
     <push_ros_namespace namespace="$(var namespace)"/>
     <node pkg="vs_bringup" exec="recorder_node" name="recorder">
+      <env name="VS_RT_PRIORITY" value="0"/>
       <param from="$(var params)"/>
       <param name="bag" value="$(var bag)"/>
     </node>
     <node pkg="vs_tracker" exec="tracker_node" name="tracker">
+      <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
     </node>
     <node pkg="vs_control" exec="controller_node" name="controller">
+      <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
       <param name="frame_rate" value="$(var frame_rate)"/>
     </node>
     <node pkg="vs_actuator" exec="actuator_node" name="actuator">
+      <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
       <param name="frame_rate" value="$(var frame_rate)"/>
       <param name="driver" value="sim"/>
       <param name="autostart" value="true"/>
     </node>
     <node pkg="vs_sim" exec="sim_node" name="sim">
+      <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
       <param name="frame_rate" value="$(var frame_rate)"/>
     </node>

@@ -6,6 +6,7 @@ import pytest
 
 from vs_bringup.launch import CONTAINER, build_graph, compose
 from vs_bringup.processes import node_environment
+from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
 from vs_common.transport import PROFILES_ENV, UDP_LOOPBACK_PROFILE
 from vs_model.errors import ModelError
 
@@ -16,7 +17,8 @@ def spec(name: str, sim: bool = True, clock: str = "realtime", fs: float = 100.0
 
 
 def test_rig_and_sim_actuators_publish_synchronously_on_the_udp_loopback_transport():
-    assert spec("actuator", sim=False).env == {} == spec("actuator").env
+    assert PROFILES_ENV not in spec("actuator", sim=False).env
+    assert PROFILES_ENV not in spec("actuator").env
     assert spec("actuator", sim=False).params["driver"] == "null"
     env = node_environment({"ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
     assert env[PROFILES_ENV] == str(UDP_LOOPBACK_PROFILE) and UDP_LOOPBACK_PROFILE.is_file()
@@ -91,3 +93,32 @@ def test_compose_refuses_a_node_the_graph_does_not_run(tmp_path):
     with pytest.raises(ModelError, match="--compose names node 'controller'"):
         compose(nodes, ["tracker", "controller"], tmp_path)
     assert compose(nodes, ["tracker"], tmp_path) == nodes  # one node: nothing to compose
+
+
+def test_live_loop_nodes_run_at_real_time_priority_and_the_recorder_below_them(tmp_path):
+    """Live: every node but the recorder gets VS_RT_PRIORITY (default 10, --rt-priority sets
+    it, 0 for normal scheduling), the recorder '0' (normal, below the loop); lockstep none
+    (time waits for the computation); a priority outside 0..99 is refused in one line."""
+    nodes = build_graph("servo", True, "realtime", 500.0, 1.0, str(tmp_path / "a"), [])
+    prio = {n.name: n.env.get(RT_PRIORITY_ENV) for n in nodes}
+    assert prio.pop("recorder") == "0"
+    assert set(prio) == {"tracker", "controller", "actuator", "sim"}
+    assert set(prio.values()) == {str(LOOP_RT_PRIORITY)} == {"10"}
+    rig = build_graph("servo", False, "realtime", 500.0, 1.0, None, [], rt_priority=30)
+    assert {n.name: n.env[RT_PRIORITY_ENV] for n in rig}["camera"] == "30"
+    off = build_graph("servo", True, "realtime", 500.0, 1.0, None, [], rt_priority=0)
+    assert {n.env[RT_PRIORITY_ENV] for n in off} == {"0"}
+    lock = build_graph("servo", True, "lockstep", 500.0, 1.0, str(tmp_path / "b"), [])
+    assert all(RT_PRIORITY_ENV not in n.env for n in lock)
+    with pytest.raises(ModelError, match="--rt-priority must be in 0 to 99, got 100"):
+        build_graph("servo", True, "realtime", 500.0, 1.0, None, [], rt_priority=100)
+    (container,) = [
+        n
+        for n in compose(nodes, ["tracker", "controller", "actuator"], tmp_path)
+        if n.name == CONTAINER
+    ]
+    assert container.env[RT_PRIORITY_ENV] == "10"
+    (with_recorder,) = [
+        n for n in compose(nodes, ["recorder", "tracker"], tmp_path) if n.name == CONTAINER
+    ]
+    assert with_recorder.env[RT_PRIORITY_ENV] == "10"  # its most urgent member's

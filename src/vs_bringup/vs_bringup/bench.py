@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from vs_common import topics as T
+from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
 from vs_model.modelfile import builtin
 from vs_sim.render import Sensor, SensorConfig
 from vs_sim.rig import SimRig
@@ -172,16 +173,28 @@ LIVE_CASES = {  # frame rate -> controller (--set) of the live-loop bench
 
 
 LOOP_CONTAINER = ["tracker", "controller", "actuator"]  # `vs launch --compose` of the bench
-LAYOUTS = {"processes": [], "container": LOOP_CONTAINER}  # a process per node; the loop in one
+# layout: (the nodes in one process, the loop's real-time priority, the frame rates it runs at);
+# the floor runs at each priority a layout uses (like with like)
+LAYOUTS: dict[str, tuple[list[str], int, tuple[float, ...]]] = {
+    "processes": ([], LOOP_RT_PRIORITY, (100.0, 500.0, 1000.0)),
+    "container": (LOOP_CONTAINER, LOOP_RT_PRIORITY, (100.0, 500.0, 1000.0)),
+    "normal": ([], 0, (500.0,)),  # a process per node, normal scheduling: what FIFO buys
+}
 
 
 def bench_live_loop(
-    fs: float, seconds: float, domain: int, record: bool = True, compose: list[str] | None = None
+    fs: float,
+    seconds: float,
+    domain: int,
+    record: bool = True,
+    compose: list[str] | None = None,
+    rt_priority: int = LOOP_RT_PRIORITY,
 ) -> dict:
     """`vs launch servo --sim --clock realtime` at `fs`: per-hop latency from the bag (image
-    stamp to the recorder's receipt of the centroid, of the command: the actuator's receipt,
-    three processes like the floor's chain, and of the applied drive), frames without a
-    command and without an on-time one, frames dropped, settling of the two steps."""
+    stamp to the command's receipt at the actuator, as the actuator measured it: three
+    processes like the floor's chain; the recorder's receipt of the command and of the applied
+    drive), frames without a command and without an on-time one (the simulated board's
+    counts), frames dropped, settling of the two steps."""
     import os
     import tempfile
 
@@ -191,7 +204,9 @@ def bench_live_loop(
 
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     bag = Path(tempfile.mkdtemp(prefix="vs-bench-live-")) / "bag"
-    nodes = build_graph("servo", True, "realtime", fs, seconds, str(bag), LIVE_CASES[fs])
+    nodes = build_graph(
+        "servo", True, "realtime", fs, seconds, str(bag), LIVE_CASES[fs], rt_priority=rt_priority
+    )
     logs = bag.parent / "logs"
     launch(into_container(nodes, compose or [], logs), seconds, logs, quiet=True)
     if not bag.exists():
@@ -200,10 +215,15 @@ def bench_live_loop(
     nan3 = (math.nan,) * 3
     shares = rep.command_shares()
     sim = next((v for k, v in rep.status.items() if k.endswith("sim")), {})
+    received = rep.node_hops_ms().get("command received (actuator)", nan3)
     return {
         "frames": float(rep.frames),
-        "command_p50_ms": rep.hops_ms.get("command", nan3)[0],
-        "command_p99_ms": rep.hops_ms.get("command", nan3)[1],
+        # the comparable hop to the floor's (its third process's receipt), as the actuator
+        # measured it: the recorder runs below the loop, its receipt times lag at overload
+        "command_p50_ms": received[0],
+        "command_p99_ms": received[1],
+        "recorded_command_p50_ms": rep.hops_ms.get("command", nan3)[0],
+        "recorded_command_p99_ms": rep.hops_ms.get("command", nan3)[1],
         "applied_p50_ms": rep.hops_ms.get("applied", nan3)[0],
         "applied_p99_ms": rep.hops_ms.get("applied", nan3)[1],
         "without_command_percent": shares.get("without_command_percent", math.nan),
@@ -213,33 +233,46 @@ def bench_live_loop(
     }
 
 
-def bench_live(seconds: float, rounds: int, domain: int) -> dict[str, dict]:
+def bench_live(
+    seconds: float, rounds: int, domain: int, rates: list[float] | None = None
+) -> dict[str, dict]:
     """The floor chain and the live servo loop in each process layout (LAYOUTS) at 100, 500
     and 1000 frames/s, alternating, `rounds` times each; medians over the rounds and the
-    graph/floor p99 ratio."""
+    graph/floor p99 ratio, the floor at the layout's scheduling."""
     from .floor import measure_floor
 
+    def med(rows: list[dict], k: str) -> float:
+        return float(np.nanmedian([row.get(k, math.nan) for row in rows]))
+
     out: dict[str, dict] = {}
-    step = 1 + len(LAYOUTS)
-    for fs in LIVE_CASES:
-        floors: list[dict] = []
-        loops: dict[str, list[dict]] = {k: [] for k in LAYOUTS}
-        for r in range(rounds):
-            floors.append(measure_floor(fs, seconds, domain + step * r))
-            for i, (layout, names) in enumerate(LAYOUTS.items()):
-                run = bench_live_loop(fs, seconds, domain + step * r + 1 + i, compose=names)
+    for fs in rates or list(LIVE_CASES):
+        layouts = {k: v for k, v in LAYOUTS.items() if fs in v[2]}
+        priorities = sorted({v[1] for v in layouts.values()}, reverse=True)
+        floors: dict[int, list[dict]] = {p: [] for p in priorities}
+        loops: dict[str, list[dict]] = {k: [] for k in layouts}
+        for _ in range(rounds):
+            for p in priorities:
+                domain += 1
+                floors[p].append(measure_floor(fs, seconds, domain, {RT_PRIORITY_ENV: str(p)}))
+            for layout, (names, p, _fs) in layouts.items():
+                domain += 1
+                run = bench_live_loop(fs, seconds, domain, compose=names, rt_priority=p)
                 loops[layout].append(run)
-        med = lambda rows, k: float(np.nanmedian([row.get(k, math.nan) for row in rows]))  # noqa: E731
-        floor = {k: med(floors, k) for k in ("p50_ms", "p99_ms", "max_ms")}
-        floor["lost_percent"] = float(
-            np.median([100.0 * f["lost"] / max(f["sent"], 1) for f in floors])
-        )
-        row: dict[str, object] = {"floor": floor, "rounds": rounds}
+        floor_of = {}
+        for p, rows in floors.items():
+            floor_of[p] = {k: med(rows, k) for k in ("p50_ms", "p99_ms", "max_ms")}
+            floor_of[p]["lost_percent"] = float(
+                np.median([100.0 * f["lost"] / max(f["sent"], 1) for f in rows])
+            )
+        row: dict[str, object] = {"rounds": rounds}
         for layout, runs in loops.items():
+            p = layouts[layout][1]
             keys = [k for k in runs[0] if k != "settling_s"]
             loop = {k: med(runs, k) for k in keys}
             loop["settling_s"] = [run.get("settling_s") for run in runs]
-            loop["p99_vs_floor"] = loop.get("command_p99_ms", math.nan) / floor["p99_ms"]
+            loop["rt_priority"] = p
+            loop["floor"] = floor_of[p]
+            loop["p99_vs_floor"] = loop.get("command_p99_ms", math.nan) / floor_of[p]["p99_ms"]
             row[layout] = loop
         out[f"{fs:g}"] = row
     return out
@@ -250,8 +283,9 @@ def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float]:
 
     The recording is the encoder-loop identification of a rig with a hidden 0.4 ms delay,
     simulated sample by sample (integrator motor, 2000-count encoder, camera eq. (1) with the
-    delay, 0.02 px centroid noise) and written as a bag; baseline: reading the bag's series.
-    """
+    delay, 0.02 px centroid noise) and written as a bag. Baseline: reading the bag's series
+    with rosbags' per-message deserialisation; the project's read decodes the fixed-layout
+    messages in bulk (and must give identical arrays)."""
     import shutil
     import tempfile
 
@@ -286,17 +320,25 @@ def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float]:
         t0 = time.perf_counter()
         write_bag(IdentRun(np.arange(n) / fs, r, enc, u, c), tmp / "bag")
         t_write = time.perf_counter() - t0
+        wanted = {
+            T.ENCODER.absolute: "position[0]",
+            T.CENTROID.absolute: "point.x",
+            T.COMMAND.absolute: "velocity[0]",
+            T.IDENT_REFERENCE.absolute: "position[0]",
+        }
         t0 = time.perf_counter()
-        read_series(
-            tmp / "bag",
-            {
-                T.ENCODER.absolute: "position[0]",
-                T.CENTROID.absolute: "point.x",
-                T.COMMAND.absolute: "velocity[0]",
-                T.IDENT_REFERENCE.absolute: "position[0]",
-            },
-        )
+        full = read_series(tmp / "bag", wanted, bulk=False)  # rosbags, message by message
+        t_rosbags = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        fast = read_series(tmp / "bag", wanted)  # bulk CDR decoding (vs_analysis.cdr)
         t_read = time.perf_counter() - t0
+        same = all(
+            np.array_equal(getattr(fast[k], f), getattr(full[k], f), equal_nan=True)
+            for k in wanted
+            for f in ("stamp", "received", "value")
+        )
+        messages = sum(len(v) for v in fast.values())
+        del full, fast
         t0 = time.perf_counter()
         m = measure(tmp / "bag")
         compare(m, builtin("paper", fs))
@@ -311,7 +353,11 @@ def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float]:
         "minutes": n / fs / 60.0,
         "frames": float(n),
         "write_s": t_write,
+        "messages": float(messages),
+        "read_rosbags_s": t_rosbags,
         "read_s": t_read,
+        "read_vs_rosbags": t_read / t_rosbags,
+        "read_identical": float(same),
         "compare_s": t_compare,
         "diagnose_s": t_diag,
         "compare_vs_read": t_compare / t_read,
@@ -342,9 +388,12 @@ def print_components(args: argparse.Namespace, results: dict[str, object]) -> No
     print(f"analysis of a {args.minutes:g}-minute recording at 500 frames/s (no images):")
     results["analysis"] = a = bench_analysis(args.minutes)
     print(
-        f"  {a['frames']:.0f} frames: read {a['read_s']:.1f} s (baseline), compare "
-        f"{a['compare_s']:.1f} s ({a['compare_vs_read']:.2f}x the read), diagnose "
-        f"{a['diagnose_s']:.1f} s ({a['diagnose_vs_read']:.2f}x); found {a['found']}"
+        f"  {a['frames']:.0f} frames, {a['messages']:.0f} messages: read"
+        f" {a['read_s']:.1f} s against rosbags' per-message deserialisation"
+        f" {a['read_rosbags_s']:.1f} s ({a['read_vs_rosbags']:.2f}x, identical arrays:"
+        f" {bool(a['read_identical'])}; target 10 s); compare {a['compare_s']:.1f} s"
+        f" ({a['compare_vs_read']:.2f}x the read), diagnose {a['diagnose_s']:.1f} s"
+        f" ({a['diagnose_vs_read']:.2f}x; target 30 s); found {a['found']}"
     )
 
 
@@ -382,22 +431,29 @@ def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
         f"the live loop against the floor ({args.rounds} alternating rounds of"
         f" {args.seconds:g} s, medians): the floor is a bare rclpy relay chain (image ->"
         " moments -> JointState -> receiver); the loop's comparable hop is image -> the"
-        " command at the actuator (sim, tracker, controller)"
+        " command at the actuator (sim, tracker, controller), as the actuator measured it;"
+        " 'applied' is the recorder's receipt of the applied drive (the recorder runs below"
+        " the loop)"
     )
-    results["live"] = live = bench_live(args.seconds, args.rounds, 170)
+    results["live"] = live = bench_live(args.seconds, args.rounds, 170, args.fps)
     print(
         "  layouts: 'processes' runs a process per node; 'container' runs "
         + ", ".join(LOOP_CONTAINER)
-        + " in one process (vs launch --compose), the sim and the recorder in their own"
+        + " in one process (vs launch --compose), the sim and the recorder in their own;"
+        f" both at real-time priority {LOOP_RT_PRIORITY} (SCHED_FIFO, the recorder normal);"
+        " 'normal' is a process per node under normal scheduling; each row's floor ran at its"
+        " scheduling"
     )
     print(
         "   fps layout    | floor p50   p99 lost% | loop cmd p50   p99 x floor | applied p50"
         "   p99 | no cmd %  not on time %  dropped | settling s"
     )
     for fs, row in live.items():
-        f = row["floor"]
         for layout in LAYOUTS:
+            if layout not in row:
+                continue
             lp = row[layout]
+            f = lp["floor"]
             if not lp.get("frames"):
                 print(f"  {fs:>4} {layout:9} | the loop did not run")
                 continue
@@ -429,6 +485,13 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--minutes", type=float, default=30.0, help="length of the analysed bag")
     ap.add_argument("--rounds", type=int, default=3, help="alternating runs of the live loop")
     ap.add_argument("--only-live", action="store_true", help="only the live loop and floor")
+    ap.add_argument(
+        "--fps",
+        type=float,
+        action="append",
+        choices=list(LIVE_CASES),
+        help="the live loop at this frame rate only (repeatable; default all)",
+    )
     args = ap.parse_args(argv)
     import os
 

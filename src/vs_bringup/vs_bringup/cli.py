@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from vs_analysis.bag import BagError
+from vs_common.scheduling import LOOP_RT_PRIORITY
 from vs_model.effects import parse_effect
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
@@ -159,6 +160,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
         args.params_file,
         args.actuation_delay,
         args.namespace,
+        args.rt_priority,
     )
     print(
         f"vs launch {args.graph}: "
@@ -507,6 +509,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--report-latency",
         action="store_true",
         help="servo: print the image-stamp-to-applied-drive latency (records a bag)",
+    )
+    la.add_argument(
+        "--rt-priority",
+        type=int,
+        default=LOOP_RT_PRIORITY,
+        metavar="P",
+        help=f"live clock: the loop nodes' SCHED_FIFO priority, 1 to 99, where permitted; the"
+        f" recorder stays at normal priority (0: all normal; default {LOOP_RT_PRIORITY})",
     )
     la.add_argument("--json", metavar="FILE", help="servo: write the report as JSON")
     la.set_defaults(func=cmd_launch)

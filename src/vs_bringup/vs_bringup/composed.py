@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import os
 import sys
 from pathlib import Path
 
@@ -17,6 +18,7 @@ import yaml
 from vs_bringup.launch import namespace_args
 from vs_common import topics as T
 from vs_common.node import StartupError, init_ros, spin_until_stopped, warn_unknown_parameters
+from vs_common.scheduling import RT_PRIORITY_ENV, realtime_priority
 
 CLASSES = {
     "sim_node": "vs_sim.sim_node:SimNode",
@@ -82,7 +84,9 @@ def main(argv: list[str] | None = None) -> int:
         path = Path(argv[0]).with_suffix(".params.yaml")
         path.write_text(yaml.safe_dump(own, sort_keys=False))
         ros_args += ["--params-file", str(path)]
+    sched = realtime_priority(os.environ.get(RT_PRIORITY_ENV))
     stop = init_ros(["composed", *ros_args])
+    print(f"composed: {sched}", flush=True)
     from rclpy.experimental import EventsExecutor
 
     nodes = []

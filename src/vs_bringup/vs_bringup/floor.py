@@ -24,6 +24,8 @@ from typing import Any
 
 import numpy as np
 
+from vs_common.scheduling import RT_PRIORITY_ENV, realtime_priority
+
 IMAGE, POINT, JOINTS = "/floor/image", "/floor/point", "/floor/joints"
 SIZE = 256
 EXECUTOR_ENV = "VS_FLOOR_EXECUTOR"  # events (default) or single
@@ -328,6 +330,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--max-s", type=float, default=120.0, help="a relay's longest life")
     ap.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "0")))
     args = ap.parse_args(argv)
+    if args.role != "measure":  # the loop's nodes' scheduling, when the bench gives it
+        realtime_priority(os.environ.get(RT_PRIORITY_ENV))
     if args.role == "source":
         return run_source(args.rate, args.duration, args.out)
     if args.role in ("moments", "joints"):

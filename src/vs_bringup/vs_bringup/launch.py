@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from vs_common import topics as T
+from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
 from vs_model.errors import ModelError
 
 from .processes import Processes, node_environment, ros_environment
@@ -106,12 +107,16 @@ def build_graph(
     params_files: list[str] | None = None,
     actuation_delay: float | None = None,
     namespace: str = "",
+    rt_priority: int = LOOP_RT_PRIORITY,
 ) -> list[NodeSpec]:
     """The node specs of a graph, in start order (the frame source last).
 
     `actuation_delay` (s) goes to the actuator and the controller alike (one value: the plant
     the controller is designed for is the one the actuator makes). Default: 0 in lockstep (the
     computation takes no time, as the paper's rig), realtime_actuation_delay(fs) otherwise.
+    On the live clock every node but the recorder runs at real-time priority `rt_priority`
+    (SCHED_FIFO, where permitted; 0: normal scheduling) and the recorder under normal
+    scheduling; lockstep leaves scheduling as inherited (time waits for the computation).
     """
     if graph not in GRAPHS:
         raise ModelError(f"unknown graph '{graph}' (available: {', '.join(GRAPHS)})")
@@ -196,6 +201,8 @@ def build_graph(
             # under load discovery is slow, and a step published before would be missed)
             params["ready_when_matched"] = "[" + ",".join(f"'{t}'" for t in loop) + "]"
         nodes.insert(0, NodeSpec("recorder", "recorder_node", params))
+        if not lock:  # below the loop: it takes what the loop leaves
+            nodes[0].env[RT_PRIORITY_ENV] = "0"
     if sim:
         src = NodeSpec("sim", "sim_node", {"frame_rate": str(fs), "clock": clock})
         if lock:  # a frame that times out breaks determinism: wait long for each command
@@ -231,8 +238,12 @@ def build_graph(
             f"--set names node '{absent[0]}', which graph {graph} does not run "
             f"(it runs: {', '.join(n.name for n in nodes)})"
         )
+    if not 0 <= rt_priority <= 99:
+        raise ModelError(f"--rt-priority must be in 0 to 99, got {rt_priority}")
     namespace = check_namespace(namespace)
     for n in nodes:
+        if not lock:
+            n.env.setdefault(RT_PRIORITY_ENV, str(rt_priority))
         n.namespace = namespace
         n.params.update({k: v for k, v in common.items()})
         n.params.update(per.get(n.name, {}))
@@ -311,6 +322,9 @@ def compose(nodes: list[NodeSpec], names: list[str], log_dir: Path) -> list[Node
     path = log_dir / f"{CONTAINER}.json"
     path.write_text(json.dumps(container_spec(inside, ends), indent=2))
     env = {k: v for n in inside for k, v in n.env.items()}
+    priorities = [int(n.env[RT_PRIORITY_ENV]) for n in inside if RT_PRIORITY_ENV in n.env]
+    if priorities:  # one process, one policy: its most urgent member's
+        env[RT_PRIORITY_ENV] = str(max(priorities))
     container = NodeSpec(
         CONTAINER,
         "container_node",

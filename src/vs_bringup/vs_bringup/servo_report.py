@@ -72,25 +72,59 @@ class ServoReport:
                 f" {share['without_command_percent']:.2f} %, without one in time for its"
                 f" instant {share['without_on_time_command_percent']:.2f} %"
             )
+        nodes = self.node_hops_ms()
+        if nodes:
+            lines.append(
+                "  latency from the image stamp, at the nodes (their clocks, the whole run to"
+                " their last /diagnostics; p50 / p99 / max, ms):"
+            )
+            for hop, (p50, p99, worst) in nodes.items():
+                lines.append(f"    {hop:<31} {p50:8.2f} {p99:8.2f} {worst:8.2f}")
         for name, values in self.status.items():
             shown = ", ".join(f"{k} {v}" for k, v in values.items() if k in TIMING_KEYS)
             if shown:
                 lines.append(f"  {name}: {shown}")
         return "\n".join(lines)
 
+    def node_hops_ms(self) -> dict[str, tuple[float, float, float]]:
+        """Each hop as its node measured it (vs_common.diagnostics.LatencyWindow: the whole
+        run's p50 and p99, the all-time max, ms), from the last /diagnostics: the centroid
+        published (tracker), the command published (controller), the command received
+        (actuator). Unlike the recorded hops these do not include the recorder's own delay
+        (it runs below the loop, and at overload it is what falls behind)."""
+        out = {}
+        for hop, node in NODE_HOPS:
+            v = next((v for k, v in self.status.items() if k.rsplit("/", 1)[-1] == node), {})
+            try:
+                out[hop] = (
+                    float(v["latency_run_p50_ms"]),
+                    float(v["latency_run_p99_ms"]),
+                    float(v["latency_max_ever_ms"]),
+                )
+            except (KeyError, ValueError):
+                continue
+        return out
+
     def command_shares(self) -> dict[str, float]:
-        """The frame instants of the run (produced and dropped) and the share of them without
-        a drive reaching the motor, and without one in time for its instant, from the
-        simulated board's last status (published when the run ends, so its counts are
-        complete; a rig's motor board has no such status: then {}), from the loop closing
-        (the sim's first drive) on. The actuator's counts
-        are not used here: its last status may be up to half a second older than the end."""
+        """The frame instants of the run and the share of them without a drive reaching the
+        motor, and without one in time for its instant, from the simulated board's last
+        status (published when the run ends, so its counts are complete; a rig's motor board
+        has no such status: then {}). The instants are those from the first drive's to the
+        last drive's, each counted once (`drive_instants`, `drive_instants_missing`: start-up
+        and the frames in flight at the end are not the loop's); a sim without these counts:
+        the frames produced and dropped from the loop closing on, against the drives. The
+        actuator's counts are not used here: its last status may be up to half a second
+        older than the end."""
         sim = next((v for k, v in self.status.items() if k.rsplit("/", 1)[-1] == "sim"), None)
         try:
-            instants = float(sim["frames"]) + float(sim["frames_dropped"])  # type: ignore[index]
-            instants -= float(sim.get("frames_before_loop_closed", 0))  # type: ignore[union-attr]
-            drives = float(sim["drives"])  # type: ignore[index]
             late = float(sim["drives_late"])  # type: ignore[index]
+            if "drive_instants" in sim:  # type: ignore[operator]
+                instants = float(sim["drive_instants"])  # type: ignore[index]
+                drives = instants - float(sim["drive_instants_missing"])  # type: ignore[index]
+            else:
+                instants = float(sim["frames"]) + float(sim["frames_dropped"])  # type: ignore[index]
+                instants -= float(sim.get("frames_before_loop_closed", 0))  # type: ignore[union-attr]
+                drives = float(sim["drives"])  # type: ignore[index]
         except (TypeError, KeyError, ValueError):
             return {}
         if instants <= 0:
@@ -112,10 +146,16 @@ class ServoReport:
             "frames_missing": self.frames_missing,
             "frames_without_command": self.frames_without_command,
             "status": self.status,
+            "node_hops_ms": {k: list(v) for k, v in self.node_hops_ms().items()},
             **self.command_shares(),
         }
 
 
+NODE_HOPS = (  # (hop, the node that measures it on /diagnostics)
+    ("centroid published (tracker)", "tracker"),
+    ("command published (controller)", "controller"),
+    ("command received (actuator)", "actuator"),
+)
 # the /diagnostics values the report prints (all are kept in the JSON)
 TIMING_KEYS = (
     "frames_dropped",

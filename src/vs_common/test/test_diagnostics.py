@@ -36,3 +36,41 @@ def test_diagnostic_array_names_the_node_and_carries_the_values():
     (st,) = arr.status
     assert st.name == "/left/sim" and st.level == b"\x01"
     assert [(kv.key, kv.value) for kv in st.values] == [("frames_dropped", "3")]
+
+
+def test_the_whole_runs_percentiles_outlive_the_window():
+    """10 000 latencies: 99 % at 1 ms, the last 1 % at 20 ms; a window of the last 100 sees
+    only the 20 ms ones, the run's p50 is 1 ms and its p99 1 ms (the 99th percentile is the
+    last of the 1 ms values), both within one 10 us bin; a latency past 1 s or below 0 is
+    counted at the ends."""
+    w = LatencyWindow(size=100)
+    for i in range(10_000):
+        w.add(0.001 if i < 9_900 else 0.020)
+    s = w.summary()
+    assert float(s["latency_p50_ms"]) == pytest.approx(20.0)
+    assert float(s["latency_run_p50_ms"]) == pytest.approx(1.0, abs=0.011)
+    assert float(s["latency_run_p99_ms"]) == pytest.approx(1.0, abs=0.011)
+    assert s["latency_run_count"] == "10000"
+    w.add(0.020)  # now over 1 % of the run is at 20 ms
+    assert w.run_percentiles((99.0,))[0] == pytest.approx(0.020, abs=1.1e-5)
+    w.add(5.0)
+    w.add(-1.0)  # a stamp in the future (another clock): the first bin, never an error
+    assert w.run_percentiles((100.0,))[0] == pytest.approx(1.0, abs=1.1e-5)
+    assert np.isnan(LatencyWindow().run_percentiles()).all()
+
+
+def test_grid_slots_count_each_frame_instant_once():
+    """Drives for frames 0..9 at 500 frames/s shifted by a 6 ms actuation delay, frame 3's
+    twice, frame 5's missing, a stop stamped between two instants and a NaN: 9 instants."""
+    from vs_common.diagnostics import GridSlots
+
+    g = GridSlots(0.002)
+    t0 = 1797450000.006
+    got = [g.add(t0 + k * 0.002) for k in (0, 1, 2, 3, 3, 4, 6, 7, 8, 9)]
+    assert got.count(True) == 9 and got[4] is False
+    assert g.add(t0 + 0.0071) is False and g.add(float("nan")) is False
+    assert (g.distinct, g.repeats, g.off_grid) == (9, 1, 2)
+    assert (g.span, g.holes) == (10, 1)  # frame 5's
+    assert g.add(t0 - 0.002) is False and g.off_grid == 3  # before the first: start-up
+    assert g.add(t0 + 4000 * 0.002) and g.distinct == 10  # far ahead: the bitmap grows
+    assert (g.span, g.holes) == (4001, 3991)

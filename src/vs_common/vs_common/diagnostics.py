@@ -40,31 +40,99 @@ class StampGaps:
         return n
 
 
+class GridSlots:
+    """Counts the distinct slots of a regular grid (period `period`, phase set by the first
+    instant) that received an instant: a frame's drive counts once however often it comes,
+    and an instant off the grid by more than `tolerance` periods (a stop, stamped when decided)
+    counts apart; an instant before the first is off the grid too. `span` is the slots from
+    the first instant to the last, `holes` the slots in it that got none. One byte per slot."""
+
+    def __init__(self, period: float, tolerance: float = 0.1) -> None:
+        self.period = period
+        self.tolerance = tolerance
+        self.origin: float | None = None
+        self.seen = bytearray()
+        self.distinct = 0
+        self.repeats = 0
+        self.off_grid = 0
+        self.span = 0
+
+    def add(self, t: float) -> bool:
+        """Record an instant (s, any clock); True when it fills a slot not filled before."""
+        if not math.isfinite(t):
+            self.off_grid += 1
+            return False
+        if self.origin is None:
+            self.origin = t
+        x = (t - self.origin) / self.period
+        k = round(x)
+        if abs(x - k) > self.tolerance or k < 0:
+            self.off_grid += 1
+            return False
+        if k >= len(self.seen):
+            self.seen.extend(bytes(max(k + 1 - len(self.seen), len(self.seen))))
+        if self.seen[k]:
+            self.repeats += 1
+            return False
+        self.seen[k] = 1
+        self.distinct += 1
+        self.span = max(self.span, k + 1)
+        return True
+
+    @property
+    def holes(self) -> int:
+        """Slots between the first and the last instant that got none."""
+        return self.span - self.distinct
+
+
+RUN_BIN = 1e-5  # s: the whole-run latency histogram's bin (10 us)
+RUN_BINS = 100_000  # up to 1 s; a longer latency counts in the last bin
+
+
 class LatencyWindow:
-    """The last `size` latencies (s) and their p50, p99 and max; the all-time max too."""
+    """The last `size` latencies (s) and their p50, p99 and max; the all-time max, and the
+    whole run's p50 and p99 from a histogram of 10 us bins (an increment per latency)."""
 
     def __init__(self, size: int = 1000) -> None:
         self.values: deque[float] = deque(maxlen=size)
         self.worst = 0.0
         self.count = 0
+        self.run = np.zeros(RUN_BINS + 1, dtype=np.int64)
 
     def add(self, latency: float) -> None:
         """Record one latency, s."""
         self.values.append(latency)
         self.worst = max(self.worst, latency)
         self.count += 1
+        self.run[min(max(int(latency / RUN_BIN), 0), RUN_BINS)] += 1
+
+    def run_percentiles(self, qs: tuple[float, ...] = (50.0, 99.0)) -> list[float]:
+        """The whole run's percentiles, s (each the upper edge of its bin: at most 10 us
+        high); NaN before the first latency."""
+        if not self.count:
+            return [math.nan for _ in qs]
+        cum = np.cumsum(self.run)
+        return [
+            (int(np.searchsorted(cum, q / 100.0 * self.count, side="left")) + 1) * RUN_BIN
+            for q in qs
+        ]
 
     def summary(self) -> dict[str, str]:
-        """p50/p99/max of the window and the all-time max, in ms, as diagnostic values."""
+        """p50/p99/max of the window, the all-time max and the whole run's p50/p99, in ms, as
+        diagnostic values."""
         if not self.values:
             return {}
         v = np.asarray(self.values) * 1e3
         p50, p99 = np.percentile(v, [50, 99])
+        r50, r99 = self.run_percentiles()
         return {
             "latency_p50_ms": f"{p50:.3f}",
             "latency_p99_ms": f"{p99:.3f}",
             "latency_max_ms": f"{v.max():.3f}",
             "latency_max_ever_ms": f"{self.worst * 1e3:.3f}",
+            "latency_run_p50_ms": f"{r50 * 1e3:.3f}",
+            "latency_run_p99_ms": f"{r99 * 1e3:.3f}",
+            "latency_run_count": str(self.count),
         }
 
 

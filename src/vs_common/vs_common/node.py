@@ -21,6 +21,7 @@ from rcl_interfaces.msg import (
 from rclpy.node import Node
 
 from .qos import PROFILES, profile
+from .scheduling import RT_PRIORITY_ENV, realtime_priority
 
 
 class StartupError(Exception):
@@ -296,12 +297,14 @@ def run(
     # callbacks) waits at most this long for the interpreter lock (CPython's default: 5 ms,
     # more than a frame at 500 frames/s)
     sys.setswitchinterval(GIL_SWITCH_INTERVAL)
+    sched = realtime_priority(os.environ.get(RT_PRIORITY_ENV))
     stop = init_ros(args)
     node = None
     code = 0
     try:
         node = make()
         warn_unknown_parameters(node)
+        node.get_logger().info(sched)
         # what start-up made (modules, the design, the model) stays: out of the collector's
         # reach, a full collection no longer walks it while the loop runs
         gc.collect()

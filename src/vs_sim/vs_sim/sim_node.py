@@ -36,7 +36,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from vs_common import topics as T
 from vs_common.camera_info import OPTICAL_FRAME, camera_info
-from vs_common.diagnostics import StatusPublisher
+from vs_common.diagnostics import GridSlots, StatusPublisher
 from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run, to_stamp
 from vs_model.effects import ExposureAveraging, parse_effect
 from vs_model.errors import ModelError
@@ -174,7 +174,9 @@ class SimNode(VsNode):
         self.frames = 0
         self.late_frames = 0  # lockstep: frames produced without their command
         self.dropped = 0  # realtime: frames whose instant the sim could not make
-        self.drives = 0  # drives received stamped with their instant (stops are not counted)
+        self.drives = 0  # drives received after frame 0 (stops included)
+        # the frame instants that got a drive, each once (stops off the grid apart)
+        self.drive_slots = GridSlots(self.model.period)
         self.late_drives = 0  # of those, arrived after their instant (applied on arrival)
         self.late_drive_max = 0.0  # s
         self.last_drive_stamp = -math.inf  # lockstep: the apply instant accepted last
@@ -267,6 +269,7 @@ class SimNode(VsNode):
                 now = time.time() - self.start
                 at = stamp - self.start
                 self.drives += 1
+                self.drive_slots.add(stamp)
                 if self.closed_k is None:  # the drive for the frame just produced
                     self.closed_k = self.rig.k
                     self.get_logger().info(
@@ -437,6 +440,9 @@ class SimNode(VsNode):
             "frames_before_loop_closed": self.closed_k or 0,
             "frames_without_command": self.late_frames,
             "drives": self.drives,
+            # from the first drive's instant to the last: how many got one, how many none
+            "drive_instants": self.drive_slots.span,
+            "drive_instants_missing": self.drive_slots.holes,
             "drives_late": self.late_drives,
             "drives_late_max_ms": f"{self.late_drive_max * 1e3:.3f}",
             "board_watchdog_stops": self.board_stops,
