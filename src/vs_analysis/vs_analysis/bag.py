@@ -14,6 +14,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from .cdr import decode
+from .mcap_scan import McapScanError, scan
 
 
 class BagError(Exception):
@@ -74,9 +75,10 @@ def read_series(
     bag: str | Path, wanted: dict[str, str], namespace: str | None = None, bulk: bool = True
 ) -> dict[str, Series]:
     """{topic: field} -> {topic: Series}; fields like 'position[0]' or 'point.x'. Topics are
-    found in whichever namespace the bag recorded them (match_topics). PointStamped and
-    JointState are decoded in bulk from their raw CDR (vs_analysis.cdr; the same values),
-    other types message by message with rosbags; bulk=False: every message with rosbags."""
+    found in whichever namespace the bag recorded them (match_topics). From MCAP files the
+    raw messages come from one scan of the records (vs_analysis.mcap_scan), PointStamped and
+    JointState are decoded in bulk from their raw CDR (vs_analysis.cdr), other types message
+    by message with rosbags: the same arrays as bulk=False, rosbags for every message."""
     path = Path(bag)
     if not path.exists():
         raise BagError(f"no bag at {bag}")
@@ -98,11 +100,15 @@ def read_series(
         types = {key[c.topic]: c.msgtype for c in conns}
         if len({(c.topic, c.msgtype) for c in conns}) > len({c.topic for c in conns}):
             raise BagError(f"bag {bag} records one topic with several message types")
-        # (an empty list would make rosbags read every topic)
-        for conn, t_ns, raw in reader.messages(connections=conns) if conns else ():
-            want = key[conn.topic]
-            raws[want].append(raw)
-            times[want].append(t_ns)
+        fast = _scanned(reader, {c.topic for c in conns}) if bulk and conns else None
+        if fast is not None:
+            for topic, (r, ts) in fast.items():
+                raws[key[topic]], times[key[topic]] = r, ts
+        else:  # (an empty list would make rosbags read every topic)
+            for conn, t_ns, raw in reader.messages(connections=conns) if conns else ():
+                want = key[conn.topic]
+                raws[want].append(raw)
+                times[want].append(t_ns)
         for conn in conns:  # a damaged chunk can lose messages silently: count them
             got, expected = len(raws[key[conn.topic]]), conn.msgcount
             if expected and got < expected:
@@ -122,6 +128,23 @@ def read_series(
     finally:
         reader.close()
     return out
+
+
+def _scanned(reader: Reader, topics: set[str]) -> dict[str, tuple[list[bytes], list[int]]] | None:
+    """The topics' raw messages by vs_analysis.mcap_scan when the bag is MCAP files; None
+    (read with rosbags) for SQLite bags, another rosbags layout or a file the scan refuses."""
+    try:
+        storage = reader.storage  # type: ignore[attr-defined]
+        paths = [reader.path / f["path"] for f in storage.files]  # type: ignore[attr-defined]
+        mcap = [type(x).__name__ == "McapReader" for x in storage.storages]
+    except (AttributeError, KeyError, TypeError):
+        return None
+    if not paths or not all(mcap) or len(mcap) != len(paths):
+        return None
+    try:
+        return scan(paths, topics)
+    except (McapScanError, OSError, ValueError):
+        return None
 
 
 def _series(
