@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vs_model.sine import phasor
+from vs_model.sine import factor, fit, phasor
 
 MAX_BLOCKS = 24  # estimates per segment for the scatter (long recordings group periods)
 
@@ -149,13 +149,17 @@ def _harmonics(x: np.ndarray, f: float, fs: float, k0: int) -> tuple[complex, fl
     ok = np.isfinite(x)
     if np.count_nonzero(ok) < 8:
         raise ValueError("too few samples")
-    cols, names = [np.ones(np.count_nonzero(ok)), k[ok] - k[ok].mean()], []
-    for n in (1, 2, 3):
-        if n * f < fs / 2:
+    kk = k[ok]
+    names = [n for n in (1, 2, 3) if n * f < fs / 2]
+
+    def basis() -> np.ndarray:
+        cols = [np.ones(kk.size), kk - kk.mean()]
+        for n in names:
             w = 2 * np.pi * n * f / fs
-            cols += [np.cos(w * k[ok]), -np.sin(w * k[ok])]
-            names.append(n)
-    coef, *_ = np.linalg.lstsq(np.column_stack(cols), x[ok], rcond=None)
+            cols += [np.cos(w * kk), -np.sin(w * kk)]
+        return np.column_stack(cols)
+
+    coef = fit("harmonics", x[ok], kk, f, fs, basis)
     amp = {n: complex(coef[2 + 2 * i], coef[3 + 2 * i]) for i, n in enumerate(names)}
     return amp[1], abs(amp.get(2, 0.0)), abs(amp.get(3, 0.0))
 
@@ -168,11 +172,14 @@ def _phasor_noise(x: np.ndarray, p: complex, f: float, fs: float, k0: int) -> fl
     if np.count_nonzero(ok) < 8 or abs(p) == 0.0:
         return math.inf
     w = 2 * np.pi * f / fs
-    cols = np.column_stack(
-        [np.ones(np.count_nonzero(ok)), k[ok], np.cos(w * k[ok]), np.sin(w * k[ok])]
-    )
-    coef, *_ = np.linalg.lstsq(cols, x[ok], rcond=None)
-    resid = x[ok] - cols @ coef
+    kk = k[ok]
+
+    def basis() -> np.ndarray:
+        return np.column_stack([np.ones(kk.size), kk, np.cos(w * kk), np.sin(w * kk)])
+
+    q = factor("noise", kk, f, fs, basis, lambda b: np.linalg.qr(b)[0])  # orthonormal
+    xo = x[ok]
+    resid = xo - q @ (xo @ q)
     dof = max(resid.size - 4, 1)
     sigma = math.sqrt(float(resid @ resid) / dof)
     return sigma * math.sqrt(2.0 / resid.size) / abs(p)
@@ -212,7 +219,15 @@ def response(
         h = complex(po / pi)
         seg = out[a:b]
         kk = np.arange(a, b)
-        fit = np.real(po * np.exp(2j * np.pi * s.f_hz * kk / fs))
+        unit = factor(  # exp(j w k) over the segment
+            "unit",
+            kk,
+            s.f_hz,
+            fs,
+            lambda kk=kk, f=s.f_hz: np.exp(2j * np.pi * f * kk / fs),
+            lambda e: e,
+        )
+        fit = np.real(po * unit)
         dev = seg - np.nanmean(seg)
         ok = np.isfinite(dev)
         resid = dev[ok] - (fit[ok] - np.mean(fit[ok]))
