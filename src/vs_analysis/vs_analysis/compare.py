@@ -17,7 +17,7 @@ import numpy as np
 
 from vs_model.loop import LoopModel
 
-from .bag import BagError, read_series
+from .bag import BagError, Series, read_series
 from .frequency import AnalysisError, Grid, Point, Segment, response, segments
 from .predict import predict
 
@@ -45,18 +45,22 @@ class Measurement:
     warnings: list[str] = field(default_factory=list)
 
 
-def measure(bag: str, topics: dict[str, str] | None = None) -> Measurement:
-    """Frequency responses of the camera and motor paths recorded in a bag."""
+def measure(
+    bag: str, topics: dict[str, str] | None = None, centroid: Series | None = None
+) -> Measurement:
+    """Frequency responses of the camera and motor paths recorded in a bag; `centroid`, when
+    given, replaces the bag's centroid topic (e.g. its images tracked offline)."""
     t = {**TOPICS, **(topics or {})}
-    data = read_series(
-        bag,
-        {
-            t["encoder"]: "position[0]",
-            t["centroid"]: "point.x",
-            t["command"]: "velocity[0]",
-            t["reference"]: "position[0]",
-        },
-    )
+    wanted = {
+        t["encoder"]: "position[0]",
+        t["command"]: "velocity[0]",
+        t["reference"]: "position[0]",
+    }
+    if centroid is None:
+        wanted[t["centroid"]] = "point.x"
+    data = read_series(bag, wanted)
+    if centroid is not None:
+        data[t["centroid"]] = centroid
     for role in ("encoder", "centroid", "command"):
         if len(data[t[role]]) == 0:
             raise BagError(

@@ -241,10 +241,37 @@ def _topics(args: argparse.Namespace) -> dict[str, str]:
     return {r: getattr(args, f"{r}_topic") for r in roles if getattr(args, f"{r}_topic", None)}
 
 
+def _offline_centroids(args: argparse.Namespace):  # noqa: ANN202
+    """The bag's images tracked offline when it holds images but no centroids; else None."""
+    from vs_analysis.bag import match_topics
+    from vs_analysis.compare import TOPICS
+    from vs_common import topics as T
+
+    from .track_bag import topic_counts, track_images
+
+    counts = topic_counts(args.bag)
+    present = [t for t, n in counts.items() if n > 0]
+    centroid = _topics(args).get("centroid", TOPICS["centroid"])
+    if match_topics(present, [centroid]):
+        return None
+    image = args.image_topic or T.IMAGE.absolute
+    if not match_topics(present, [image]):
+        return None  # measure() says what is missing
+    series, bad = track_images(args.bag, image)
+    if args.json != "-":
+        lost = int(np.count_nonzero(~np.isfinite(series.value))) - bad
+        print(
+            f"{args.bag}: no {centroid} messages: tracked its {len(series)} images ({image})"
+            f" offline with the tracker's defaults ({lost} with the marker lost,"
+            f" {bad} not trackable)"
+        )
+    return series
+
+
 def _measure(args: argparse.Namespace):  # noqa: ANN202
     from vs_analysis.compare import measure
 
-    m = measure(args.bag, _topics(args))
+    m = measure(args.bag, _topics(args), _offline_centroids(args))
     for w in m.warnings:
         print(f"vs: warning: {w}", file=sys.stderr)
     if args.json != "-":
@@ -535,6 +562,10 @@ def build_parser() -> argparse.ArgumentParser:
         )
         q.add_argument("--encoder-topic", help="default /actuator/encoder (position[0], rad)")
         q.add_argument("--centroid-topic", help="default /tracker/centroid (point.x, px)")
+        q.add_argument(
+            "--image-topic",
+            help="default /camera/image_raw: tracked offline when the bag has no centroids",
+        )
         q.add_argument("--command-topic", help="default /control/command (velocity[0])")
         q.add_argument("--reference-topic", help="default /ident/reference (position[0])")
         q.add_argument("--report", metavar="DIR", help="write report.html and PNG figures")

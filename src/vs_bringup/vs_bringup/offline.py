@@ -21,6 +21,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from vs_actuator.safety import ActuatorSafety, Limits
 from vs_common import topics as T
+from vs_common.camera_info import OPTICAL_FRAME
 from vs_control.identification import SteppedSine, encoder_loop_gain
 from vs_control.servo import ServoSettings, VisualServo, build_controller, reference_schedule
 from vs_model.loop import LoopModel
@@ -38,6 +39,7 @@ class IdentRun:
     encoder: np.ndarray
     command: np.ndarray
     centroid: np.ndarray
+    images: list[np.ndarray] | None = None  # the frames (simulate_ident(keep_images=True))
 
 
 def simulate_ident(
@@ -47,6 +49,7 @@ def simulate_ident(
     sensor: SensorConfig | None = None,
     seed: int = 0,
     progress: Callable[[int, int], None] | None = None,
+    keep_images: bool = False,
 ) -> IdentRun:
     """Run the stepped-sine experiment on a simulated rig whose physics is `rig_model`.
 
@@ -59,9 +62,12 @@ def simulate_ident(
     ref = plan.reference()
     n = ref.size
     out = IdentRun(*(np.empty(n) for _ in range(5)))
+    out.images = [] if keep_images else None
     for k in range(n):
         frame = rig.advance()
         c = tracker.update(frame.image)
+        if out.images is not None:
+            out.images.append(frame.image.copy())
         u = kp * (ref[k] - frame.encoder)
         rig.respond(u)
         out.stamp[k], out.reference[k], out.encoder[k] = frame.stamp, ref[k], frame.encoder
@@ -88,11 +94,14 @@ def write_bag(
     origin: float = 1000.0,
     topics: dict[str, str] | None = None,
     skip_nan: bool = False,
+    leave_out: tuple[str, ...] = (),
 ) -> None:
-    """The run as an MCAP bag with the graph's topics (stamps offset by `origin` s).
+    """The run as an MCAP bag with the graph's topics (stamps offset by `origin` s), and the
+    camera's images (mono8) when the run kept them.
 
     `topics` renames roles (as another rig's recorder would); with `skip_nan`, NaN samples are
-    not written at all (as a recorder that lost those messages)."""
+    not written at all (as a recorder that lost those messages); the roles in `leave_out` are
+    not recorded (e.g. the centroid, as a bag of images without a tracker)."""
     names = {role: (topics or {}).get(role, topic) for role, (topic, _) in TOPICS.items()}
     store = get_typestore(Stores.ROS2_JAZZY)
     t = store.types
@@ -115,7 +124,13 @@ def write_bag(
         conns = {
             role: writer.add_connection(names[role], msgtype, typestore=store)
             for role, (_, msgtype) in TOPICS.items()
+            if role not in leave_out
         }
+        image = (
+            writer.add_connection(T.IMAGE.absolute, T.IMAGE.msgtype, typestore=store)
+            if run.images is not None
+            else None
+        )
         for k in range(run.stamp.size):
             s = origin + float(run.stamp[k])
             sec = int(np.floor(s))
@@ -131,9 +146,21 @@ def write_bag(
                 ),
             }
             for role, msg in msgs.items():
-                if skip_nan and not np.isfinite(getattr(run, role)[k]):
+                if role in leave_out or (skip_nan and not np.isfinite(getattr(run, role)[k])):
                     continue
                 writer.write(conns[role], ns, store.serialize_cdr(msg, TOPICS[role][1]))
+            if image is not None and run.images is not None:
+                px = run.images[k]
+                img = t["sensor_msgs/msg/Image"](
+                    header=header(stamp=h.stamp, frame_id=OPTICAL_FRAME),
+                    height=px.shape[0],
+                    width=px.shape[1],
+                    encoding="mono8",
+                    is_bigendian=0,
+                    step=px.shape[1],
+                    data=np.ascontiguousarray(px, dtype=np.uint8).reshape(-1),
+                )
+                writer.write(image, ns, store.serialize_cdr(img, T.IMAGE.msgtype))
     finally:
         writer.close()
 
