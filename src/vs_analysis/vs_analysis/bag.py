@@ -71,18 +71,11 @@ def match_topics(
     return out
 
 
-def read_series(
-    bag: str | Path, wanted: dict[str, str], namespace: str | None = None, bulk: bool = True
-) -> dict[str, Series]:
-    """{topic: field} -> {topic: Series}; fields like 'position[0]' or 'point.x'. Topics are
-    found in whichever namespace the bag recorded them (match_topics). From MCAP files the
-    raw messages come from one scan of the records (vs_analysis.mcap_scan), PointStamped and
-    JointState are decoded in bulk from their raw CDR (vs_analysis.cdr), other types message
-    by message with rosbags: the same arrays as bulk=False, rosbags for every message."""
+def open_reader(bag: str | Path) -> Reader:
+    """An open rosbags Reader, or BagError saying in one line why the bag cannot be opened."""
     path = Path(bag)
     if not path.exists():
         raise BagError(f"no bag at {bag}")
-    store = get_typestore(Stores.ROS2_JAZZY)
     try:
         reader = Reader(path)
         reader.open()
@@ -91,6 +84,31 @@ def read_series(
             f"cannot open bag {bag}: {str(exc).splitlines()[0]} "
             "(is it complete? a bag killed with SIGKILL may lack its index)"
         ) from None
+    return reader
+
+
+def topic_counts(bag: str | Path) -> dict[str, int]:
+    """{topic: messages} from the bag's index (no message is read)."""
+    reader = open_reader(bag)
+    try:
+        out: dict[str, int] = {}
+        for c in reader.connections:
+            out[c.topic] = out.get(c.topic, 0) + int(c.msgcount)
+        return out
+    finally:
+        reader.close()
+
+
+def read_series(
+    bag: str | Path, wanted: dict[str, str], namespace: str | None = None, bulk: bool = True
+) -> dict[str, Series]:
+    """{topic: field} -> {topic: Series}; fields like 'position[0]' or 'point.x'. Topics are
+    found in whichever namespace the bag recorded them (match_topics). From MCAP files the
+    raw messages come from one scan of the records (vs_analysis.mcap_scan), PointStamped and
+    JointState are decoded in bulk from their raw CDR (vs_analysis.cdr), other types message
+    by message with rosbags: the same arrays as bulk=False, rosbags for every message."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    reader = open_reader(bag)
     try:
         raws: dict[str, list[bytes]] = {t: [] for t in wanted}
         times: dict[str, list[int]] = {t: [] for t in wanted}

@@ -11,6 +11,7 @@ about 6 deg in phase).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -68,6 +69,16 @@ def measure(
                 f"name the topic with --{role}-topic"
             )
     warnings = []
+    cam = data[t["centroid"]]
+    for role, interpolate in (("encoder", True), ("command", False), ("reference", True)):
+        s = data[t[role]]
+        if len(s) >= 10 and len(cam) >= 10 and not _same_rate(s.stamp, cam.stamp):
+            warnings.append(
+                f"{t[role]} runs at {_rate(s.stamp):.6g} Hz, the camera at"
+                f" {_rate(cam.stamp):.6g} frames/s: {role} taken at each frame's instant"
+                + (" (linear between its samples)" if interpolate else " (its latest value)")
+            )
+            data[t[role]] = at_frames(s, cam.stamp, interpolate)
     counts = {role: len(data[t[role]]) for role in ("encoder", "centroid", "command")}
     if len(set(counts.values())) > 1:
         warnings.append(
@@ -105,6 +116,37 @@ def measure(
         segs,
         warnings,
     )
+
+
+def _rate(stamps: np.ndarray) -> float:
+    dt = np.diff(np.unique(stamps))
+    return 1.0 / float(np.median(dt)) if dt.size else math.nan
+
+
+def _same_rate(a: np.ndarray, b: np.ndarray) -> bool:
+    return abs(_rate(a) / _rate(b) - 1.0) < 0.01
+
+
+def at_frames(s: Series, frames: np.ndarray, interpolate: bool) -> Series:
+    """A topic recorded at its own rate, at the camera's frame instants: linear between the
+    samples around each instant (a position), or the latest sample at or before it (a
+    command held until the next). NaN where the samples around an instant are more than two
+    of the topic's periods apart (a gap) or there are none."""
+    ok = np.isfinite(s.value)
+    t, v = s.stamp[ok], s.value[ok]
+    period = 1.0 / _rate(s.stamp)
+    i = np.searchsorted(t, frames + 1e-9, side="right")  # t[i-1] <= frame < t[i]
+    lo, hi = np.clip(i - 1, 0, t.size - 1), np.clip(i, 0, t.size - 1)
+    if interpolate:
+        out = np.interp(frames, t, v)
+        bad = (i == 0) | (i == t.size) | (t[hi] - t[lo] > 2.0 * period)
+        exact = np.abs(t[lo] - frames) <= 1e-9  # on a sample: it, even at the ends
+        bad &= ~exact
+    else:
+        out = v[lo]
+        bad = (i == 0) | (frames - t[lo] > 2.0 * period)
+    out = np.where(bad, np.nan, out)
+    return Series(frames.copy(), frames.copy(), out)
 
 
 def relative_error(h: np.ndarray, model_h: np.ndarray, fixed: bool) -> tuple[float, float]:

@@ -12,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vs_analysis.bag import BagError, read_series
+from vs_analysis.bag import BagError, read_series, topic_counts
 from vs_bringup.offline import sim_model, simulate_ident, write_bag
-from vs_bringup.track_bag import topic_counts, track_images
+from vs_bringup.track_bag import track_images
 from vs_control.identification import SteppedSine
 from vs_sim.render import SensorConfig
 

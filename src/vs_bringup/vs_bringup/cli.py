@@ -243,11 +243,11 @@ def _topics(args: argparse.Namespace) -> dict[str, str]:
 
 def _offline_centroids(args: argparse.Namespace):  # noqa: ANN202
     """The bag's images tracked offline when it holds images but no centroids; else None."""
-    from vs_analysis.bag import match_topics
+    from vs_analysis.bag import match_topics, topic_counts
     from vs_analysis.compare import TOPICS
     from vs_common import topics as T
 
-    from .track_bag import topic_counts, track_images
+    from .track_bag import track_images
 
     counts = topic_counts(args.bag)
     present = [t for t, n in counts.items() if n > 0]

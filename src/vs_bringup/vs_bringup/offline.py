@@ -95,13 +95,17 @@ def write_bag(
     topics: dict[str, str] | None = None,
     skip_nan: bool = False,
     leave_out: tuple[str, ...] = (),
+    encoder_per_frame: int = 1,
 ) -> None:
     """The run as an MCAP bag with the graph's topics (stamps offset by `origin` s), and the
     camera's images (mono8) when the run kept them.
 
     `topics` renames roles (as another rig's recorder would); with `skip_nan`, NaN samples are
     not written at all (as a recorder that lost those messages); the roles in `leave_out` are
-    not recorded (e.g. the centroid, as a bag of images without a tracker)."""
+    not recorded (e.g. the centroid, as a bag of images without a tracker); with
+    `encoder_per_frame` n > 1 the encoder is read n times a frame (at the frame's instant and
+    between it and the next, linear between the two readings: an encoder faster than the
+    camera)."""
     names = {role: (topics or {}).get(role, topic) for role, (topic, _) in TOPICS.items()}
     store = get_typestore(Stores.ROS2_JAZZY)
     t = store.types
@@ -145,10 +149,21 @@ def write_bag(
                     point=t["geometry_msgs/msg/Point"](x=float(run.centroid[k]), y=0.0, z=0.0),
                 ),
             }
+            between = []  # the encoder's readings between this frame and the next
+            for j in range(1, encoder_per_frame if k + 1 < run.stamp.size else 1):
+                x = run.encoder[k] + (run.encoder[k + 1] - run.encoder[k]) * j / encoder_per_frame
+                sj = s + (run.stamp[k + 1] - run.stamp[k]) * j / encoder_per_frame
+                sec_j = int(np.floor(sj))
+                hj = header(
+                    stamp=stamp_t(sec=sec_j, nanosec=int(round((sj - sec_j) * 1e9))), frame_id=""
+                )
+                between.append((int(round(sj * 1e9)), joint(hj, float(x), None)))
             for role, msg in msgs.items():
                 if role in leave_out or (skip_nan and not np.isfinite(getattr(run, role)[k])):
                     continue
                 writer.write(conns[role], ns, store.serialize_cdr(msg, TOPICS[role][1]))
+            for ns_j, msg in between:
+                writer.write(conns["encoder"], ns_j, store.serialize_cdr(msg, TOPICS["encoder"][1]))
             if image is not None and run.images is not None:
                 px = run.images[k]
                 img = t["sensor_msgs/msg/Image"](

@@ -12,24 +12,11 @@ import math
 from pathlib import Path
 
 import numpy as np
-from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from vs_analysis.bag import BagError, Series, match_topics
+from vs_analysis.bag import BagError, Series, match_topics, open_reader
 from vs_tracker.centroid import CentroidTracker, ImageError, TrackerConfig
 from vs_tracker.image import image_to_mono8
-
-
-def topic_counts(bag: str | Path) -> dict[str, int]:
-    """{topic: messages} from the bag's metadata (nothing is read); BagError if unreadable."""
-    try:
-        with Reader(Path(bag)) as reader:
-            out: dict[str, int] = {}
-            for c in reader.connections:
-                out[c.topic] = out.get(c.topic, 0) + int(c.msgcount)
-            return out
-    except Exception as exc:  # rosbags raises several types for broken bags
-        raise BagError(f"cannot open bag {bag}: {str(exc).splitlines()[0]}") from None
 
 
 def track_images(
@@ -44,29 +31,31 @@ def track_images(
     tracker = CentroidTracker(config or TrackerConfig())
     rows: list[tuple[float, float, float]] = []
     bad = 0
+    reader = open_reader(bag)
     try:
-        with Reader(Path(bag)) as reader:
-            found = match_topics([c.topic for c in reader.connections], [image_topic], namespace)
-            conns = [c for c in reader.connections if c.topic == found.get(image_topic)]
-            if not conns:
-                raise BagError(f"the bag has no {image_topic} images to track")
-            msgs = []
-            for conn, t_ns, raw in reader.messages(connections=conns):
-                msg = store.deserialize_cdr(raw, conn.msgtype)
-                st = msg.header.stamp
-                msgs.append((st.sec + st.nanosec * 1e-9, t_ns * 1e-9, msg))
-            msgs.sort(key=lambda m: m[0])  # the tracker follows the marker frame to frame
-            for stamp, received, msg in msgs:
-                try:
-                    c = tracker.update(image_to_mono8(msg))
-                    x = c.x if not c.lost else math.nan
-                except ImageError:
-                    bad += 1
-                    x = math.nan
-                rows.append((stamp, received, x))
+        found = match_topics([c.topic for c in reader.connections], [image_topic], namespace)
+        conns = [c for c in reader.connections if c.topic == found.get(image_topic)]
+        if not conns:
+            raise BagError(f"the bag has no {image_topic} images to track")
+        msgs = []
+        for conn, t_ns, raw in reader.messages(connections=conns):
+            msg = store.deserialize_cdr(raw, conn.msgtype)
+            st = msg.header.stamp
+            msgs.append((st.sec + st.nanosec * 1e-9, t_ns * 1e-9, msg))
+        msgs.sort(key=lambda m: m[0])  # the tracker follows the marker frame to frame
+        for stamp, received, msg in msgs:
+            try:
+                c = tracker.update(image_to_mono8(msg))
+                x = c.x if not c.lost else math.nan
+            except ImageError:
+                bad += 1
+                x = math.nan
+            rows.append((stamp, received, x))
     except BagError:
         raise
     except Exception as exc:
         raise BagError(f"bag {bag}: cannot read its images: {str(exc).splitlines()[0]}") from None
+    finally:
+        reader.close()
     a = np.array(rows, dtype=float).reshape(-1, 3)
     return Series(a[:, 0], a[:, 1], a[:, 2]), bad
