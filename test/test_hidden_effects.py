@@ -67,16 +67,42 @@ def test_delay_and_rolling_shutter_are_reported_together_with_the_experiment(tmp
     assert "phase lag growing linearly with frequency" in result["explanation"]
 
 
+def true_error(m, fs: float, effects: list) -> dict[str, float]:
+    """Each path's error under the paper model with exactly the hidden effects. (The sim's
+    own 2000-count encoder lattice, which the paper model also lacks, would halve it again:
+    finding the lattice beside the hidden effects is issue 13's open part.)"""
+    rig = builtin("paper", fs)
+    for e in effects:
+        rig = rig.with_effect(parse_effect(e) if isinstance(e, str) else e)
+    res = compare(m, rig)
+    return {p: res[p]["error"] for p in ("camera", "motor")}
+
+
+def found_besides_the_lattice(result: dict, improved) -> set[str]:  # noqa: ANN001
+    """The effects found, less the sim's own 2000-count encoder, which the paper model lacks
+    and the diagnosis rightly finds beside the hidden ones (checked: exactly 2000)."""
+    found = set(result["final"]["effects"])
+    if "encoder_quantization" in found:
+        assert improved.effect("encoder_quantization")["counts"] == 2000
+    return found - {"encoder_quantization"}
+
+
 def test_a_combination_of_two_is_found_one_at_a_time(tmp_path):
-    m = run_bag(tmp_path, 100.0, ["delay:seconds=0.0015", "motor_lag:tau=0.002"])
+    """One effect per path (delay on the camera's, a motor lag): both found with their
+    parameters (refitted together), and each path's error within 1.5 times the error of the
+    paper model with exactly these two effects (1.0 times seen)."""
+    hidden = ["delay:seconds=0.0015", "motor_lag:tau=0.002"]
+    m = run_bag(tmp_path, 100.0, hidden)
     result, improved = diagnose(m, builtin("paper", 100.0))
     assert not result["explained"]  # no single effect explains both paths
-    assert sorted(result["final"]["effects"]) == ["delay", "motor_lag"]
+    assert found_besides_the_lattice(result, improved) == {"delay", "motor_lag"}
     assert result["final"]["explained"]
     assert improved.effect("delay")["seconds"] == pytest.approx(0.0015, rel=0.1)
     assert improved.effect("motor_lag")["tau"] == pytest.approx(0.002, rel=0.1)
+    best = true_error(m, 100.0, hidden)
     for path in ("camera", "motor"):
         assert result["final"]["error"][path] < result["baseline_error"][path] / 5
+        assert result["final"]["error"][path] <= 1.5 * best[path], path
 
 
 class StructuralResonance(Effect):
@@ -90,6 +116,25 @@ class StructuralResonance(Effect):
         w, z = 2 * np.pi * self["f_hz"], self["damping"]
         a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -w * w, -2 * z * w]])
         return ContinuousMotion(a, np.array([[0.0], [0.0], [w * w]]), np.array([1.0, 0.0, 0.0]))
+
+
+def test_an_effect_outside_the_catalogue_beside_one_inside_it(tmp_path):
+    """A resonance the catalogue lacks (motor path) and a 1.3 ms delay (camera path): the
+    delay is found and the motor path stays unexplained, its symptom described. Not yet
+    within issue 13's bounds: the delay comes out 16 % short (1.10 ms) and the camera error
+    well above the true model's, because the exposure integrates the motion the motor
+    model predicts within each frame, and with the resonance missing that motion is wrong:
+    the camera path inherits the motor path's misfit (README, "Diagnosis: what is open")."""
+    hidden = [StructuralResonance(), "delay:seconds=0.0013"]
+    m = run_bag(tmp_path, 100.0, hidden)
+    result, improved = diagnose(m, builtin("paper", 100.0))
+    assert "delay" in result["final"]["effects"]
+    assert improved.effect("delay")["seconds"] == pytest.approx(0.0013, rel=0.2)
+    assert result["final"]["explained"] is False
+    assert "gain rising" in result["final"]["residual"]
+    best = true_error(m, 100.0, hidden)
+    assert result["final"]["error"]["camera"] < result["baseline_error"]["camera"] / 5
+    assert result["final"]["error"]["camera"] > 1.5 * best["camera"]  # the open part
 
 
 def test_an_effect_outside_the_catalogue_is_not_explained(tmp_path):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from vs_analysis.diagnose import describe_misfit, encoder_counts
 from vs_analysis.frequency import Point
@@ -33,3 +34,31 @@ def test_a_gain_peak_is_described():
     f = np.arange(1.0, 21.0)
     r = np.log(1 + 0.3 * (f / 20) ** 2) + 0j
     assert "gain rising by up to 2.28 dB (at 20 Hz)" in describe_misfit("motor", f, r, _pts(f))
+
+
+def test_a_trade_off_names_the_combination_the_data_determines():
+    """Delay and exposure on a piecewise-linear motion: only d + a T/2 is seen (T = 2 ms).
+    A covariance that determines d + 0.001 a to 2.5 us and leaves a free along d = 1.3 ms -
+    0.001 a (sd 0.1): the pair is reported with correlation -1, the combination, its value
+    (0.8 ms + 0.5 x 1 ms = 1.3 ms) and its sd; an uncorrelated pair is not reported."""
+    from vs_analysis.diagnose import Joint
+    from vs_model.effects import parse_effect
+    from vs_model.modelfile import builtin
+
+    model = (
+        builtin("paper", 500.0)
+        .with_effect(parse_effect("delay:seconds=0.0008"))
+        .with_effect(parse_effect("exposure:fraction=0.5"))
+    )
+    m = np.array([-0.001, 1.0])  # the direction the data cannot see
+    n = np.array([1.0, 0.001]) / math.hypot(1.0, 0.001)
+    cov = 0.1**2 * np.outer(m, m) + (2.5e-6) ** 2 * np.outer(n, n)
+    params = [("delay", "seconds"), ("exposure", "fraction")]
+    (t,) = Joint(model, None, 4, params, cov).trade_offs()  # type: ignore[arg-type]
+    assert t["parameters"] == ["delay.seconds", "exposure.fraction"]
+    assert t["correlation"] < -0.999
+    assert t["determined"] == "delay.seconds + 0.001 x exposure.fraction"
+    assert t["value"] == pytest.approx(0.0013, rel=1e-9)
+    assert t["sd"] == pytest.approx(2.5e-6, rel=0.01)
+    independent = np.diag([1e-10, 1e-4])
+    assert Joint(model, None, 4, params, independent).trade_offs() == []  # type: ignore[arg-type]

@@ -19,8 +19,12 @@ Parameter uncertainty: 1 sd from the curvature of chi2 at the optimum, scaled by
 sqrt(chi2/dof) when the fit is worse than the noise.
 
 After ranking, the best effect is added and the search repeated (at most MAX_STEPS effects)
-while each step lowers the BIC by more than DELTA_BIC: a combination of effects is found one at
-a time, as a user would with `--add`.
+while each step lowers the BIC by more than DELTA_BIC. At each step the JOINT_CANDIDATES best
+new effects are refitted together with every accepted effect's parameters (bounded Powell from
+several starts), so a second effect that needs the first one's parameter to move is found; a
+final pass tries removing each accepted effect (the others refitted) and drops it unless the
+BIC rises by more than DELTA_BIC. Parameters that trade off on the data (|correlation| above
+TRADE_OFF) are reported with the combination that is determined and its sd.
 """
 
 from __future__ import annotations
@@ -47,6 +51,21 @@ FLOOR_HARMONIC = 0.003  # harmonic amplitude resolution, fraction of the fundame
 DELTA_BIC = 10.0  # "very strong" evidence (Kass and Raftery 1995)
 P_EXPLAINED = 1e-3
 MAX_STEPS = 3
+JOINT_CANDIDATES = 3
+TRADE_OFF = 0.9  # |correlation| of two fitted parameters above which they trade off
+# the experiment that tells two effects apart when they trade off (else each effect's own)
+SEPARATE_PAIRS = {
+    frozenset({"delay", "exposure"}): (
+        "excite closer to the Nyquist frequency or record at a higher frame rate: both lag"
+        " the phase by the same d + a T/2 (d the delay, a the exposure fraction, T the frame"
+        " period), but only the exposure's averaging shapes the gain, |sinc(f a T)|, which"
+        " departs from 1 as f a T grows"
+    ),
+    frozenset({"delay", "motor_lag"}): (
+        "a step response: a delay shifts it, a lag rounds it (or the motor path's phase alone:"
+        " only the lag is on it)"
+    ),
+}
 GRID = 24  # coarse grid points per parameter before the bounded refinement
 
 
@@ -290,6 +309,89 @@ class Diagnosis:
             sd = dict.fromkeys(names, math.inf)
         return Candidate(model.effect(proto.name), f, k, sd, self.bic(f, k), model)
 
+    def covariance(
+        self, cost: Callable[[np.ndarray], float], x: np.ndarray, span: np.ndarray, f: Fit, k: int
+    ) -> np.ndarray:
+        """Covariance of the parameters (in their units) from the Hessian of chi2 at x (x in
+        units of `span`), chi2 in noise units (its floors included), inflated by the
+        overdispersion."""
+        n, h = x.size, 1e-4
+        hess = np.zeros((n, n))
+        eye = np.eye(n) * h
+        for i in range(n):
+            for j in range(n):
+                ei, ej = eye[i], eye[j]
+                hess[i, j] = (
+                    cost(x + ei + ej) - cost(x + ei - ej) - cost(x - ei + ej) + cost(x - ei - ej)
+                ) / (4 * h * h)
+        try:
+            cov = np.linalg.inv(hess / 2.0) * self.overdispersion(f, k)
+        except np.linalg.LinAlgError:
+            return np.diag(np.full(n, math.inf))
+        if not np.all(np.isfinite(cov)):
+            return np.diag(np.full(n, math.inf))
+        return cov * np.outer(span, span)
+
+    def joint(self, model: LoopModel, names: list[str], k: int, new: str | None = None) -> Joint:
+        """Every continuous parameter of the effects `names` in `model` refitted together
+        (bounded Powell from the current values and, for the effect `new`, from the middle
+        of its range too); k counts all the model's fitted parameters."""
+        free = []
+        for name in names:
+            e = model.effect(name)
+            if e is None:
+                continue
+            for pname, (lo, hi) in e.fit_bounds(self.period, self.command_peak).items():
+                param = next(q for q in type(e).params if q.name == pname)
+                if not param.integer and hi > lo:
+                    free.append((name, pname, lo, hi))
+        if not free:
+            f = self.fit(model)
+            return Joint(model, f, k, [], np.zeros((0, 0)))
+        lo = np.array([q[2] for q in free])
+        span = np.array([q[3] for q in free]) - lo
+
+        def model_at(x: np.ndarray) -> LoopModel:
+            v = lo + np.clip(x, 0.0, 1.0) * span
+            out = model
+            for (name, pname, _, _), val in zip(free, v):
+                e = out.effect(name)
+                assert e is not None
+                out = out.with_effect(e.with_values(**{pname: float(val)}))
+            return out
+
+        def cost(x: np.ndarray) -> float:
+            try:
+                return self.fit(model_at(x)).chi2
+            except (ModelError, ValueError, np.linalg.LinAlgError):
+                return math.inf
+
+        x_now = np.clip(
+            (np.array([model.effect(q[0])[q[1]] for q in free]) - lo) / span,
+            0.0,
+            1.0,  # type: ignore[index]
+        )
+        starts = [x_now]
+        for frac in (0.5,) if new else ():
+            x0 = x_now.copy()
+            x0[[i for i, q in enumerate(free) if q[0] == new]] = frac
+            starts.append(x0)
+        best_x, best_c = x_now, cost(x_now)
+        for x0 in starts:
+            res = minimize(
+                cost,
+                x0,
+                method="Powell",
+                bounds=[(0.0, 1.0)] * len(free),
+                options={"xtol": 1e-4, "ftol": 1e-6, "maxfev": 40 * len(free)},
+            )
+            if res.fun < best_c:
+                best_x, best_c = np.clip(res.x, 0.0, 1.0), float(res.fun)
+        fitted = model_at(best_x)
+        f = self.fit(fitted)
+        cov = self.covariance(cost, best_x, span, f, k)
+        return Joint(fitted, f, k, [(q[0], q[1]) for q in free], cov)
+
     @staticmethod
     def _curvature_sd(cost: Callable[[float], float], x: float, lo: float, hi: float) -> float:
         h = max(1e-4 * (hi - lo), 1e-12)
@@ -310,6 +412,47 @@ class Diagnosis:
                 out.append(c)
         order = list(EFFECTS)  # ties (effects this data cannot tell apart) in catalogue order
         out.sort(key=lambda c: (round(c.bic, 2), order.index(c.effect.name)))
+        return out
+
+
+@dataclass
+class Joint:
+    """A joint refit: the model, its fit, its fitted-parameter count and the covariance of the
+    refitted parameters ((effect, parameter) pairs, in their units)."""
+
+    model: LoopModel
+    fit: Fit
+    k: int
+    params: list[tuple[str, str]]
+    cov: np.ndarray
+
+    def trade_offs(self) -> list[dict[str, object]]:
+        """Pairs of parameters whose correlation exceeds TRADE_OFF, with the combination the
+        data determines (the best-determined direction) and its sd."""
+        out: list[dict[str, object]] = []
+        sd = np.sqrt(np.clip(np.diag(self.cov), 0.0, None))
+        for i in range(len(self.params)):
+            for j in range(i + 1, len(self.params)):
+                if not (sd[i] > 0 and sd[j] > 0 and math.isfinite(sd[i] * sd[j])):
+                    continue
+                r = float(self.cov[i, j] / (sd[i] * sd[j]))
+                if abs(r) < TRADE_OFF:
+                    continue
+                sub = self.cov[np.ix_([i, j], [i, j])]
+                w, v = np.linalg.eigh(sub)
+                a, b = v[:, 0] / v[0, 0]  # the combination p_i + (b/a) p_j, best determined
+                names = [f"{e}.{p}" for e, p in (self.params[i], self.params[j])]
+                values = [self.model.effect(e)[p] for e, p in (self.params[i], self.params[j])]  # type: ignore[index]
+                out.append(
+                    {
+                        "parameters": names,
+                        "correlation": r,
+                        "determined": f"{names[0]} {'+' if b >= 0 else '-'} {abs(b):.4g}"
+                        f" x {names[1]}",
+                        "value": float(values[0] + b * values[1]),
+                        "sd": float(math.sqrt(max(w[0], 0.0)) / abs(v[0, 0])),
+                    }
+                )
         return out
 
 
@@ -420,16 +563,43 @@ def _at_bound(c: Candidate, d: Diagnosis) -> bool:
     return False
 
 
+def _joint_candidates(
+    d: Diagnosis, ranked: list[Candidate], accepted: list[str], k: int
+) -> list[Candidate]:
+    """The JOINT_CANDIDATES best of `ranked` refitted with the accepted effects' parameters
+    (the joint fit kept when it is better), best first."""
+    out = []
+    for cand in ranked[:JOINT_CANDIDATES]:
+        if accepted:
+            names = [*accepted, cand.effect.name]
+            j = d.joint(cand.model, names, k + cand.k, new=cand.effect.name)
+            if j.fit.chi2 < cand.fit.chi2:
+                e = j.model.effect(cand.effect.name)
+                assert e is not None
+                cand = replace(cand, effect=e, fit=j.fit, model=j.model, bic=d.bic(j.fit, j.k))
+        out.append(cand)
+    order = list(EFFECTS)  # ties (effects this data cannot tell apart) in catalogue order
+    out.sort(key=lambda c: (round(c.bic, 2), order.index(c.effect.name)))
+    return out
+
+
 def _steps(
     d: Diagnosis, model: LoopModel, first: list[Candidate], say: Callable[[str], None]
-) -> tuple[LoopModel, Fit, int, list[str]]:
-    """Add the best effect while it lowers the (quasi-)BIC by more than DELTA_BIC and the model
-    is not yet explained; after each addition, revisit the earlier choices."""
+) -> tuple[LoopModel, Fit, int, list[str], list[str]]:
+    """Add the best effect (refitted jointly with the accepted ones) while it lowers the
+    (quasi-)BIC by more than DELTA_BIC and the model is not yet explained, revisiting the
+    earlier choices after each addition; then try removing each accepted effect. Returns the
+    model, its fit, k, the accepted and the dropped effects."""
     current, fit, k = model, d.fit(model), 0
     accepted: list[str] = []
+    counts: dict[str, int] = {}
     ranked = first
     for _ in range(MAX_STEPS):
         if d.explained(fit, k) or not ranked:
+            break
+        ranked = [c for c in ranked if c.effect.name not in accepted]
+        ranked = _joint_candidates(d, ranked, accepted, k)
+        if not ranked:
             break
         cand = ranked[0]
         c_hat = d.overdispersion(cand.fit, k + cand.k)
@@ -438,15 +608,33 @@ def _steps(
             break
         current, fit, k = cand.model, cand.fit, k + cand.k
         accepted.append(cand.effect.name)
+        counts[cand.effect.name] = cand.k
         for name in accepted[:-1]:  # two effects can mimic each other: revisit
             alt = d.rank(current.without_effect(name))[0]
             if alt.bic < d.bic(fit, k) - 1e-9 and alt.effect.name not in accepted:
                 say(f"revisited: {alt.effect.name} fits better than {name} beside the others")
                 accepted[accepted.index(name)] = alt.effect.name
+                k += alt.k - counts.pop(name)
+                counts[alt.effect.name] = alt.k
                 current, fit = alt.model, alt.fit
-        say(f"step {len(accepted)}: {', '.join(accepted)}; chi2/dof {fit.chi2 / d.dof(k):.3g}")
+        say(
+            f"step {len(accepted)}: {', '.join(accepted)} (refitted together); "
+            f"chi2/dof {fit.chi2 / d.dof(k):.3g}"
+        )
         ranked = d.rank(current) if not d.explained(fit, k) else []
-    return current, fit, k, accepted
+    dropped: list[str] = []
+    for name in list(accepted) if len(accepted) > 1 else []:
+        rest = [n for n in accepted if n != name]
+        base = model.effect(name)  # an effect of the model itself goes back to its value
+        without = current.with_effect(base) if base is not None else current.without_effect(name)
+        j = d.joint(without, rest, k - counts[name])
+        worse = (d.bic(j.fit, j.k) - d.bic(fit, k)) / d.overdispersion(fit, k)
+        if worse < DELTA_BIC:
+            say(f"dropped {name}: without it the BIC rises by {worse:.3g} only")
+            current, fit, k = j.model, j.fit, j.k
+            accepted.remove(name)
+            dropped.append(name)
+    return current, fit, k, accepted, dropped
 
 
 def diagnose(
@@ -508,7 +696,10 @@ def diagnose(
             twins.append(c)
         rows.append(row)
     best_explained = d.explained(best.fit, best.k)
-    current, fit, k, accepted = _steps(d, model, ranked, say)
+    current, fit, k, accepted, dropped = _steps(d, model, ranked, say)
+    final_joint = d.joint(current, accepted, k) if accepted else None
+    if final_joint is not None and final_joint.fit.chi2 < fit.chi2:
+        current, fit = final_joint.model, final_joint.fit
     final_explained = d.explained(fit, k)
 
     path = best.effect.path
@@ -541,11 +732,34 @@ def diagnose(
             + UNEXPLAINED
         )
     rows[0]["explanation"] = words
+    sds = (
+        {
+            f"{e}.{q}": math.sqrt(max(v, 0.0))
+            for (e, q), v in zip(final_joint.params, np.diag(final_joint.cov))
+        }
+        if final_joint is not None
+        else {}
+    )
     steps = []
     for name in accepted:
         e = current.effect(name)
         assert e is not None
-        steps.append({"effect": name, "params": dict(e.values), "explanation": e.explain(d.period)})
+        sd = {q: sds[f"{name}.{q}"] for q in e.values if f"{name}.{q}" in sds}
+        steps.append(
+            {"effect": name, "params": dict(e.values), "sd": sd, "explanation": e.explain(d.period)}
+        )
+    trade = final_joint.trade_offs() if final_joint is not None else []
+    for t in trade:
+        pair = frozenset(str(x).split(".")[0] for x in t["parameters"])  # type: ignore[union-attr]
+        t["separate"] = SEPARATE_PAIRS.get(pair) or "; ".join(
+            f"{n}: {current.effect(n).separate}"  # type: ignore[union-attr]
+            for n in sorted(pair)
+        )
+        explanation += (
+            f". {t['parameters'][0]} and {t['parameters'][1]} trade off on this data"
+            f" (correlation {t['correlation']:.2f}): only {t['determined']} ="
+            f" {t['value']:.4g} +- {t['sd']:.2g} is determined; to separate them, {t['separate']}"
+        )
     result.update(
         candidates=rows,
         indistinguishable=[t.effect.name for t in twins],
@@ -558,6 +772,8 @@ def diagnose(
             "error": d.error(current),
             "chi2_per_dof": fit.chi2 / d.dof(k),
             "explained": bool(final_explained),
+            "dropped": dropped,
+            "trade_offs": trade,
         },
     )
     if not best_explained:
