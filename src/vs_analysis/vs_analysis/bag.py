@@ -6,6 +6,8 @@ for. Bad bags give BagError with one line saying what to do.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -87,6 +89,21 @@ def open_reader(bag: str | Path) -> Reader:
     return reader
 
 
+@contextmanager
+def reading(bag: str | Path, trouble: str = "is corrupt or truncated") -> Iterator[Reader]:
+    """An open Reader for a with-block; anything rosbags raises inside it becomes one BagError
+    line, "bag BAG <trouble>: <what rosbags said>"; the reader is closed either way."""
+    reader = open_reader(bag)
+    try:
+        yield reader
+    except BagError:
+        raise
+    except Exception as exc:  # rosbags and the decoders raise many types
+        raise BagError(f"bag {bag} {trouble}: {str(exc).splitlines()[0]}") from None
+    finally:
+        reader.close()
+
+
 def topic_counts(bag: str | Path) -> dict[str, int]:
     """{topic: messages} from the bag's index (no message is read)."""
     reader = open_reader(bag)
@@ -108,8 +125,7 @@ def read_series(
     JointState are decoded in bulk from their raw CDR (vs_analysis.cdr), other types message
     by message with rosbags: the same arrays as bulk=False, rosbags for every message."""
     store = get_typestore(Stores.ROS2_JAZZY)
-    reader = open_reader(bag)
-    try:
+    with reading(bag) as reader:
         raws: dict[str, list[bytes]] = {t: [] for t in wanted}
         times: dict[str, list[int]] = {t: [] for t in wanted}
         found = match_topics([c.topic for c in reader.connections], list(wanted), namespace)
@@ -139,12 +155,6 @@ def read_series(
             out[topic] = _series(
                 raws[topic], times[topic], types.get(topic, ""), wanted[topic], store, bulk
             )
-    except BagError:
-        raise
-    except Exception as exc:
-        raise BagError(f"bag {bag} is corrupt or truncated: {str(exc).splitlines()[0]}") from None
-    finally:
-        reader.close()
     return out
 
 

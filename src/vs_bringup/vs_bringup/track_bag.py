@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
 
-from vs_analysis.bag import BagError, Series, match_topics, open_reader
+from vs_analysis.bag import BagError, Series, match_topics, reading
 from vs_tracker.centroid import CentroidTracker, ImageError, TrackerConfig
 from vs_tracker.image import image_to_mono8
 
@@ -31,8 +31,7 @@ def track_images(
     tracker = CentroidTracker(config or TrackerConfig())
     rows: list[tuple[float, float, float]] = []
     bad = 0
-    reader = open_reader(bag)
-    try:
+    with reading(bag, "has images that cannot be read") as reader:
         found = match_topics([c.topic for c in reader.connections], [image_topic], namespace)
         conns = [c for c in reader.connections if c.topic == found.get(image_topic)]
         if not conns:
@@ -51,11 +50,5 @@ def track_images(
                 bad += 1
                 x = math.nan
             rows.append((stamp, received, x))
-    except BagError:
-        raise
-    except Exception as exc:
-        raise BagError(f"bag {bag}: cannot read its images: {str(exc).splitlines()[0]}") from None
-    finally:
-        reader.close()
     a = np.array(rows, dtype=float).reshape(-1, 3)
     return Series(a[:, 0], a[:, 1], a[:, 2]), bad
