@@ -75,3 +75,48 @@ def test_calibrate_graph_writes_the_identified_gains(ros_domain, tmp_path):
     # saturated, since commands are aligned by frame stamp); the pure-code test pins the
     # method to 1e-9
     assert abs(model["motor_velocity_gain"] - 1.0) < 0.005
+
+
+def test_calibrate_waits_for_the_trackers_centroids_before_it_estimates(ros_domain):
+    """The encoder loop runs ahead of the tracker (lockstep under load: the CI failure of
+    'the marker was not seen moving'). With no centroid in yet when the moves end, the node
+    holds still (zero commands) instead of estimating; once the centroids arrive it estimates
+    from them and finishes with success."""
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import PointStamped
+    from sensor_msgs.msg import JointState
+
+    from vs_control.encoder_loop_node import CalibrateNode
+
+    rclpy.init(args=["--ros-args", "-p", "frames:=5", "-p", "frame_rate:=100.0"])
+    try:
+        node = CalibrateNode()
+        sent: list[float] = []
+        node.command = lambda header, u: sent.append(u)  # type: ignore[method-assign]
+        pos, frame = 0.0, 0
+
+        def encoder() -> None:
+            nonlocal pos, frame
+            m = JointState()
+            m.header.stamp = Time(sec=frame // 100, nanosec=(frame % 100) * 10_000_000)
+            m.position = [pos]
+            node.on_encoder(m)
+            pos += (sent[-1] if sent else 0.0) / 100.0  # the motor: K_M = 1
+            frame += 1
+
+        positions = []
+        for _ in range(20 + 2 + 10):  # the moves, two more, ten held
+            positions.append(pos)
+            encoder()
+        assert not node.finished and sent[-10:] == [0.0] * 10  # held still, waiting
+        for k, p in enumerate(positions):  # the tracker catches up
+            c = PointStamped()
+            c.header.stamp = Time(sec=k // 100, nanosec=(k % 100) * 10_000_000)
+            c.point.x = 128.0 + 100.0 * p
+            node.on_centroid(c)
+        encoder()
+        assert node.finished and node.exit_code == 0
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown()

@@ -210,6 +210,9 @@ class IdentNode(EncoderLoopNode):
         self.finish(0 if rows else 1)
 
 
+CENTROID_WAIT_S = 5.0  # the longest the calibration holds still for the tracker's centroids
+
+
 class CalibrateNode(EncoderLoopNode):
     """Constant-command moves; prints K_M and K_I and writes them to a model file."""
 
@@ -219,6 +222,7 @@ class CalibrateNode(EncoderLoopNode):
         amp = float(declare(self, "amplitude", 5.0, "command of each move", 1e-9, 1e9))
         self.output = str(declare(self, "output", "", "model file to write (optional)"))
         self.by_frame: dict[int, tuple[float, float]] = {}
+        self.held = 0  # frames held still after the moves, waiting for their centroids
         try:
             self.plan = calibration_commands(frames, amp)
         except ModelError as exc:
@@ -227,10 +231,18 @@ class CalibrateNode(EncoderLoopNode):
     def on_encoder(self, msg: JointState) -> None:
         if self.finished or not msg.position or self.waiting(msg) or self.resent(msg):
             return
-        if self.k >= self.plan.size + 2:
-            self.done()
-            return
         frame = self.frame_of(from_stamp(msg.header.stamp))
+        if self.k >= self.plan.size + 2:
+            last = max(self.by_frame)
+            caught_up = bool(self.centroids) and max(self.centroids) >= last
+            if caught_up or self.held >= CENTROID_WAIT_S * self.fs:
+                self.done()
+                return
+            # the tracker is behind (the encoder loop can run ahead of it): hold still until
+            # the moves' centroids are in, at most CENTROID_WAIT_S of frames
+            self.command(msg.header, 0.0)
+            self.held += 1
+            return
         u = float(self.plan[self.k]) if self.k < self.plan.size else 0.0
         self.command(msg.header, u)
         self.by_frame[frame] = (msg.position[0], u)  # aligned by stamp: a lost message is a gap
