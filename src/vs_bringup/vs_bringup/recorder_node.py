@@ -39,7 +39,7 @@ from std_msgs.msg import Empty
 from vs_common import topics as T
 from vs_common.diagnostics import StampGaps, StatusPublisher
 from vs_common.node import StartupError, VsNode, declare, run
-from vs_common.qos import profile
+from vs_common.qos import deep, profile
 
 # the topics recorded by default (relative: resolved in the recorder's namespace), the
 # ground truth (left out of live recordings) and the topics with one message per frame
@@ -124,16 +124,6 @@ READY_TOPIC = T.RECORDER_READY.name
 # best effort); only the depth of this side's queue changes. Images: 100 (6.5 MB at 256x256).
 DEPTH = 2000
 IMAGE_DEPTH = 100
-
-
-def deep(qos: QoSProfile, depth: int) -> QoSProfile:
-    """`qos` with a keep-last queue of at least `depth` messages (a copy)."""
-    return QoSProfile(
-        history=HistoryPolicy.KEEP_LAST,
-        depth=max(qos.depth, depth),
-        reliability=qos.reliability,
-        durability=qos.durability,
-    )
 
 
 class RecorderNode(VsNode):

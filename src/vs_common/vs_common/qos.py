@@ -45,3 +45,14 @@ def profile(name: str) -> QoSProfile:
             durability=DurabilityPolicy.TRANSIENT_LOCAL,
         )
     raise ValueError(f"unknown QoS profile '{name}' (choices: {', '.join(PROFILES)})")
+
+
+def deep(qos: QoSProfile, depth: int) -> QoSProfile:
+    """`qos` with a keep-last queue of at least `depth` messages (a copy: rclpy's profiles
+    are shared objects)."""
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_LAST,
+        depth=max(qos.depth, depth),
+        reliability=qos.reliability,
+        durability=qos.durability,
+    )

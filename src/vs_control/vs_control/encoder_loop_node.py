@@ -31,12 +31,15 @@ from vs_common.node import (
     from_stamp,
     run,
 )
-from vs_common.qos import profile
+from vs_common.qos import deep, profile
 from vs_model.errors import ModelError
 from vs_model.sine import phasor, ratio_db_deg
 
 from .calibration import calibration_commands, estimate
 from .identification import SteppedSine, encoder_loop_gain, format_result
+
+CENTROID_WAIT_S = 5.0  # the longest an experiment holds still for the tracker's centroids
+CENTROID_QUEUE = 2000  # centroids the subscription keeps when they come in a burst
 
 
 class EncoderLoopNode(VsNode):
@@ -58,13 +61,11 @@ class EncoderLoopNode(VsNode):
             self.on_encoder,
             declare_qos(self, "encoder", "sensor_data"),
         )
-        self.create_subscription(
-            PointStamped,
-            T.CENTROID.name,
-            self.on_centroid,
-            declare_qos(self, "centroid", "sensor_data"),
-        )
+        # a record of the experiment, not a loop input: a lagging tracker's burst is kept
+        centroid_qos = deep(declare_qos(self, "centroid", "sensor_data"), CENTROID_QUEUE)
+        self.create_subscription(PointStamped, T.CENTROID.name, self.on_centroid, centroid_qos)
         self.k = 0
+        self.held = 0  # frames held still after the experiment, waiting for centroids
         self.stamps: list[float] = []
         self.encoder: list[float] = []
         self.centroids: dict[int, float] = {}
@@ -115,6 +116,18 @@ class EncoderLoopNode(VsNode):
         """A frame the lockstep sim sent again (its command was lost): answered again."""
         return self.answer.repeated(from_stamp(msg.header.stamp))
 
+    def hold_for_centroids(self, msg: JointState, last_frame: int) -> bool:
+        """After the experiment: True (the frame answered with a zero command) while the
+        tracker's centroids have not reached `last_frame` and less than CENTROID_WAIT_S of
+        frames were held; the encoder loop can run ahead of the tracker (lockstep under load)."""
+        if (self.centroids and max(self.centroids) >= last_frame) or (
+            self.held >= CENTROID_WAIT_S * self.fs
+        ):
+            return False
+        self.command(msg.header, 0.0)
+        self.held += 1
+        return True
+
     def centroid_series(self) -> np.ndarray:
         return np.array([self.centroids.get(self.frame_of(t), math.nan) for t in self.stamps])
 
@@ -159,7 +172,8 @@ class IdentNode(EncoderLoopNode):
         if self.finished or not msg.position or self.waiting(msg) or self.resent(msg):
             return
         if self.k >= self.reference.size:
-            self.done()
+            if not self.hold_for_centroids(msg, self.frame_of(self.stamps[-1])):
+                self.done()
             return
         r = float(self.reference[self.k])
         seg = next(i for i, s in enumerate(self.segments) if s.start <= self.k < s.stop)
@@ -210,9 +224,6 @@ class IdentNode(EncoderLoopNode):
         self.finish(0 if rows else 1)
 
 
-CENTROID_WAIT_S = 5.0  # the longest the calibration holds still for the tracker's centroids
-
-
 class CalibrateNode(EncoderLoopNode):
     """Constant-command moves; prints K_M and K_I and writes them to a model file."""
 
@@ -222,7 +233,6 @@ class CalibrateNode(EncoderLoopNode):
         amp = float(declare(self, "amplitude", 5.0, "command of each move", 1e-9, 1e9))
         self.output = str(declare(self, "output", "", "model file to write (optional)"))
         self.by_frame: dict[int, tuple[float, float]] = {}
-        self.held = 0  # frames held still after the moves, waiting for their centroids
         try:
             self.plan = calibration_commands(frames, amp)
         except ModelError as exc:
@@ -233,15 +243,8 @@ class CalibrateNode(EncoderLoopNode):
             return
         frame = self.frame_of(from_stamp(msg.header.stamp))
         if self.k >= self.plan.size + 2:
-            last = max(self.by_frame)
-            caught_up = bool(self.centroids) and max(self.centroids) >= last
-            if caught_up or self.held >= CENTROID_WAIT_S * self.fs:
+            if not self.hold_for_centroids(msg, max(self.by_frame)):
                 self.done()
-                return
-            # the tracker is behind (the encoder loop can run ahead of it): hold still until
-            # the moves' centroids are in, at most CENTROID_WAIT_S of frames
-            self.command(msg.header, 0.0)
-            self.held += 1
             return
         u = float(self.plan[self.k]) if self.k < self.plan.size else 0.0
         self.command(msg.header, u)
@@ -256,7 +259,12 @@ class CalibrateNode(EncoderLoopNode):
         try:
             cal = estimate(u, enc, cen, self.fs)
         except ModelError as exc:
-            self.get_logger().error(f"calibration failed: {exc}")
+            seen = int(np.count_nonzero(np.isfinite(cen)))
+            span = float(np.nanmax(enc) - np.nanmin(enc)) if np.isfinite(enc).any() else 0.0
+            self.get_logger().error(
+                f"calibration failed: {exc} ({frames.size} frames, {seen} with a centroid of"
+                f" the {len(self.centroids)} received, encoder range {span:.4g} rad)"
+            )
             self.publish_result({"ok": False, "error": str(exc)})
             self.finish(1)
             return
