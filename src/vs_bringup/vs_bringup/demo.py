@@ -250,9 +250,12 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
             "does not settle" if st.settling is None else f"settles in {st.settling * 1e3:.0f} ms"
             for st in rep.steps
         )
+        # live runs (wall-clock stamps): the hop as the actuator measured it (the recorder,
+        # below the loop, lags); lockstep's computation takes no time
+        hop = rep.node_hops_ms().get("command received (actuator)")
         lat = (
-            f"\nimage to drive p50 {rep.latency_ms[0]:.1f} ms, p99 {rep.latency_ms[1]:.1f} ms"
-            if rep.latency_ms
+            f"\nimage to command at the actuator p50 {hop[0]:.1f} ms, p99 {hop[1]:.1f} ms"
+            if hop and rep.latency_ms
             else ""
         )
         ax.set_title(f"{label}: {settle or '-'}{lat}", fontsize=8)
