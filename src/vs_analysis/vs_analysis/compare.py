@@ -11,7 +11,6 @@ about 6 deg in phase).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -19,7 +18,7 @@ import numpy as np
 from vs_model.loop import LoopModel
 
 from .bag import BagError, Series, read_series
-from .frequency import AnalysisError, Grid, Point, Segment, response, segments
+from .frequency import AnalysisError, Grid, Point, Segment, response, segments, stamp_rate
 from .predict import predict
 
 TOPICS = {
@@ -74,8 +73,8 @@ def measure(
         s = data[t[role]]
         if len(s) >= 10 and len(cam) >= 10 and not _same_rate(s.stamp, cam.stamp):
             warnings.append(
-                f"{t[role]} runs at {_rate(s.stamp):.6g} Hz, the camera at"
-                f" {_rate(cam.stamp):.6g} frames/s: {role} taken at each frame's instant"
+                f"{t[role]} runs at {stamp_rate(s.stamp):.6g} Hz, the camera at"
+                f" {stamp_rate(cam.stamp):.6g} frames/s: {role} taken at each frame's instant"
                 + (" (linear between its samples)" if interpolate else " (its latest value)")
             )
             data[t[role]] = at_frames(s, cam.stamp, interpolate)
@@ -118,13 +117,8 @@ def measure(
     )
 
 
-def _rate(stamps: np.ndarray) -> float:
-    dt = np.diff(np.unique(stamps))
-    return 1.0 / float(np.median(dt)) if dt.size else math.nan
-
-
 def _same_rate(a: np.ndarray, b: np.ndarray) -> bool:
-    return abs(_rate(a) / _rate(b) - 1.0) < 0.01
+    return abs(stamp_rate(a) / stamp_rate(b) - 1.0) < 0.01
 
 
 def at_frames(s: Series, frames: np.ndarray, interpolate: bool) -> Series:
@@ -134,7 +128,7 @@ def at_frames(s: Series, frames: np.ndarray, interpolate: bool) -> Series:
     of the topic's periods apart (a gap) or there are none."""
     ok = np.isfinite(s.value)
     t, v = s.stamp[ok], s.value[ok]
-    period = 1.0 / _rate(s.stamp)
+    period = 1.0 / stamp_rate(s.stamp)
     i = np.searchsorted(t, frames + 1e-9, side="right")  # t[i-1] <= frame < t[i]
     lo, hi = np.clip(i - 1, 0, t.size - 1), np.clip(i, 0, t.size - 1)
     if interpolate:

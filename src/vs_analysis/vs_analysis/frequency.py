@@ -30,6 +30,13 @@ class AnalysisError(ValueError):
     """The data cannot give a frequency response (says what to do)."""
 
 
+def stamp_rate(stamps: np.ndarray) -> float:
+    """The rate (Hz) of a stream: one over the median step between its distinct stamps (NaN
+    with fewer than two)."""
+    dt = np.diff(np.unique(stamps))
+    return 1.0 / float(np.median(dt)) if dt.size else math.nan
+
+
 @dataclass(frozen=True)
 class Grid:
     """Signals on the frame grid (NaN where a frame is missing)."""
@@ -42,10 +49,10 @@ class Grid:
     def from_stamps(stamps: np.ndarray) -> Grid:
         if stamps.size < 10:
             raise AnalysisError(f"only {stamps.size} samples: record a longer run")
-        dt = np.diff(np.unique(stamps))
-        if dt.size == 0 or not np.median(dt) > 0:
+        rate = stamp_rate(stamps)
+        if not rate > 0:
             raise AnalysisError("the stamps do not advance: is the clock running?")
-        fs = float(f"{1.0 / float(np.median(dt)):.9g}")  # stamps carry ns: 9 digits
+        fs = float(f"{rate:.9g}")  # stamps carry ns: 9 digits
         k = np.round(stamps * fs).astype(np.int64)
         drops = int((k.max() - k.min() + 1) - np.unique(k).size)
         return Grid(fs, int(k.min()), drops)
