@@ -5,6 +5,12 @@ Each run: the offline rig (same SimRig, tracker and encoder loop as `vs launch i
 nominal `paper` model. The diagnosis must name the effect (or a set that contains it, when the
 data cannot tell them apart), fit its parameter within 10 %, and the error on that path must
 fall at least 5 times when it is added.
+
+The sim's encoder reads 2000 counts per revolution, which the paper model lacks too. With the
+verdict calibrated on the recording's own noise (vs_analysis.noise) that lattice is seen (chi2
+1.6 to 1.9 times what noise gives with every other effect right), so the diagnosis finds
+`encoder_quantization` at exactly 2000 counts beside the hidden effects; the "true model" the
+errors are held against includes it.
 """
 
 from __future__ import annotations
@@ -53,7 +59,9 @@ def test_diagnosis_names_the_hidden_effect(tmp_path, name, fs, hidden, amps, par
     path = found["path"]
     before = result["baseline_error"][path]
     assert found["error_after"] < before / 5
-    assert result["explained"] and result["final"]["explained"]
+    # the hidden effect and, unless it is the lattice itself, the sim's own encoder
+    assert found_besides_the_lattice(result, improved) == {name}
+    assert result["final"]["explained"] and result["final"]["noise_ratio"] < 1.5
     # the improved model, compared as a user would, shows the same fall
     assert compare(m, improved)[path]["error"] < before / 5
 
@@ -63,16 +71,19 @@ def test_delay_and_rolling_shutter_are_reported_together_with_the_experiment(tmp
     result, _ = diagnose(m, builtin("paper", 100.0))
     assert result["candidates"][0]["effect"] == "delay"
     assert result["indistinguishable"] == ["rolling_shutter"]
+    assert "delay is indistinguishable on this data from rolling_shutter" in result["explanation"]
     assert "another image row" in result["explanation"]
     assert "phase lag growing linearly with frequency" in result["explanation"]
 
 
+SIM_ENCODER = "encoder_quantization:counts=2000"  # the sim's encoder (vs_sim.rig)
+
+
 def true_error(m, fs: float, effects: list) -> dict[str, float]:
-    """Each path's error under the paper model with exactly the hidden effects. (The sim's
-    own 2000-count encoder lattice, which the paper model also lacks, would halve it again:
-    finding the lattice beside the hidden effects is issue 13's open part.)"""
+    """Each path's error under the paper model with exactly the hidden effects and the sim's
+    own 2000-count encoder."""
     rig = builtin("paper", fs)
-    for e in effects:
+    for e in [*effects, SIM_ENCODER]:
         rig = rig.with_effect(parse_effect(e) if isinstance(e, str) else e)
     res = compare(m, rig)
     return {p: res[p]["error"] for p in ("camera", "motor")}
@@ -80,11 +91,14 @@ def true_error(m, fs: float, effects: list) -> dict[str, float]:
 
 def found_besides_the_lattice(result: dict, improved) -> set[str]:  # noqa: ANN001
     """The effects found, less the sim's own 2000-count encoder, which the paper model lacks
-    and the diagnosis rightly finds beside the hidden ones (checked: exactly 2000)."""
+    and the diagnosis rightly finds beside the hidden ones (another count is kept)."""
     found = set(result["final"]["effects"])
-    if "encoder_quantization" in found:
-        assert improved.effect("encoder_quantization")["counts"] == 2000
-    return found - {"encoder_quantization"}
+    if (
+        "encoder_quantization" in found
+        and improved.effect("encoder_quantization")["counts"] == 2000
+    ):
+        found.discard("encoder_quantization")
+    return found
 
 
 def test_a_combination_of_two_is_found_one_at_a_time(tmp_path):
@@ -146,10 +160,56 @@ def test_an_effect_outside_the_catalogue_is_not_explained(tmp_path):
 
 
 def test_the_true_model_leaves_only_noise(tmp_path):
+    """The paper model with the sim's encoder is the sim's model: nothing is missing, and its
+    chi2 is below what the bootstrap of the recording's noise gives (the residual holds the
+    lattice's sawtooth and the tracker's pixel-locked error, deterministic, which the bootstrap
+    resamples as noise: 0.37 times seen). The sds
+    are about 3 times too generous (noise alone gives chi2/dof 0.08 to 0.3, not 1), which is
+    what the calibration is for."""
+    m = run_bag(tmp_path, 100.0, [])
+    result, improved = diagnose(m, builtin("paper", 100.0).with_effect(parse_effect(SIM_ENCODER)))
+    assert result["explained"] and result["candidates"] == [] and result["steps"] == []
+    assert result["baseline_noise_ratio"] < 1.0
+    assert 0.05 < result["noise"]["chi2_per_dof_of_noise"]["camera"] < 0.5
+    assert "times what this recording's noise gives" in result["explanation"]
+
+
+def test_the_sims_encoder_lattice_alone_is_found_at_its_counts(tmp_path):
+    """Against the paper model the same recording misses only the 2000-count encoder: found
+    at exactly 2000 (read from the readings' lattice), after which the data are noise."""
     m = run_bag(tmp_path, 100.0, [])
     result, improved = diagnose(m, builtin("paper", 100.0))
-    assert result["explained"] and result["candidates"] == [] and result["steps"] == []
-    assert 0.2 < result["baseline_chi2_per_dof"] < 2.0  # the noise model is about right
+    assert result["baseline_noise_ratio"] > 1.5  # a lattice is seen above the noise (1.57)
+    assert result["final"]["effects"] == ["encoder_quantization"]
+    assert improved.effect("encoder_quantization")["counts"] == 2000
+    assert result["explained"] and result["final"]["noise_ratio"] < 1.0
+
+
+def test_two_effects_on_the_camera_path_are_found_together(tmp_path):
+    """Issue 13's case: a shorter exposure (half the frame) and a 0.8 ms transport delay at
+    500 frames/s. A delay alone fits the phase but leaves the gain's sinc(f a T) shape: 3.7
+    times what noise gives (the issue's 5.5 is the error ratio), so it is not called
+    explained; refitted jointly, delay and exposure are both found (each within 10 %; only
+    d + a T/2 = 1.3 ms is well determined, and the report says so with its sd) and the camera
+    error falls to that of the true model."""
+    hidden = ["exposure:fraction=0.5", "delay:seconds=0.0008"]
+    m = run_bag(tmp_path, 500.0, hidden)
+    result, improved = diagnose(m, builtin("paper", 500.0))
+    best = result["candidates"][0]
+    assert best["effect"] == "delay" and not result["explained"]
+    assert best["noise_ratio"] > 3.0  # a delay alone leaves 3.7 times what noise gives
+    assert found_besides_the_lattice(result, improved) == {"delay", "exposure"}
+    assert result["final"]["explained"]
+    assert improved.effect("delay")["seconds"] == pytest.approx(0.0008, rel=0.1)
+    assert improved.effect("exposure")["fraction"] == pytest.approx(0.5, rel=0.1)
+    (trade,) = result["final"]["trade_offs"]
+    assert set(trade["parameters"]) == {"delay.seconds", "exposure.fraction"}
+    assert trade["value"] == pytest.approx(0.0013, rel=0.01)  # d + a T/2, T = 2 ms
+    assert 0 < trade["sd"] < 0.01 * trade["value"]
+    assert "Nyquist" in trade["separate"]
+    best_error = true_error(m, 500.0, hidden)
+    assert result["final"]["error"]["camera"] < result["baseline_error"]["camera"] / 5
+    assert result["final"]["error"]["camera"] <= 1.5 * best_error["camera"]
 
 
 def test_saturation_is_judged_from_the_amplitude_dependence(tmp_path):

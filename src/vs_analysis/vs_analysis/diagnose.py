@@ -15,6 +15,16 @@ and is reported with it, with the experiment that would separate them. A model i
 when its chi2 is what measurement noise gives (p > P_EXPLAINED for chi2 with its degrees of
 freedom); otherwise the largest remaining misfit is described.
 
+The verdict is calibrated on the recording itself (vs_analysis.noise): a bootstrap of its own
+noise, measured with the same estimator and the same sds, gives the chi2 per dof that noise
+alone gives on each path (`noise.chi2_per_dof_of_noise`: the sds' floors and their two noise
+estimates make it about 0.1 to 0.2, not 1), and a model's chi2 is judged in those units
+(`noise_ratio`: how many times what noise gives; `explained` when chi2(dof) gives at least that
+with p > P_EXPLAINED). The ranking and BIC keep the sds' own units (generous: fewer spurious
+additions). Calibrated, an encoder's lattice is seen (a 2000-count encoder at 0.1 rad: 1.6 to
+1.9 times what noise gives with every other effect right), and the search finds
+`encoder_quantization` at the counts the readings lie on, as any other missing effect.
+
 Parameter uncertainty: 1 sd from the curvature of chi2 at the optimum, scaled by
 sqrt(chi2/dof) when the fit is worse than the noise.
 
@@ -43,6 +53,7 @@ from vs_model.loop import LoopModel
 
 from .compare import Measurement, relative_error
 from .frequency import Point
+from .noise import NoiseCalibration, calibrate
 from .predict import Prediction, has_maps, predict
 
 FLOOR_DB = 0.02  # estimator resolution, dB (see module docstring)
@@ -160,6 +171,7 @@ class Diagnosis:
         self.command_peak = float(np.max(np.abs(cmd))) if cmd.size else 1.0
         self.n = 6 * sum(p.f.size for p in self.paths.values())  # gain, phase, 2 x 2 harmonics
         self.nuisance = 2 if self.calibrate else 0
+        self._noise: NoiseCalibration | None = None
 
     def predict(self, model: LoopModel) -> Prediction:
         m = self.m
@@ -192,11 +204,45 @@ class Diagnosis:
         return max(1.0, fit.chi2 / self.dof(k))
 
     def explained(self, fit: Fit, k: int) -> bool:
-        """Whether the misfit is what measurement noise gives (p > P_EXPLAINED)."""
+        """Whether the misfit is what the recording's noise gives (p > P_EXPLAINED)."""
         return self.p_value(fit, k) > P_EXPLAINED
 
     def p_value(self, fit: Fit, k: int) -> float:
-        return float(chi2_dist.sf(fit.chi2, self.dof(k)))
+        """P(chi2 >= the fit's chi2) for noise alone, in the bootstrap's units."""
+        return float(chi2_dist.sf(self.calibrated_chi2(fit), self.dof(k)))
+
+    def noise_ratio(self, fit: Fit, k: int) -> float:
+        """The fit's chi2 per dof over what the recording's noise gives (1: noise)."""
+        return self.calibrated_chi2(fit) / self.dof(k)
+
+    def calibrated_chi2(self, fit: Fit) -> float:
+        """chi2 in the units of the recording's noise: each path's over its bootstrap scale
+        (noise-free data: any misfit is not noise)."""
+        scale = self.noise.scale
+        return sum(c2 / max(scale[p], 1e-9) for p, c2 in fit.path_chi2.items())
+
+    @property
+    def noise(self) -> NoiseCalibration:
+        """The bootstrap of the recording's own noise (computed once)."""
+        if self._noise is None:
+            m = self.m
+            paths = {"camera": (m.encoder, m.centroid), "motor": (m.command, m.encoder)}
+            self._noise = calibrate(m.fs, paths, m.segments, self._noise_chi2)
+        return self._noise
+
+    def _noise_chi2(
+        self, name: str, measured: list[Point], truth: list[Point]
+    ) -> tuple[float, int]:
+        """chi2 and dof of a path's replicate points against the noise-free ones, as `fit`
+        computes them (same sds, same gain calibration, the harmonics included)."""
+        by = {p.start: p for p in truth}
+        pts = [p for p in measured if p.start in by]
+        if not pts:
+            return 0.0, 0
+        h = np.array([by[p.start].h for p in pts])
+        harm = np.array([(by[p.start].harmonic2, by[p.start].harmonic3) for p in pts])
+        c2 = _path_fit(PathData.of(name, pts), h, self.calibrate, harm)[0]
+        return c2, 6 * len(pts) - (1 if self.calibrate else 0)
 
     def error(self, model: LoopModel, pred: Prediction | None = None) -> dict[str, float]:
         """The compare error figure of both paths (compare.relative_error)."""
@@ -530,17 +576,28 @@ def _effect_json(c: Candidate, d: Diagnosis) -> dict[str, object]:
         "error_after": c.error_after.get(e.path),
         "error_after_both": c.error_after,
         "chi2_per_dof": c.fit.chi2 / d.dof(c.k),
+        "noise_ratio": d.noise_ratio(c.fit, c.k),
         "bic": c.bic,
         "at_bound": _at_bound(c, d),
     }
 
 
 def describe_misfit_after(d: Diagnosis, fit: Fit, k: int) -> str:
-    """The worst path's remaining misfit in words, with its chi2 per degree of freedom."""
+    """The worst path's remaining misfit in words, with how far it is from noise."""
     worst = max(fit.path_chi2, key=fit.path_chi2.get)  # type: ignore[arg-type]
     pts = d.m.camera if worst == "camera" else d.m.motor
     text = describe_misfit(worst, d.paths[worst].f, fit.residuals[worst], pts)
-    return f"{text}; chi2/dof {fit.chi2 / d.dof(k):.3g} (noise alone gives about 1)"
+    return f"{text}; {far_from_noise(d, fit, k)}"
+
+
+def far_from_noise(d: Diagnosis, fit: Fit, k: int) -> str:
+    """How far a fit is from noise, in words."""
+    return (
+        f"chi2 {d.noise_ratio(fit, k):.3g} times what this recording's noise gives"
+        f" (chi2/dof {fit.chi2 / d.dof(k):.3g}; noise alone gives "
+        + ", ".join(f"{s:.3g} on the {p} path" for p, s in d.noise.scale.items())
+        + ")"
+    )
 
 
 UNEXPLAINED = (
@@ -660,21 +717,24 @@ def diagnose(
         "frame_drops": m.drops,
         "baseline_error": base_error,
         "baseline_chi2_per_dof": base_fit.chi2 / d.dof(0),
+        "baseline_noise_ratio": d.noise_ratio(base_fit, 0),
         "noise_floor": {"gain_db": FLOOR_DB, "phase_deg": FLOOR_DEG},
+        "noise": d.noise.to_json(),
         "candidates": [],
         "indistinguishable": [],
     }
     if explained_before:
         result.update(
             explained=True,
-            explanation="the model already leaves only measurement noise (chi2/dof "
-            f"{base_fit.chi2 / d.dof(0):.3g}): nothing is missing",
+            explanation="the model already leaves only measurement noise ("
+            f"{far_from_noise(d, base_fit, 0)}): nothing is missing",
             steps=[],
             final={
                 "model": model.describe(),
                 "effects": [],
                 "error": base_error,
                 "chi2_per_dof": base_fit.chi2 / d.dof(0),
+                "noise_ratio": d.noise_ratio(base_fit, 0),
                 "explained": True,
             },
         )
@@ -709,12 +769,14 @@ def diagnose(
         f"{evidence}: {best.effect.explain(d.period)}; error on the {path} path "
         f"{base_error[path]:.3g} -> {best.error_after[path]:.3g}"
     )
+    twin_words = ""
     if twins:
         names = ", ".join(t.effect.name for t in twins)
-        words += (
-            f". Indistinguishable on this data from {names} (BIC within {DELTA_BIC:g}): to "
-            f"separate them, {twins[0].effect.separate or best.effect.separate}"
+        twin_words = (
+            f". {best.effect.name} is indistinguishable on this data from {names} (BIC within"
+            f" {DELTA_BIC:g}): to separate them, {twins[0].effect.separate or best.effect.separate}"
         )
+        words += twin_words
     if best_explained:
         explanation = words
     elif final_explained:
@@ -723,6 +785,7 @@ def diagnose(
             f"a combination of {len(accepted)} effects: "
             + "; ".join(parts)
             + f" (first: {evidence})"
+            + (twin_words if best.effect.name in accepted else "")
         )
     else:
         explanation = (
@@ -771,6 +834,7 @@ def diagnose(
             "effects": accepted,
             "error": d.error(current),
             "chi2_per_dof": fit.chi2 / d.dof(k),
+            "noise_ratio": d.noise_ratio(fit, k),
             "explained": bool(final_explained),
             "dropped": dropped,
             "trade_offs": trade,

@@ -193,9 +193,16 @@ def _phasor_noise(x: np.ndarray, p: complex, f: float, fs: float, k0: int) -> fl
 
 
 def response(
-    inp: np.ndarray, out: np.ndarray, segs: list[Segment], fs: float, settle_periods: int = 2
+    inp: np.ndarray,
+    out: np.ndarray,
+    segs: list[Segment],
+    fs: float,
+    settle_periods: int = 2,
+    uncertainty: bool = True,
 ) -> list[Point]:
-    """out/in at each segment's frequency (see the module docstring)."""
+    """out/in at each segment's frequency (see the module docstring). Without `uncertainty`
+    (a model's prediction, measured as the data are) the per-block scatter, the coherence and
+    the noise estimate are not computed (NaN): the response and harmonics are the same."""
     points = []
     for s in segs:
         c = s.crossings[settle_periods:]
@@ -205,14 +212,14 @@ def response(
             step = math.ceil((len(c) - 1) / MAX_BLOCKS)
             c = c[::step] if (len(c) - 1) % step == 0 else (*c[::step], c[-1])
         ratios = []
-        for a, b in zip(c[:-1], c[1:]):
+        for a, b in zip(c[:-1], c[1:]) if uncertainty else ():
             try:
                 ratio = phasor(out[a:b], s.f_hz, fs, a) / phasor(inp[a:b], s.f_hz, fs, a)
             except (ValueError, ZeroDivisionError):
                 continue
             if ratio != 0 and np.isfinite(ratio):
                 ratios.append(ratio)
-        if len(ratios) < 2:
+        if uncertainty and len(ratios) < 2:
             continue
         a, b = c[0], c[-1]
         try:
@@ -222,8 +229,17 @@ def response(
             continue
         if po == 0 or pi == 0:
             continue  # no motion at f in this segment (e.g. below one encoder count)
-        r = np.array(ratios)
         h = complex(po / pi)
+        if not uncertainty:
+            nan = math.nan
+            points.append(
+                Point(
+                    s.f_hz, h, nan, nan, len(c) - 1, nan, h2 / abs(po), h3 / abs(po), abs(pi),
+                    nan, s.crossings[0], i2 / abs(pi), i3 / abs(pi),
+                )
+            )  # fmt: skip
+            continue
+        r = np.array(ratios)
         seg = out[a:b]
         kk = np.arange(a, b)
         unit = factor(  # exp(j w k) over the segment

@@ -145,11 +145,11 @@ def predict(
         enc, _, cmd, segs = series
         if has_maps(model, ("map_command", "map_encoder")):
             x, img = predicted_motion(model, cmd, enc, segs)
-            mot, mot_h = _match(motor, response(cmd, x, segs, fs))
+            mot, mot_h = _match(motor, response(cmd, x, segs, fs, uncertainty=False))
             if has_maps(model, ("map_encoder",)):  # the encoder is no longer the true motion
-                cam, cam_h = _match(camera, response(x, img, segs, fs))
+                cam, cam_h = _match(camera, response(x, img, segs, fs, uncertainty=False))
         if has_maps(model, ("map_image",)):
             c = predicted_centroid(model, enc)
-            cam, cam_h = _match(camera, response(enc, c, segs, fs))
+            cam, cam_h = _match(camera, response(enc, c, segs, fs, uncertainty=False))
             cam = cam / model.small_signal_interaction()
     return Prediction(np.asarray(cam), np.asarray(mot), cam_h, mot_h)
