@@ -63,6 +63,7 @@ DELTA_BIC = 10.0  # "very strong" evidence (Kass and Raftery 1995)
 P_EXPLAINED = 1e-3
 MAX_STEPS = 3
 JOINT_CANDIDATES = 3
+REVISIT = 4  # an accepted effect is revisited against the effects ranked next to it then
 TRADE_OFF = 0.9  # |correlation| of two fitted parameters above which they trade off
 # the experiment that tells two effects apart when they trade off (else each effect's own)
 SEPARATE_PAIRS = {
@@ -449,9 +450,13 @@ class Diagnosis:
         curv = (ca - 2 * c0 + cb) / h**2
         return math.sqrt(2.0 / curv) if curv > 0 else math.inf
 
-    def rank(self, base: LoopModel) -> list[Candidate]:
+    def rank(self, base: LoopModel, only: set[str] | None = None) -> list[Candidate]:
+        """Every catalogue effect (or those named in `only`) added to `base` and fitted, best
+        first."""
         out = []
         for cls in EFFECTS.values():
+            if only is not None and cls.name not in only:
+                continue
             c = self.candidate(base, cls)
             if c is not None:
                 c.error_after = self.error(c.model, c.fit.prediction)
@@ -650,12 +655,13 @@ def _steps(
     current, fit, k = model, d.fit(model), 0
     accepted: list[str] = []
     counts: dict[str, int] = {}
+    rivals: dict[str, set[str]] = {}  # the effects that ranked near each one when it was chosen
     ranked = first
     for _ in range(MAX_STEPS):
         if d.explained(fit, k) or not ranked:
             break
-        ranked = [c for c in ranked if c.effect.name not in accepted]
-        ranked = _joint_candidates(d, ranked, accepted, k)
+        pool = [c for c in ranked if c.effect.name not in accepted]
+        ranked = _joint_candidates(d, pool, accepted, k)
         if not ranked:
             break
         cand = ranked[0]
@@ -666,11 +672,13 @@ def _steps(
         current, fit, k = cand.model, cand.fit, k + cand.k
         accepted.append(cand.effect.name)
         counts[cand.effect.name] = cand.k
+        rivals[cand.effect.name] = {c.effect.name for c in pool[: REVISIT + 1]}
         for name in accepted[:-1]:  # two effects can mimic each other: revisit
-            alt = d.rank(current.without_effect(name))[0]
+            alt = d.rank(current.without_effect(name), rivals[name])[0]
             if alt.bic < d.bic(fit, k) - 1e-9 and alt.effect.name not in accepted:
                 say(f"revisited: {alt.effect.name} fits better than {name} beside the others")
                 accepted[accepted.index(name)] = alt.effect.name
+                rivals[alt.effect.name] = rivals.pop(name)
                 k += alt.k - counts.pop(name)
                 counts[alt.effect.name] = alt.k
                 current, fit = alt.model, alt.fit

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -171,6 +172,24 @@ def _harmonics(x: np.ndarray, f: float, fs: float, k0: int) -> tuple[complex, fl
     return amp[1], abs(amp.get(2, 0.0)), abs(amp.get(3, 0.0))
 
 
+_INPUTS: OrderedDict[tuple, tuple[np.ndarray, tuple[complex, float, float]]] = OrderedDict()
+
+
+def _input_harmonics(x: np.ndarray, a: int, b: int, f: float, fs: float) -> tuple:
+    """_harmonics of x[a:b], kept for the last inputs (by identity: a diagnosis measures
+    hundreds of predictions against the same measured input, which is never changed)."""
+    key = (id(x), a, b, f, fs)
+    hit = _INPUTS.get(key)
+    if hit is not None and hit[0] is x:
+        _INPUTS.move_to_end(key)
+        return hit[1]
+    value = _harmonics(x[a:b], f, fs, a)
+    _INPUTS[key] = (x, value)
+    if len(_INPUTS) > 4096:
+        _INPUTS.popitem(last=False)
+    return value
+
+
 def _phasor_noise(x: np.ndarray, p: complex, f: float, fs: float, k0: int) -> float:
     """Relative sd of the phasor p fitted to x, from the residual after the sinusoid, mean
     and trend (each phasor component has variance 2 sigma^2 / N for white noise)."""
@@ -223,7 +242,7 @@ def response(
             continue
         a, b = c[0], c[-1]
         try:
-            pi, i2, i3 = _harmonics(inp[a:b], s.f_hz, fs, a)
+            pi, i2, i3 = _input_harmonics(inp, a, b, s.f_hz, fs)
             po, h2, h3 = _harmonics(out[a:b], s.f_hz, fs, a)
         except ValueError:
             continue

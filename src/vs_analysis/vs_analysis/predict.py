@@ -35,8 +35,25 @@ def has_maps(model: LoopModel, methods: tuple[str, ...]) -> bool:
     return any(_overrides(e, m) for e in model.effects for m in methods)
 
 
+_FILLED: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # id -> (array, filled), the last few
+
+
 def _filled(x: np.ndarray) -> np.ndarray:
-    """Missing samples held at the last value (what a ZOH driver does with a lost command)."""
+    """Missing samples held at the last value (what a ZOH driver does with a lost command).
+    A diagnosis predicts hundreds of models from the same measured arrays: the last few
+    arrays' results are kept (by identity; the measured arrays are never changed)."""
+    hit = _FILLED.get(id(x))
+    if hit is not None and hit[0] is x:
+        return hit[1]
+    out = _fill(x)
+    out.flags.writeable = False
+    if len(_FILLED) >= 4:
+        _FILLED.pop(next(iter(_FILLED)))
+    _FILLED[id(x)] = (x, out)
+    return out
+
+
+def _fill(x: np.ndarray) -> np.ndarray:
     x = np.asarray(x, dtype=float).copy()
     ok = np.isfinite(x)
     if not ok.any():

@@ -11,6 +11,7 @@ that is the `paper-no-camera` model behind eq. (4).
 from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 
 import numpy as np
 
@@ -117,10 +118,16 @@ class LoopModel:
     # The transfer functions.
     def motor(self) -> DiscreteTransfer:
         """Command u[k] -> encoder position, rad (eq. 2 for the nominal integrator)."""
+        return _motor(self)
+
+    def _motor(self) -> DiscreteTransfer:
         return sampled(self.motion(), self.period, self.command_lag())
 
     def centroid(self) -> DiscreteTransfer:
         """Command u[k] -> centroid, pixels: what the visual loop's controller sees."""
+        return _centroid(self)
+
+    def _centroid(self) -> DiscreteTransfer:
         w = self.exposure_window()
         lag = self.command_lag() + w.end_lag
         motion = self.motion()
@@ -133,6 +140,9 @@ class LoopModel:
 
     def camera(self) -> DiscreteTransfer:
         """Encoder position (rad) -> centroid (pixels), divided by K_I: eq. (1) when nominal."""
+        return _camera(self)
+
+    def _camera(self) -> DiscreteTransfer:
         return (
             (self.centroid() / self.motor()) * (1.0 / self.small_signal_interaction())
         ).minreal()
@@ -145,3 +155,10 @@ class LoopModel:
         """One line: name, frame rate and effects."""
         effects = ", ".join(repr(e) for e in self.effects) or "no effects"
         return f"{self.name} at {self.frame_rate:g} frames/s: {effects}"
+
+
+# A model is immutable: its transfer functions are computed once (a diagnosis evaluates the
+# same few hundred models' responses again and again).
+_motor = lru_cache(maxsize=1024)(LoopModel._motor)
+_centroid = lru_cache(maxsize=1024)(LoopModel._centroid)
+_camera = lru_cache(maxsize=1024)(LoopModel._camera)

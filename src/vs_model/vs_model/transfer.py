@@ -85,8 +85,10 @@ class DiscreteTransfer:
             raise ModelError("transfer function with non-finite coefficients")
         if den[0] == 0.0:
             raise ModelError("non-causal transfer function: denominator has no z^0 term")
-        object.__setattr__(self, "num", num / den[0])
-        object.__setattr__(self, "den", den / den[0])
+        num, den = num / den[0], den / den[0]
+        num.flags.writeable = den.flags.writeable = False  # immutable: models cache them
+        object.__setattr__(self, "num", num)
+        object.__setattr__(self, "den", den)
         object.__setattr__(self, "dt", float(self.dt))
 
     @staticmethod
