@@ -565,7 +565,7 @@ def describe_misfit(path: str, f: np.ndarray, r: np.ndarray, points: list[Point]
     if max(h2, h3) >= 0.01:
         parts.append(f"harmonics in the output (2f {100 * h2:.1f} %, 3f {100 * h3:.1f} % of f)")
     if not parts:
-        return f"{path} path: no systematic misfit (within 0.2 dB and 1 deg)"
+        return f"{path} path: within 0.2 dB and 1 deg at every point"
     return f"{path} path: " + ", ".join(parts)
 
 

@@ -344,7 +344,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         if result["candidates"]:
             print(
                 " rank  effect                path    fitted                        "
-                "err_camera  err_motor    dBIC"
+                "err_camera  err_motor    dBIC  x noise"
             )
             for i, c in enumerate(result["candidates"]):
                 params = ", ".join(f"{k}={c['params'][k]:.4g}" for k in c["fitted"]) or "-"
@@ -357,11 +357,12 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
                 print(
                     f" {i + 1:4d}  {c['effect']:20s}  {c['path']:6s}  {params:29s} "
                     f"{both['camera']:10.4f} {both['motor']:10.4f} "
-                    f"{max(c['delta_bic'], 0.0):7.1f}{twin}"
+                    f"{max(c['delta_bic'], 0.0):7.1f} {c['noise_ratio']:8.3g}{twin}"
                 )
             print(
                 " (err: rms of |H_measured / H_model - 1| over the path's points, 0.1 = 10 % in "
-                "gain or 6 deg in phase; dBIC: penalised misfit above the best)"
+                "gain or 6 deg in phase; dBIC: penalised misfit above the best; x noise: chi2 "
+                "over what this recording's noise gives, 1 = noise)"
             )
         print(f"explained: {str(result['explained']).lower()}")
         print(result["explanation"])
@@ -371,7 +372,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
         if fin["effects"]:
             print(
                 f"final model: {fin['model']}; error camera {fin['error']['camera']:.4f}, "
-                f"motor {fin['error']['motor']:.4f}, explained {str(fin['explained']).lower()}"
+                f"motor {fin['error']['motor']:.4f}, {fin['noise_ratio']:.3g} times what noise "
+                f"gives, explained {str(fin['explained']).lower()}"
             )
     if args.write_model:
         if not result["final"]["effects"]:
