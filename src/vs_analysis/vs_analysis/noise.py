@@ -9,8 +9,9 @@ and the residual noise; a replicate adds back a moving-block resampling of the r
 of a quarter period from random places of the segment, random signs: the noise's colour within
 a block kept), and is measured with the same estimator and the same sds. A deterministic
 residual (an encoder lattice's sawtooth, harmonics above the third) is resampled as if it were
-noise: the calibration then errs on the generous side, never calling a misfit noise that the
-residual could not make.
+noise, so the calibration can only overstate the noise: a model it calls unexplained is
+unexplained; one it calls explained may still leave a misfit as large as that residual makes.
+
 The chi2 of each replicate against the noise-free measurement of the deterministic part is what
 noise alone gives; `scale` = its mean per degree of freedom, for each path (1.0 when the sds are
 exact, 0.25 when they are twice the true scatter). A model's chi2, each path's divided by its

@@ -81,3 +81,24 @@ def test_eq1_needs_piecewise_linear_motion_a_true_sinusoid_gives_sinc():
     assert 20 * np.log10(abs(h)) == pytest.approx(-0.58, abs=0.01)
     g, _ = builtin("paper", fs).camera().bode([f])
     assert g[0] == pytest.approx(-1.84, abs=0.01)
+
+
+def test_the_camera_path_depends_on_the_motion_within_the_frame():
+    """The camera path (encoder -> centroid) is not a function of the encoder samples alone:
+    the exposure integrates the motion between them, which the motor model decides. A 3 ms
+    motor lag at 100 frames/s makes it depart from the linear-interpolation average
+    (1 + z^-1) / 2 by 1.10 dB and -2.3 deg at 20 Hz, far above the measurement's resolution: so
+    a camera-path fit that interpolated the measured encoder would be wrong wherever the motor
+    is not a pure integrator, and a motor-path misfit reaches the camera path (README,
+    "Diagnosis: what is open")."""
+    from vs_model.effects import parse_effect
+
+    m = builtin("paper", 100.0).with_effect(parse_effect("motor_lag:tau=0.003"))
+    z = np.exp(-2j * np.pi * 20.0 / 100.0)
+    r = complex(m.camera().frequency_response([20.0])[0]) / ((1 + z) / 2)
+    assert 20 * np.log10(abs(r)) == pytest.approx(1.101, abs=0.005)
+    assert np.degrees(np.angle(r)) == pytest.approx(-2.33, abs=0.02)
+    nominal = builtin("paper", 100.0).camera().frequency_response([20.0])[0]
+    assert complex(nominal) == pytest.approx(
+        (1 + z) / 2, abs=1e-12
+    )  # an integrator's motion is linear
