@@ -138,7 +138,8 @@ def test_an_effect_outside_the_catalogue_beside_one_inside_it(tmp_path):
     within issue 13's bounds: the delay comes out 16 % short (1.10 ms) and the camera error
     well above the true model's, because the exposure integrates the motion the motor
     model predicts within each frame, and with the resonance missing that motion is wrong:
-    the camera path inherits the motor path's misfit (README, "Diagnosis: what is open")."""
+    the camera path inherits the motor path's misfit (README, "Diagnosis: what is open").
+    The report says so: the camera-path parameters are marked conditional on the motor model."""
     hidden = [StructuralResonance(), "delay:seconds=0.0013"]
     m = run_bag(tmp_path, 100.0, hidden)
     result, improved = diagnose(m, builtin("paper", 100.0))
@@ -149,6 +150,9 @@ def test_an_effect_outside_the_catalogue_beside_one_inside_it(tmp_path):
     best = true_error(m, 100.0, hidden)
     assert result["final"]["error"]["camera"] < result["baseline_error"]["camera"] / 5
     assert result["final"]["error"]["camera"] > 1.5 * best["camera"]  # the open part
+    (caveat,) = result["final"]["caveats"]
+    assert "camera-path parameters (delay) are conditional on the motor model" in caveat
+    assert "Caveat: the camera-path parameters" in result["explanation"]
 
 
 def test_an_effect_outside_the_catalogue_is_not_explained(tmp_path):
@@ -207,6 +211,7 @@ def test_two_effects_on_the_camera_path_are_found_together(tmp_path):
     assert trade["value"] == pytest.approx(0.0013, rel=0.01)  # d + a T/2, T = 2 ms
     assert 0 < trade["sd"] < 0.01 * trade["value"]
     assert "Nyquist" in trade["separate"]
+    assert "caveats" not in result["final"]  # the motor path is explained
     best_error = true_error(m, 500.0, hidden)
     assert result["final"]["error"]["camera"] < result["baseline_error"]["camera"] / 5
     assert result["final"]["error"]["camera"] <= 1.5 * best_error["camera"]

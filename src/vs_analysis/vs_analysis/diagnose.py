@@ -216,6 +216,12 @@ class Diagnosis:
         """The fit's chi2 per dof over what the recording's noise gives (1: noise)."""
         return self.calibrated_chi2(fit) / self.dof(k)
 
+    def path_explained(self, fit: Fit, path: str) -> bool:
+        """Whether one path's misfit is what the recording's noise gives there."""
+        dof = max(6 * self.paths[path].f.size - (1 if self.calibrate else 0), 1)
+        c2 = fit.path_chi2[path] / max(self.noise.scale[path], 1e-9)
+        return float(chi2_dist.sf(c2, dof)) > P_EXPLAINED
+
     def calibrated_chi2(self, fit: Fit) -> float:
         """chi2 in the units of the recording's noise: each path's over its bootstrap scale
         (noise-free data: any misfit is not noise)."""
@@ -856,6 +862,17 @@ def diagnose(
         )
     if not final_explained:
         result["final"]["residual"] = describe_misfit_after(d, fit, k)  # type: ignore[index]
+    camera_effects = [n for n in accepted if current.effect(n).path == "camera"]  # type: ignore[union-attr]
+    if camera_effects and not d.path_explained(fit, "motor"):
+        caveat = (
+            f"the camera-path parameters ({', '.join(camera_effects)}) are conditional on the"
+            " motor model, which leaves the motor path unexplained: the exposure integrates the"
+            " motion within each frame, which the motor model predicts (a 3 ms motor lag at 100"
+            " frames/s moves the camera path 1.1 dB at 20 Hz), so a motor-path misfit biases"
+            " them; model the motor path first"
+        )
+        result["final"]["caveats"] = [caveat]  # type: ignore[index]
+        result["explanation"] = f"{result['explanation']}. Caveat: {caveat}"
     improved = replace(current, name=f"{model.name}+{'+'.join(accepted)}") if accepted else current
     if d.calibrate:  # the gains the data calibrated travel with the improved model
         gains = {"interaction_gain": improved.interaction_gain * fit.scale["camera"]}
