@@ -163,6 +163,7 @@ TIMING_KEYS = (
     "drives_late",
     "drives_late_max_ms",
     "images_missing",
+    "frames_bridged",
     "commands_on_time",
     "commands_late",
     "commands_late_max_s",

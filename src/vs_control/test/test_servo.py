@@ -95,3 +95,61 @@ def test_auto_chooses_deadbeat_up_to_one_frame_of_delay_and_the_rst_beyond():
     )
     assert "7/2 e[k]" in one.difference_equation()
     assert "55/2 e[k]" in three.difference_equation()
+
+
+def closed_loop(settings: ServoSettings, missing: set[int], bridge: bool, n: int = 60):  # noqa: ANN201
+    """The servo on its own design plant (A y = B u), a 10 px step at sample 10; at the samples
+    in `missing` the servo sees no frame and the plant gets the last command again (what the
+    actuator holds). Returns centroids and commands."""
+    c = build_controller(settings)
+    servo = VisualServo(c)
+    a, b = np.asarray(c.plant.den), np.asarray(c.plant.num)
+    y, u, last = np.zeros(n), np.zeros(n), None
+    for k in range(n):
+        y[k] = -sum(a[i] * y[k - i] for i in range(1, a.size) if k >= i) + sum(
+            b[i] * u[k - i] for i in range(1, b.size) if k >= i
+        )
+        servo.set_reference(10.0 if k >= 10 else 0.0)
+        if k in missing:
+            u[k] = u[k - 1]
+            continue
+        missed = k - last - 1 if last is not None and bridge else 0
+        u[k], last = servo.update(float(y[k]), missed).command, k
+    return y, u
+
+
+def test_a_missed_frame_is_bridged_so_the_deadbeat_keeps_its_transient():
+    """100 frames/s, one frame of actuation delay: the ramp-target deadbeat's own transient
+    peaks at 22.5 px (125 % overshoot, by design) and settles at sample 14. A frame missed at
+    sample 12 (mid-transient): the actuator held the 35-unit command one frame more. Bridged
+    (the law stepped over the instant with the held command and the plant's prediction), the
+    peak stays 22.5 px and it settles 2 samples later; read as consecutive frames (as before),
+    the law fights its own held command: 37.5 px over (the 377 % the live demo showed) and
+    commands of 117.5."""
+    s = ServoSettings(kind="deadbeat", frame_rate=100.0, actuation_delay=0.01)
+    y0, _ = closed_loop(s, set(), True)
+    y1, u1 = closed_loop(s, {12}, True)
+    y2, u2 = closed_loop(s, {12}, False)
+    assert y0.max() - 10 == pytest.approx(12.5) and y1.max() - 10 == pytest.approx(12.5)
+    assert y2.max() - 10 == pytest.approx(37.5)
+    assert np.abs(u1).max() == pytest.approx(35.0) and np.abs(u2).max() == pytest.approx(117.5)
+
+    def settled(y: np.ndarray) -> int:
+        return next(k for k in range(10, y.size) if np.all(np.abs(y[k:] - 10.0) < 0.5))
+
+    assert (settled(y0), settled(y1), settled(y2)) == (14, 16, 18)
+    assert np.abs(y1[-10:] - 10.0).max() < 1e-9  # deadbeat again: exactly on the reference
+
+
+def test_a_gap_longer_than_max_missed_restarts_the_law_from_the_measurement():
+    """Beyond MAX_MISSED frames nothing is bridged: the law restarts bumplessly (no kick)."""
+    from vs_control.servo import MAX_MISSED
+
+    servo = VisualServo(build_controller(ServoSettings(kind="deadbeat", frame_rate=100.0)))
+    servo.set_reference(50.0)
+    for _ in range(5):
+        servo.update(50.0)
+    out = servo.update(50.0, missed=MAX_MISSED + 1)
+    assert out.command == pytest.approx(0.0, abs=1e-12) and servo.bridged == 0
+    servo.update(50.0, missed=2)
+    assert servo.bridged == 2

@@ -7,7 +7,10 @@ The reference in force is published on /control/reference_active (latched) whene
 changes, stamped with the first frame it holds for: the reference at any frame is the latest one
 stamped at or before it (one message per step instead of one per frame keeps the loop light).
 While /actuator/state says the actuator is stopped or inactive, the law is held (zero commands,
-no integration) and restarts bumplessly when it is active again.
+no integration) and restarts bumplessly when it is active again. A centroid stamped more than
+one frame period after the last one means frames were missed (a skipped image, a lost message):
+the law steps over them with the command the actuator held and the design plant's prediction
+(vs_control.servo, up to MAX_MISSED frames; `frames_bridged` on /diagnostics).
 """
 
 from __future__ import annotations
@@ -112,6 +115,8 @@ class ControllerNode(VsNode):
             self.servo.set_reference(ref)
         self.origin: tuple[float, float] | None = None
         self.published_reference = math.nan
+        self.period = 1.0 / s.frame_rate
+        self.last_frame: float | None = None  # stamp of the last centroid, s
         self.get_logger().info(
             ("auto: " if asked == "auto" else "")
             + f"{s.kind} for an actuation delay of {s.actuation_delay * 1e3:.3g} ms:"
@@ -174,6 +179,7 @@ class ControllerNode(VsNode):
         )
         values = {
             **self.counts,
+            "frames_bridged": self.servo.bridged,
             "reference_px": f"{self.servo.reference:.3f}",
             "actuator_state": self.actuator_state,
             **self.latency.summary(),
@@ -198,7 +204,11 @@ class ControllerNode(VsNode):
             self.servo.set_reference(
                 reference_schedule(self.steps, self.origin[1], t - self.origin[0])
             )
-        out = self.servo.hold() if self.held else self.servo.update(x)
+        missed = 0
+        if self.last_frame is not None and t > self.last_frame:
+            missed = max(round((t - self.last_frame) / self.period) - 1, 0)
+        self.last_frame = t if self.last_frame is None else max(t, self.last_frame)
+        out = self.servo.hold() if self.held else self.servo.update(x, missed)
         if out.status == "lost":
             self.report("warn", "marker lost: commanding the safe output (0) until it returns")
         elif out.status == "recovered":

@@ -131,6 +131,15 @@ class ControlLaw:
         self._u_hist[0] = u
         return u
 
+    def skip(self, reference: float, measurement: float, applied: float) -> None:
+        """A sample the law did not see (its frame was missed): the histories advance as if
+        `measurement` had been measured and `applied` commanded (what the plant got: the
+        actuator held its last command), so the next update acts on what really happened."""
+        self.update(reference, measurement)
+        if self.threshold > 0.0:
+            self._v_hist[0] = applied - self._x
+        self._u_hist[0] = applied
+
 
 @dataclass
 class LoopRun:

@@ -4,6 +4,14 @@ A lost marker (NaN centroid) never becomes a command: the servo outputs `safe_ou
 the motor stops) and, on the next valid centroid, restarts the law bumplessly from that
 measurement, so the integrator does not act on errors it did not see. The same while the
 actuator is stopped (`hold`): the law does not wind up against a motor that cannot move.
+
+A frame the servo never saw (skipped by a busy tracker, lost on the way) is not a frame
+without motion: the actuator held the last command through its instant. `update(y, missed=n)`
+first steps the law over the n missed instants with that held command and the design plant's
+prediction of the centroid (A y = B u of the controller's plant), so the law's histories are
+those of the plant; without it a deadbeat, whose commands alternate in a transient, reads the
+held command's extra frame as its own plan and overshoots (377 % seen live at 100 frames/s).
+At most MAX_MISSED instants are bridged; a longer gap restarts the law from the measurement.
 """
 
 from __future__ import annotations
@@ -98,6 +106,9 @@ class ServoOutput:
     status: str
 
 
+MAX_MISSED = 5  # missed instants bridged by prediction; beyond, a bumpless restart
+
+
 class VisualServo:
     """Per-frame: centroid in, command out."""
 
@@ -113,6 +124,28 @@ class VisualServo:
         self.reference = math.nan
         self.lost = False
         self.primed = False
+        plant = controller.plant
+        # the design plant's A y = B u (ascending powers of z^-1), for the missed instants
+        self._a = np.asarray(plant.den, float) if plant is not None else np.array([1.0, -1.0])
+        self._b = np.asarray(plant.num, float) if plant is not None else np.array([0.0])
+        self._y = np.zeros(max(self._a.size - 1, 1))  # past centroids, newest first
+        self._u = np.zeros(max(self._b.size, 1))  # past commands, newest first
+        self.bridged = 0  # missed instants stepped over by prediction
+
+    def _remember(self, y: float, u: float) -> None:
+        self._y = np.roll(self._y, 1)
+        self._y[0] = y
+        self._u = np.roll(self._u, 1)
+        self._u[0] = u
+
+    def predicted(self) -> float:
+        """The design plant's centroid for the next instant from the remembered ones (an
+        integrating plant, A(1) = 0, predicts absolute pixels; another holds the last)."""
+        a, b = self._a, self._b
+        if abs(float(np.sum(a))) > 1e-9 * float(np.sum(np.abs(a))):
+            return float(self._y[0])
+        u = np.concatenate([[0.0], self._u])[: b.size]  # b_0 multiplies the command not yet sent
+        return float((-(a[1:] @ self._y[: a.size - 1]) + b @ u) / a[0])
 
     def set_reference(self, pixels: float) -> None:
         """The image-space reference, pixels."""
@@ -126,18 +159,32 @@ class VisualServo:
         self.primed = False
         return ServoOutput(self.safe_output, "held")
 
-    def update(self, measurement: float) -> ServoOutput:
-        """The command for this frame's centroid."""
+    def update(self, measurement: float, missed: int = 0) -> ServoOutput:
+        """The command for this frame's centroid; `missed` frames came (and went) since the
+        last one this servo saw (see the module docstring)."""
         if not np.isfinite(measurement) or not math.isfinite(self.reference):
             self.lost = True
             self.primed = False
             return ServoOutput(self.safe_output, "lost")
         status = "recovered" if self.lost else "ok"
         self.lost = False
+        if self.primed and 0 < missed <= MAX_MISSED:
+            held = float(self._u[0])
+            for _ in range(missed):
+                y = self.predicted()
+                self.law.skip(self.reference, y, held)
+                self._remember(y, held)
+            self.bridged += missed
+        elif missed > MAX_MISSED:
+            self.primed = False
         if not self.primed:
             self.law.prime(self.reference, measurement)
+            self._y[:] = measurement
+            self._u[:] = 0.0
             self.primed = True
-        return ServoOutput(self.law.update(self.reference, measurement), status)
+        u = self.law.update(self.reference, measurement)
+        self._remember(measurement, u)
+        return ServoOutput(u, status)
 
 
 def reference_schedule(steps: list[float], origin: float, t: float) -> float:
