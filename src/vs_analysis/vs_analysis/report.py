@@ -179,7 +179,12 @@ def write_report(
     figs = plot_bode([(lab, data) for lab, _, data in models], out)
     figs.append(plot_overlay(m, models, out))
     rows = [
-        [lab, mod.describe(), f"{data['camera']['error']:.4g}", f"{data['motor']['error']:.4g}"]
+        [
+            lab,
+            mod.with_frame_rate(m.fs).describe(),  # as compared: at the bag's frame rate
+            f"{data['camera']['error']:.4g}",
+            f"{data['motor']['error']:.4g}",
+        ]
         for lab, mod, data in models
     ]
     parts = [
@@ -193,8 +198,14 @@ def write_report(
         "the figures: 2 standard deviations of the mean from the period-to-period scatter.</p>",
     ]
     if diagnosis is not None:
-        verdict = "explained" if diagnosis.get("explained") else "not explained"
         final = diagnosis.get("final", {})
+        verdict = (
+            "explained"
+            if diagnosis.get("explained")
+            else f"explained by a combination of {len(final['effects'])} effects"
+            if final.get("explained") and final.get("effects")
+            else "not explained"
+        )
         parts += [
             f"<h2>Diagnosis: <span id='verdict'>{verdict}</span></h2>",
             f"<p id='explanation'>{html.escape(str(diagnosis.get('explanation', '')))}</p>",
@@ -202,10 +213,17 @@ def write_report(
         if diagnosis.get("residual"):
             parts.append(f"<p><b>What remains:</b> {html.escape(diagnosis['residual'])}</p>")
         if final.get("effects"):
+            ratio = final.get("noise_ratio")
             parts.append(
                 f"<p><b>Accepted effects:</b> {html.escape(', '.join(final['effects']))} "
-                f"(explained: {'yes' if final.get('explained') else 'no'})</p>"
+                f"(explained: {'yes' if final.get('explained') else 'no'}"
+                + (f"; {ratio:.3g} times what this recording's noise gives" if ratio else "")
+                + ")</p>"
             )
+        parts.append(
+            "<p>x noise: a model's chi2 over what this recording's own noise gives (a bootstrap"
+            " of the recording, measured with the same estimator): 1 is noise.</p>"
+        )
         ranking = [
             [
                 str(i + 1),
@@ -220,6 +238,7 @@ def write_report(
                 f"{c['error_after_both']['camera']:.4g}",
                 f"{c['error_after_both']['motor']:.4g}",
                 f"{c['chi2_per_dof']:.3g}",
+                f"{c['noise_ratio']:.3g}" if "noise_ratio" in c else "",
                 f"{max(c['delta_bic'], 0.0):.1f}",  # ties can round below 0
                 "yes" if c["indistinguishable"] else "",
             ]
@@ -237,6 +256,7 @@ def write_report(
                     "camera error after",
                     "motor error after",
                     "chi2/dof",
+                    "x noise",
                     "delta BIC",
                     "indistinguishable",
                 ],
