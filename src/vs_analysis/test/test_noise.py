@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vs_analysis.frequency import Point, response, segments
+from vs_analysis.frequency import Point, Segment, response, segments
 from vs_analysis.noise import calibrate, replicate
 
 FS = 100.0
@@ -97,3 +97,15 @@ def test_responses_without_uncertainty_are_the_same_responses():
     assert [p.h for p in full] == [p.h for p in bare]
     assert [p.harmonic3 for p in full] == [p.harmonic3 for p in bare]
     assert all(math.isnan(p.gain_sd_db) for p in bare)
+
+
+def test_a_path_that_no_replicate_can_measure_keeps_the_nominal_units():
+    """No segment with whole periods after settling: nothing to bootstrap, no error; the
+    verdict falls back to the sds' own units (1 per dof)."""
+    x, y = stepped_sine()
+    # each segment cut to 3 periods: none left to measure after the 2 settling ones
+    segs = [Segment(s.f_hz, s.crossings[:4]) for s in segments(x, FS)]
+    assert len(segs) == 3
+    cal = calibrate(FS, {"path": (x, y)}, segs, exact_chi2(0.02), replicates=4)
+    assert cal.scale == {"path": 1.0} and cal.per_replicate == {"path": ()}
+    assert cal.sd("path") == math.inf

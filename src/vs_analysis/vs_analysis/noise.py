@@ -28,7 +28,7 @@ import numpy as np
 
 from vs_model.sine import fit
 
-from .frequency import Point, Segment, response
+from .frequency import AnalysisError, Point, Segment, response
 
 REPLICATES = 12  # chi2 per dof of REPLICATES runs: scatter sqrt(2 / (dof REPLICATES)), ~4 %
 SEED = 20261217  # a diagnosis is repeatable: the same bag gives the same verdict
@@ -121,13 +121,21 @@ def calibrate(
     for name, (inp, out) in paths.items():
         clean = deterministic_part(out, segs, fs)
         resid = out - clean
-        truth = response(inp, clean, segs, fs)
+        try:
+            truth = response(inp, clean, segs, fs)
+        except AnalysisError:
+            continue  # nothing to calibrate on: the sds' own units (below)
         for _ in range(replicates):
-            measured = response(inp, replicate(clean, resid, segs, fs, rng), segs, fs)
+            try:
+                measured = response(inp, replicate(clean, resid, segs, fs, rng), segs, fs)
+            except AnalysisError:
+                continue
             c2, dof = chi2(name, measured, truth)
-            values[name].append(c2 / max(dof, 1))
+            if dof > 0:
+                values[name].append(c2 / dof)
     return NoiseCalibration(
-        {n: float(np.mean(v)) for n, v in values.items()},
+        # a path no replicate could measure keeps the sds' nominal units (1 per dof)
+        {n: float(np.mean(v)) if v else 1.0 for n, v in values.items()},
         replicates,
         {n: tuple(v) for n, v in values.items()},
     )
