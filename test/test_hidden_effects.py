@@ -191,7 +191,7 @@ def test_the_sims_encoder_lattice_alone_is_found_at_its_counts(tmp_path):
 
 def test_two_effects_on_the_camera_path_are_found_together(tmp_path):
     """Issue 13's case: a shorter exposure (half the frame) and a 0.8 ms transport delay at
-    500 frames/s. A delay alone fits the phase but leaves the gain's sinc(f a T) shape: 3.7
+    500 frames/s. A delay alone fits the phase but leaves the exposure's gain shape: 3.7
     times what noise gives (the issue's 5.5 is the error ratio), so it is not called
     explained; refitted jointly, delay and exposure are both found (each within 10 %; only
     d + a T/2 = 1.3 ms is well determined, and the report says so with its sd) and the camera

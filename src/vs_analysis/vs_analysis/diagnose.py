@@ -70,8 +70,9 @@ SEPARATE_PAIRS = {
     frozenset({"delay", "exposure"}): (
         "excite closer to the Nyquist frequency or record at a higher frame rate: both lag"
         " the phase by the same d + a T/2 (d the delay, a the exposure fraction, T the frame"
-        " period), but only the exposure's averaging shapes the gain, |sinc(f a T)|, which"
-        " departs from 1 as f a T grows"
+        " period), but only the exposure's averaging shapes the gain,"
+        " |1 - a/2 + (a/2) exp(-j 2 pi f T)| on the frame-sampled motion, which departs from"
+        " eq. (1)'s as f T grows"
     ),
     frozenset({"delay", "motor_lag"}): (
         "a step response: a delay shifts it, a lag rounds it (or the motor path's phase alone:"

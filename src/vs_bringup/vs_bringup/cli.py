@@ -364,10 +364,12 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
                 "gain or 6 deg in phase; dBIC: penalised misfit above the best; x noise: chi2 "
                 "over what this recording's noise gives, 1 = noise)"
             )
-        print(f"explained: {str(result['explained']).lower()}")
+        print(f"explained by the best effect alone: {str(result['explained']).lower()}")
         print(result["explanation"])
         if result.get("residual"):
-            print(f"remaining: {result['residual']}")
+            print(f"remaining after the best effect alone: {result['residual']}")
+        if result["final"].get("residual"):
+            print(f"remaining after the combination: {result['final']['residual']}")
         fin = result["final"]
         if fin["effects"]:
             print(

@@ -59,6 +59,16 @@ def test_the_whole_runs_percentiles_outlive_the_window():
     assert np.isnan(LatencyWindow().run_percentiles()).all()
 
 
+def test_the_runs_percentiles_never_exceed_its_max():
+    """Latencies below one 10 us bin (lockstep: the node's clock is the sim's): a bin's upper
+    edge would report p50 = 0.010 ms above a max of 0.003 ms; the max bounds them."""
+    w = LatencyWindow()
+    for _ in range(50):
+        w.add(3e-6)
+    s = w.summary()
+    assert s["latency_run_p50_ms"] == s["latency_run_p99_ms"] == s["latency_max_ever_ms"] == "0.003"
+
+
 def test_grid_slots_count_each_frame_instant_once():
     """Drives for frames 0..9 at 500 frames/s shifted by a 6 ms actuation delay, frame 3's
     twice, frame 5's missing, a stop stamped between two instants and a NaN: 9 instants."""

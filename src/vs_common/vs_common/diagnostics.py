@@ -107,13 +107,16 @@ class LatencyWindow:
         self.run[min(max(int(latency / RUN_BIN), 0), RUN_BINS)] += 1
 
     def run_percentiles(self, qs: tuple[float, ...] = (50.0, 99.0)) -> list[float]:
-        """The whole run's percentiles, s (each the upper edge of its bin: at most 10 us
-        high); NaN before the first latency."""
+        """The whole run's percentiles, s (each the upper edge of its bin, at most 10 us
+        high, and never above the run's max); NaN before the first latency."""
         if not self.count:
             return [math.nan for _ in qs]
         cum = np.cumsum(self.run)
         return [
-            (int(np.searchsorted(cum, q / 100.0 * self.count, side="left")) + 1) * RUN_BIN
+            min(
+                (int(np.searchsorted(cum, q / 100.0 * self.count, side="left")) + 1) * RUN_BIN,
+                max(self.worst, 0.0),
+            )
             for q in qs
         ]
 
