@@ -85,6 +85,17 @@ class GridSlots:
         return self.span - self.distinct
 
 
+def _percentiles(v: np.ndarray) -> tuple[float, float]:
+    """p50 and p99 (linear interpolation, as np.percentile's default)."""
+    return tuple(float(x) for x in np.percentile(v, [50, 99]))  # type: ignore[return-value]
+
+
+# np.percentile's first call costs about 11 ms (numpy's lazy set-up): made here, at import,
+# not in a loop node's first status inside a live run, where it held the node for 5 to 10
+# frames at 500 frames/s (measured from the bags: one burst of missed centroids 0.65 to 0.92 s
+# after frame 0 in every run, moving with the status period)
+_percentiles(np.arange(4.0))
+
 RUN_BIN = 1e-5  # s: the whole-run latency histogram's bin (10 us)
 RUN_BINS = 100_000  # up to 1 s; a longer latency counts in the last bin
 
@@ -98,20 +109,23 @@ class LatencyWindow:
         self.worst = 0.0
         self.count = 0
         self.run = np.zeros(RUN_BINS + 1, dtype=np.int64)
+        self.top = 0  # the highest bin used: the percentiles sum only up to it
 
     def add(self, latency: float) -> None:
         """Record one latency, s."""
         self.values.append(latency)
         self.worst = max(self.worst, latency)
         self.count += 1
-        self.run[min(max(int(latency / RUN_BIN), 0), RUN_BINS)] += 1
+        b = min(max(int(latency / RUN_BIN), 0), RUN_BINS)
+        self.run[b] += 1
+        self.top = max(self.top, b)
 
     def run_percentiles(self, qs: tuple[float, ...] = (50.0, 99.0)) -> list[float]:
         """The whole run's percentiles, s (each the upper edge of its bin, at most 10 us
         high, and never above the run's max); NaN before the first latency."""
         if not self.count:
             return [math.nan for _ in qs]
-        cum = np.cumsum(self.run)
+        cum = np.cumsum(self.run[: self.top + 1])
         return [
             min(
                 (int(np.searchsorted(cum, q / 100.0 * self.count, side="left")) + 1) * RUN_BIN,
@@ -126,7 +140,7 @@ class LatencyWindow:
         if not self.values:
             return {}
         v = np.asarray(self.values) * 1e3
-        p50, p99 = np.percentile(v, [50, 99])
+        p50, p99 = _percentiles(v)
         r50, r99 = self.run_percentiles()
         return {
             "latency_p50_ms": f"{p50:.3f}",
