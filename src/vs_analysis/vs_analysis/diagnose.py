@@ -217,17 +217,23 @@ class Diagnosis:
         """The fit's chi2 per dof over what the recording's noise gives (1: noise)."""
         return self.calibrated_chi2(fit) / self.dof(k)
 
+    def path_dof(self, points: int) -> int:
+        """Degrees of freedom of one path's chi2 over `points` points (its gain scale fitted
+        unless the gains are fixed)."""
+        return max(6 * points - (1 if self.calibrate else 0), 1)
+
     def path_explained(self, fit: Fit, path: str) -> bool:
         """Whether one path's misfit is what the recording's noise gives there."""
-        dof = max(6 * self.paths[path].f.size - (1 if self.calibrate else 0), 1)
-        c2 = fit.path_chi2[path] / max(self.noise.scale[path], 1e-9)
-        return float(chi2_dist.sf(c2, dof)) > P_EXPLAINED
+        c2 = fit.path_chi2[path] / self.noise_scale(path)
+        return float(chi2_dist.sf(c2, self.path_dof(self.paths[path].f.size))) > P_EXPLAINED
+
+    def noise_scale(self, path: str) -> float:
+        """chi2 per dof that noise gives on a path (noise-free data: any misfit is not noise)."""
+        return max(self.noise.scale[path], 1e-9)
 
     def calibrated_chi2(self, fit: Fit) -> float:
-        """chi2 in the units of the recording's noise: each path's over its bootstrap scale
-        (noise-free data: any misfit is not noise)."""
-        scale = self.noise.scale
-        return sum(c2 / max(scale[p], 1e-9) for p, c2 in fit.path_chi2.items())
+        """chi2 in the units of the recording's noise: each path's over its bootstrap scale."""
+        return sum(c2 / self.noise_scale(p) for p, c2 in fit.path_chi2.items())
 
     @property
     def noise(self) -> NoiseCalibration:
@@ -250,7 +256,7 @@ class Diagnosis:
         h = np.array([by[p.start].h for p in pts])
         harm = np.array([(by[p.start].harmonic2, by[p.start].harmonic3) for p in pts])
         c2 = _path_fit(PathData.of(name, pts), h, self.calibrate, harm)[0]
-        return c2, 6 * len(pts) - (1 if self.calibrate else 0)
+        return c2, self.path_dof(len(pts))
 
     def error(self, model: LoopModel, pred: Prediction | None = None) -> dict[str, float]:
         """The compare error figure of both paths (compare.relative_error)."""

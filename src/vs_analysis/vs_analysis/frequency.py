@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import math
 from collections import OrderedDict
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -172,22 +173,34 @@ def _harmonics(x: np.ndarray, f: float, fs: float, k0: int) -> tuple[complex, fl
     return amp[1], abs(amp.get(2, 0.0)), abs(amp.get(3, 0.0))
 
 
-_INPUTS: OrderedDict[tuple, tuple[np.ndarray, tuple[complex, float, float]]] = OrderedDict()
+class ByIdentity:
+    """Results computed from arrays that are never changed (a recording's measured series),
+    kept for the last `size` (array, key) pairs, found by the array's identity: a diagnosis
+    predicts hundreds of models from the same measured arrays."""
+
+    def __init__(self, size: int) -> None:
+        self.size = size
+        self.items: OrderedDict[tuple, tuple[np.ndarray, object]] = OrderedDict()
+
+    def get(self, x: np.ndarray, key: tuple, compute: Callable[[], object]) -> object:
+        k = (id(x), *key)
+        hit = self.items.get(k)
+        if hit is not None and hit[0] is x:
+            self.items.move_to_end(k)
+            return hit[1]
+        value = compute()
+        self.items[k] = (x, value)
+        if len(self.items) > self.size:
+            self.items.popitem(last=False)
+        return value
+
+
+_INPUTS = ByIdentity(4096)
 
 
 def _input_harmonics(x: np.ndarray, a: int, b: int, f: float, fs: float) -> tuple:
-    """_harmonics of x[a:b], kept for the last inputs (by identity: a diagnosis measures
-    hundreds of predictions against the same measured input, which is never changed)."""
-    key = (id(x), a, b, f, fs)
-    hit = _INPUTS.get(key)
-    if hit is not None and hit[0] is x:
-        _INPUTS.move_to_end(key)
-        return hit[1]
-    value = _harmonics(x[a:b], f, fs, a)
-    _INPUTS[key] = (x, value)
-    if len(_INPUTS) > 4096:
-        _INPUTS.popitem(last=False)
-    return value
+    """_harmonics of x[a:b], kept while x is among the last inputs (ByIdentity)."""
+    return _INPUTS.get(x, (a, b, f, fs), lambda: _harmonics(x[a:b], f, fs, a))  # type: ignore[return-value]
 
 
 def _phasor_noise(x: np.ndarray, p: complex, f: float, fs: float, k0: int) -> float:

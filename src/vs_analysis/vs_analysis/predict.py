@@ -23,7 +23,7 @@ from vs_model.effects import Effect
 from vs_model.loop import LoopModel
 from vs_model.transfer import DiscreteTransfer
 
-from .frequency import Point, Segment, response
+from .frequency import ByIdentity, Point, Segment, response
 
 
 def _overrides(effect: Effect, method: str) -> bool:
@@ -35,25 +35,18 @@ def has_maps(model: LoopModel, methods: tuple[str, ...]) -> bool:
     return any(_overrides(e, m) for e in model.effects for m in methods)
 
 
-_FILLED: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # id -> (array, filled), the last few
+_FILLED = ByIdentity(4)
 
 
 def _filled(x: np.ndarray) -> np.ndarray:
-    """Missing samples held at the last value (what a ZOH driver does with a lost command).
-    A diagnosis predicts hundreds of models from the same measured arrays: the last few
-    arrays' results are kept (by identity; the measured arrays are never changed)."""
-    hit = _FILLED.get(id(x))
-    if hit is not None and hit[0] is x:
-        return hit[1]
-    out = _fill(x)
-    out.flags.writeable = False
-    if len(_FILLED) >= 4:
-        _FILLED.pop(next(iter(_FILLED)))
-    _FILLED[id(x)] = (x, out)
-    return out
+    """Missing samples held at the last value (what a ZOH driver does with a lost command);
+    read-only, kept while x is among the last few arrays (ByIdentity)."""
+    out = _FILLED.get(x, (), lambda: _hold_last(x))
+    out.flags.writeable = False  # type: ignore[attr-defined]
+    return out  # type: ignore[return-value]
 
 
-def _fill(x: np.ndarray) -> np.ndarray:
+def _hold_last(x: np.ndarray) -> np.ndarray:
     x = np.asarray(x, dtype=float).copy()
     ok = np.isfinite(x)
     if not ok.any():

@@ -85,16 +85,11 @@ class GridSlots:
         return self.span - self.distinct
 
 
-def _percentiles(v: np.ndarray) -> tuple[float, float]:
-    """p50 and p99 (linear interpolation, as np.percentile's default)."""
-    return tuple(float(x) for x in np.percentile(v, [50, 99]))  # type: ignore[return-value]
-
-
 # np.percentile's first call costs about 11 ms (numpy's lazy set-up): made here, at import,
 # not in a loop node's first status inside a live run, where it held the node for 5 to 10
 # frames at 500 frames/s (measured from the bags: one burst of missed centroids 0.65 to 0.92 s
 # after frame 0 in every run, moving with the status period)
-_percentiles(np.arange(4.0))
+np.percentile(np.arange(4.0), [50, 99])
 
 RUN_BIN = 1e-5  # s: the whole-run latency histogram's bin (10 us)
 RUN_BINS = 100_000  # up to 1 s; a longer latency counts in the last bin
@@ -140,7 +135,7 @@ class LatencyWindow:
         if not self.values:
             return {}
         v = np.asarray(self.values) * 1e3
-        p50, p99 = _percentiles(v)
+        p50, p99 = np.percentile(v, [50, 99])
         r50, r99 = self.run_percentiles()
         return {
             "latency_p50_ms": f"{p50:.3f}",

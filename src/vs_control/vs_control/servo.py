@@ -128,6 +128,8 @@ class VisualServo:
         # the design plant's A y = B u (ascending powers of z^-1), for the missed instants
         self._a = np.asarray(plant.den, float) if plant is not None else np.array([1.0, -1.0])
         self._b = np.asarray(plant.num, float) if plant is not None else np.array([0.0])
+        # A(1) = 0: an integrating plant predicts absolute pixels (an offset solves A y = 0)
+        self._integrating = abs(float(np.sum(self._a))) <= 1e-9 * float(np.sum(np.abs(self._a)))
         self._y = np.zeros(max(self._a.size - 1, 1))  # past centroids, newest first
         self._u = np.zeros(max(self._b.size, 1))  # past commands, newest first
         self.bridged = 0  # missed instants stepped over by prediction
@@ -142,7 +144,7 @@ class VisualServo:
         """The design plant's centroid for the next instant from the remembered ones (an
         integrating plant, A(1) = 0, predicts absolute pixels; another holds the last)."""
         a, b = self._a, self._b
-        if abs(float(np.sum(a))) > 1e-9 * float(np.sum(np.abs(a))):
+        if not self._integrating:
             return float(self._y[0])
         u = np.concatenate([[0.0], self._u])[: b.size]  # b_0 multiplies the command not yet sent
         return float((-(a[1:] @ self._y[: a.size - 1]) + b @ u) / a[0])
