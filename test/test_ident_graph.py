@@ -77,6 +77,39 @@ def test_calibrate_graph_writes_the_identified_gains(ros_domain, tmp_path):
     assert abs(model["motor_velocity_gain"] - 1.0) < 0.005
 
 
+def test_calibrate_holds_still_until_the_camera_is_seen(ros_domain):
+    """No centroid yet (the tracker's side of discovery lags under load: a CI run got 0 of 82
+    moves seen, the first centroid arriving after them): the node answers each frame with a
+    zero command and starts no move; the first centroid starts the moves."""
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import PointStamped
+    from sensor_msgs.msg import JointState
+
+    from vs_control.encoder_loop_node import CalibrateNode
+
+    rclpy.init(args=["--ros-args", "-p", "frames:=5", "-p", "frame_rate:=100.0"])
+    try:
+        node = CalibrateNode()
+        sent: list[float] = []
+        node.command = lambda header, u: sent.append(u)  # type: ignore[method-assign]
+        for frame in range(30):
+            m = JointState()
+            m.header.stamp = Time(sec=0, nanosec=frame * 10_000_000)
+            m.position = [0.0]
+            if frame == 20:
+                c = PointStamped()
+                c.header.stamp = m.header.stamp
+                c.point.x = 128.0
+                node.on_centroid(c)
+            node.on_encoder(m)
+        assert sent[:20] == [0.0] * 20 and node.k == 10  # held, then 10 frames of moves
+        assert any(u != 0.0 for u in sent[20:])
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()
+
+
 def test_calibrate_waits_for_the_trackers_centroids_before_it_estimates(ros_domain):
     """The encoder loop runs ahead of the tracker (lockstep under load: the CI failure of
     'the marker was not seen moving'). With no centroid in yet when the moves end, the node
@@ -105,6 +138,10 @@ def test_calibrate_waits_for_the_trackers_centroids_before_it_estimates(ros_doma
             pos += (sent[-1] if sent else 0.0) / 100.0  # the motor: K_M = 1
             frame += 1
 
+        seen = PointStamped()  # the camera is seen (the tracker connected), then lags behind
+        seen.header.stamp = Time(sec=0, nanosec=0)
+        seen.point.x = 128.0
+        node.on_centroid(seen)
         positions = []
         for _ in range(20 + 2 + 10):  # the moves, two more, ten held
             positions.append(pos)

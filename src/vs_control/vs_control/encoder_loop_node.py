@@ -66,6 +66,7 @@ class EncoderLoopNode(VsNode):
         self.create_subscription(PointStamped, T.CENTROID.name, self.on_centroid, centroid_qos)
         self.k = 0
         self.held = 0  # frames held still after the experiment, waiting for centroids
+        self.unseen = 0  # frames held still before it, waiting for the first centroid
         self.stamps: list[float] = []
         self.encoder: list[float] = []
         self.centroids: dict[int, float] = {}
@@ -87,12 +88,17 @@ class EncoderLoopNode(VsNode):
         return response
 
     def waiting(self, msg: JointState) -> bool:
-        """Not started yet: answer the frame with a zero command (a lockstep sim waits for
-        one) and do nothing else."""
-        if self.started:
+        """Not started yet, or started but the camera not seen yet (no centroid: the tracker's
+        side of discovery can lag under load, and moves it misses cannot be identified; at most
+        CENTROID_WAIT_S of frames): answer the frame with a zero command (a lockstep sim waits
+        for one) and do nothing else."""
+        if self.started and (
+            self.k > 0 or self.centroids or self.unseen >= CENTROID_WAIT_S * self.fs
+        ):
             return False
         if not self.resent(msg):
             self.command(msg.header, 0.0)
+            self.unseen += self.started
         return True
 
     def publish_result(self, result: dict[str, object]) -> None:
