@@ -133,34 +133,67 @@ class StructuralResonance(Effect):
 
 
 def test_an_effect_outside_the_catalogue_beside_one_inside_it(tmp_path):
-    """A resonance the catalogue lacks (motor path) and a 1.3 ms delay (camera path): the
-    delay is found and the motor path stays unexplained, its symptom described. Not yet
-    within issue 13's bounds: the delay comes out 16 % short (1.10 ms) and the camera error
-    well above the true model's, because the exposure integrates the motion the motor
-    model predicts within each frame, and with the resonance missing that motion is wrong:
-    the camera path inherits the motor path's misfit (README, "Diagnosis: what is open").
-    The report says so: the camera-path parameters are marked conditional on the motor model."""
+    """Issue 13's case: a resonance the catalogue lacks (motor path) and a 1.3 ms delay
+    (camera path). No named effect fits the motor path, so the diagnosis stands in for it
+    with `motor_dynamics` (second-order: the mode's f and damping come out, and it is said
+    to be no named effect); beside it the delay is found within 10 % (1.298 ms seen) and
+    both paths' errors fall to within 1.5 times the true model's (0.8 times seen). Without a
+    stand-in the delay came out 16 % short: the exposure integrates the motion the motor
+    model predicts within each frame, so the camera path inherits a motor-path misfit."""
     hidden = [StructuralResonance(), "delay:seconds=0.0013"]
     m = run_bag(tmp_path, 100.0, hidden)
     result, improved = diagnose(m, builtin("paper", 100.0))
-    assert "delay" in result["final"]["effects"]
-    assert improved.effect("delay")["seconds"] == pytest.approx(0.0013, rel=0.2)
-    assert result["final"]["explained"] is False
-    assert "gain rising" in result["final"]["residual"]
+    assert found_besides_the_lattice(result, improved) == {"motor_dynamics", "delay"}
+    assert improved.effect("delay")["seconds"] == pytest.approx(0.0013, rel=0.1)
+    mode = improved.effect("motor_dynamics")
+    assert mode["f_hz"] == pytest.approx(30.0, rel=0.1)
+    assert mode["damping"] == pytest.approx(0.2, rel=0.1)
+    assert result["candidates"][0]["effect"] == "motor_dynamics"
+    assert result["candidates"][0]["stand_in"] is True
+    assert result["final"]["stand_ins"] == ["motor_dynamics"]
+    assert result["final"]["explained"]
     best = true_error(m, 100.0, hidden)
-    assert result["final"]["error"]["camera"] < result["baseline_error"]["camera"] / 5
-    assert result["final"]["error"]["camera"] > 1.5 * best["camera"]  # the open part
+    for path in ("camera", "motor"):
+        assert result["final"]["error"][path] < result["baseline_error"][path] / 5
+        assert result["final"]["error"][path] <= 1.5 * best[path], path
+    assert "no named effect" in result["explanation"]
+    assert "a mode at 29.9 Hz" in result["explanation"] or "a mode at 30" in result["explanation"]
     (caveat,) = result["final"]["caveats"]
-    assert "camera-path parameters (delay) are conditional on the motor model" in caveat
-    assert "Caveat: the camera-path parameters" in result["explanation"]
+    assert "conditional on the stand-in" in caveat
+
+
+class PincushionDistortion(Effect):
+    """Not in the catalogue, and no linear stand-in can mimic it: the lens magnifies more
+    away from the centre, image = K_I p (1 + (p / angle)^2), a third harmonic in the centroid
+    of the sign the catalogue's `projection` (radius sin p) cannot give."""
+
+    name = "test_pincushion_distortion"
+    path = "camera"
+    linear = False
+    params = (Param("angle", "rad", 0.25),)
+
+    def map_image(self, position: np.ndarray, interaction_gain: float) -> np.ndarray:
+        p = np.asarray(position, dtype=float)
+        return interaction_gain * p * (1.0 + (p / self["angle"]) ** 2)
 
 
 def test_an_effect_outside_the_catalogue_is_not_explained(tmp_path):
-    m = run_bag(tmp_path, 100.0, [StructuralResonance()])
+    m = run_bag(tmp_path, 100.0, [PincushionDistortion()])
     result, _ = diagnose(m, builtin("paper", 100.0))
     assert result["explained"] is False and result["final"]["explained"] is False
     assert result["explanation"].startswith("not explained")
-    assert "gain rising" in result["final"]["residual"]  # the symptom is described
+    assert "harmonics in the output" in result["final"]["residual"]  # the symptom is described
+
+
+def test_a_resonance_alone_is_stood_in_for_and_not_named(tmp_path):
+    """A resonance alone: the stand-in fits it (f and damping within 10 %) and the verdict
+    says that the physics is still to be named."""
+    m = run_bag(tmp_path, 100.0, [StructuralResonance()])
+    result, improved = diagnose(m, builtin("paper", 100.0))
+    assert result["candidates"][0]["effect"] == "motor_dynamics"
+    assert improved.effect("motor_dynamics")["f_hz"] == pytest.approx(30.0, rel=0.1)
+    assert result["explanation"].startswith("no named effect")
+    assert result["indistinguishable"] == []  # a stand-in has no physical twins
 
 
 def test_the_true_model_leaves_only_noise(tmp_path):

@@ -31,15 +31,19 @@ def test_a_registered_user_effect_is_simulated_and_diagnosed(tmp_path):
     # without the module the effect is unknown: one line, exit 2
     p = vs("simulate", "ident", "--record", str(tmp_path / "x"), "--effect", spec)
     assert p.returncode == 2 and "unknown effect 'structural_resonance'" in p.stderr
-    # without it the diagnosis cannot explain the data; with it, it names and fits it
+    # without it no named effect fits: the diagnosis stands in for it and says so; with it,
+    # it names and fits it (ahead of the stand-in, which has the same shape)
     p = vs("analyze", "diagnose", str(bag), "--json", "-")
-    assert json.loads(p.stdout)["final"]["explained"] is False
+    unnamed = json.loads(p.stdout)
+    assert unnamed["candidates"][0]["effect"] == "motor_dynamics"
+    assert unnamed["explanation"].startswith("no named effect accounts for the motor path")
     model = tmp_path / "improved.yaml"
     p = vs("analyze", "diagnose", str(bag), "--json", "-", "--write-model", str(model), env=env)
     assert p.returncode == 0, p.stderr
     result = json.loads(p.stdout)
     best = result["candidates"][0]
     assert best["effect"] == "structural_resonance" and result["explained"]
+    assert best["stand_in"] is False and result["final"]["stand_ins"] == []
     assert best["params"]["f_hz"] == pytest.approx(30.0, rel=0.1)
     assert best["params"]["damping"] == pytest.approx(0.2, rel=0.1)
     assert best["error_after"] < result["baseline_error"]["motor"] / 5

@@ -378,12 +378,18 @@ class Diagnosis:
         n, h = x.size, 1e-4
         hess = np.zeros((n, n))
         eye = np.eye(n) * h
-        for i in range(n):
-            for j in range(n):
-                ei, ej = eye[i], eye[j]
-                hess[i, j] = (
-                    cost(x + ei + ej) - cost(x + ei - ej) - cost(x - ei + ej) + cost(x - ei - ej)
-                ) / (4 * h * h)
+        with np.errstate(invalid="ignore"):  # a neighbour the model refuses: no covariance
+            for i in range(n):
+                for j in range(n):
+                    ei, ej = eye[i], eye[j]
+                    hess[i, j] = (
+                        cost(x + ei + ej)
+                        - cost(x + ei - ej)
+                        - cost(x - ei + ej)
+                        + cost(x - ei - ej)
+                    ) / (4 * h * h)
+        if not np.all(np.isfinite(hess)):
+            return np.diag(np.full(n, math.inf))
         try:
             cov = np.linalg.inv(hess / 2.0) * self.overdispersion(f, k)
         except np.linalg.LinAlgError:
@@ -467,15 +473,19 @@ class Diagnosis:
         """Every catalogue effect (or those named in `only`) added to `base` and fitted, best
         first."""
         out = []
+        base_fit: Fit | None = None
         for cls in EFFECTS.values():
             if only is not None and cls.name not in only:
                 continue
+            if cls.stand_in:  # only where the named effects leave the path unexplained
+                base_fit = base_fit or self.fit(base)
+                if self.path_explained(base_fit, cls.path):
+                    continue
             c = self.candidate(base, cls)
             if c is not None:
                 c.error_after = self.error(c.model, c.fit.prediction)
                 out.append(c)
-        order = list(EFFECTS)  # ties (effects this data cannot tell apart) in catalogue order
-        out.sort(key=lambda c: (round(c.bic, 2), order.index(c.effect.name)))
+        out.sort(key=ranking)
         return out
 
 
@@ -597,6 +607,7 @@ def _effect_json(c: Candidate, d: Diagnosis) -> dict[str, object]:
         "noise_ratio": d.noise_ratio(c.fit, c.k),
         "bic": c.bic,
         "at_bound": _at_bound(c, d),
+        "stand_in": e.stand_in,
     }
 
 
@@ -616,6 +627,14 @@ def far_from_noise(d: Diagnosis, fit: Fit, k: int) -> str:
         + ", ".join(f"{s:.3g} on the {p} path" for p, s in d.noise.scale.items())
         + ")"
     )
+
+
+STAND_IN = "no named effect"
+
+
+def _explain(e: Effect, d: Diagnosis) -> str:
+    """An effect in plain words; a stand-in says that it names no physics."""
+    return f"{STAND_IN}: {e.explain(d.period)}" if e.stand_in else e.explain(d.period)
 
 
 UNEXPLAINED = (
@@ -653,9 +672,15 @@ def _joint_candidates(
                 assert e is not None
                 cand = replace(cand, effect=e, fit=j.fit, model=j.model, bic=d.bic(j.fit, j.k))
         out.append(cand)
-    order = list(EFFECTS)  # ties (effects this data cannot tell apart) in catalogue order
-    out.sort(key=lambda c: (round(c.bic, 2), order.index(c.effect.name)))
+    out.sort(key=ranking)
     return out
+
+
+def ranking(c: Candidate) -> tuple[float, int]:
+    """Sort key: BIC, a stand-in behind every named effect within DELTA_BIC of it, ties
+    (effects this data cannot tell apart) in catalogue order."""
+    handicap = DELTA_BIC if c.effect.stand_in else 0.0
+    return round(c.bic + handicap, 2), list(EFFECTS).index(c.effect.name)
 
 
 def _steps(
@@ -700,6 +725,12 @@ def _steps(
             f"chi2/dof {fit.chi2 / d.dof(k):.3g}"
         )
         ranked = d.rank(current) if not d.explained(fit, k) else []
+    lattice = _lattice_after_explained(d, current, fit, k, accepted)
+    if lattice is not None:
+        current, fit = lattice.model, lattice.fit
+        accepted.append(lattice.effect.name)
+        counts[lattice.effect.name] = 0
+        say(f"the readings' lattice: {', '.join(accepted)}; chi2/dof {fit.chi2 / d.dof(k):.3g}")
     dropped: list[str] = []
     for name in list(accepted) if len(accepted) > 1 else []:
         rest = [n for n in accepted if n != name]
@@ -713,6 +744,25 @@ def _steps(
             accepted.remove(name)
             dropped.append(name)
     return current, fit, k, accepted, dropped
+
+
+def _lattice_after_explained(
+    d: Diagnosis, current: LoopModel, fit: Fit, k: int, accepted: list[str]
+) -> Candidate | None:
+    """The encoder's lattice, once the model is explained without it, if it lowers the BIC by
+    more than DELTA_BIC (the others refitted beside it). The bootstrap resamples the lattice's
+    sawtooth as if it were noise, so the calibrated verdict can pass a model that misses a
+    lattice the readings plainly lie on; it costs no fitted parameter (its counts are read off
+    the readings), and the camera path, which sees the true motion, needs it: beside a motor
+    stand-in a 2000-count lattice left the camera error 1.45 times the true model's."""
+    name = EncoderQuantization.name
+    if not d.explained(fit, k) or name in accepted or current.effect(name) is not None:
+        return None
+    found = _joint_candidates(d, d.rank(current, only={name}), accepted, k)
+    if not found:
+        return None
+    gain = (d.bic(fit, k) - found[0].bic) / d.overdispersion(found[0].fit, k)
+    return found[0] if gain > DELTA_BIC else None
 
 
 def diagnose(
@@ -769,10 +819,11 @@ def diagnose(
         row["delta_bic"] = (c.bic - best.bic) / c_hat
         row["indistinguishable"] = bool(
             c is not best
+            and not c.effect.stand_in  # a generic shape is no physical alternative
             and row["delta_bic"] < DELTA_BIC
             and (base_bic - c.bic) / c_hat > DELTA_BIC
         )
-        row["explanation"] = c.effect.explain(d.period)
+        row["explanation"] = _explain(c.effect, d)
         if row["indistinguishable"]:
             twins.append(c)
         rows.append(row)
@@ -786,9 +837,13 @@ def diagnose(
     path = best.effect.path
     pts = m.camera if path == "camera" else m.motor
     evidence = describe_misfit(path, d.paths[path].f, base_fit.residuals[path], pts)
+    said = (
+        f"{STAND_IN} accounts for the {path} path ({evidence}); {best.effect.explain(d.period)}"
+        if best.effect.stand_in
+        else f"{evidence}: {best.effect.explain(d.period)}"
+    )
     words = (
-        f"{evidence}: {best.effect.explain(d.period)}; error on the {path} path "
-        f"{base_error[path]:.3g} -> {best.error_after[path]:.3g}"
+        f"{said}; error on the {path} path {base_error[path]:.3g} -> {best.error_after[path]:.3g}"
     )
     twin_words = ""
     if twins:
@@ -801,7 +856,7 @@ def diagnose(
     if best_explained:
         explanation = words
     elif final_explained:
-        parts = [current.effect(n).explain(d.period) for n in accepted]  # type: ignore[union-attr]
+        parts = [_explain(current.effect(n), d) for n in accepted]  # type: ignore[arg-type]
         explanation = (
             f"a combination of {len(accepted)} effects: "
             + "; ".join(parts)
@@ -830,7 +885,7 @@ def diagnose(
         assert e is not None
         sd = {q: sds[f"{name}.{q}"] for q in e.values if f"{name}.{q}" in sds}
         steps.append(
-            {"effect": name, "params": dict(e.values), "sd": sd, "explanation": e.explain(d.period)}
+            {"effect": name, "params": dict(e.values), "sd": sd, "explanation": _explain(e, d)}
         )
     trade = final_joint.trade_offs() if final_joint is not None else []
     for t in trade:
@@ -859,6 +914,7 @@ def diagnose(
             "explained": bool(final_explained),
             "dropped": dropped,
             "trade_offs": trade,
+            "stand_ins": [n for n in accepted if current.effect(n).stand_in],  # type: ignore[union-attr]
         },
     )
     if not best_explained:
@@ -870,14 +926,30 @@ def diagnose(
     if not final_explained:
         result["final"]["residual"] = describe_misfit_after(d, fit, k)  # type: ignore[index]
     camera_effects = [n for n in accepted if current.effect(n).path == "camera"]  # type: ignore[union-attr]
+    motor_stand_ins = [
+        n
+        for n in accepted
+        if current.effect(n).stand_in and current.effect(n).path == "motor"  # type: ignore[union-attr]
+    ]
+    why = (
+        "the exposure integrates the motion within each frame, which the motor model predicts"
+        " (a 3 ms motor lag at 100 frames/s moves the camera path 1.1 dB at 20 Hz)"
+    )
+    caveat = ""
     if camera_effects and not d.path_explained(fit, "motor"):
         caveat = (
             f"the camera-path parameters ({', '.join(camera_effects)}) are conditional on the"
-            " motor model, which leaves the motor path unexplained: the exposure integrates the"
-            " motion within each frame, which the motor model predicts (a 3 ms motor lag at 100"
-            " frames/s moves the camera path 1.1 dB at 20 Hz), so a motor-path misfit biases"
-            " them; model the motor path first"
+            f" motor model, which leaves the motor path unexplained: {why}, so a motor-path"
+            " misfit biases them; model the motor path first"
         )
+    elif camera_effects and motor_stand_ins:
+        caveat = (
+            f"the camera-path parameters ({', '.join(camera_effects)}) are conditional on the"
+            f" stand-in for the motor path ({', '.join(motor_stand_ins)}): {why}, and a"
+            " stand-in is right only where it was measured; once the physical effect is"
+            " modelled, diagnose again"
+        )
+    if caveat:
         result["final"]["caveats"] = [caveat]  # type: ignore[index]
         result["explanation"] = f"{result['explanation']}. Caveat: {caveat}"
     improved = replace(current, name=f"{model.name}+{'+'.join(accepted)}") if accepted else current

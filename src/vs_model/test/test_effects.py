@@ -22,10 +22,39 @@ DESIGN_NAMES = {
     "projection",
     "compute_delay",
 }
+# the project's additions to DESIGN.md's names (docs/architecture.md)
+STAND_INS = {"motor_dynamics"}
 
 
-def test_catalogue_has_exactly_the_design_names():
-    assert set(EFFECTS) == DESIGN_NAMES
+def test_catalogue_has_exactly_the_design_names_and_the_stand_in():
+    assert set(EFFECTS) == DESIGN_NAMES | STAND_INS
+    assert {n for n, cls in EFFECTS.items() if cls.stand_in} == STAND_INS
+
+
+def test_the_motor_stand_in_is_a_second_order_mode_in_series_with_the_motor():
+    """motor_dynamics composes with the rest of the motor path: beside a 2 ms lag the
+    continuous velocity response is K_M / ((1 + tau s)(1 + 2 z s / w + s^2 / w^2)), unit gain
+    at DC, -90 deg at the mode from the mode alone."""
+    from vs_model.modelfile import builtin
+
+    base = builtin("paper", 100.0).with_effect(make_effect("motor_lag", tau=0.002))
+    m = base.with_effect(make_effect("motor_dynamics", f_hz=30.0, damping=0.2))
+    mo, ref = m.motion(), base.motion()
+    assert mo.order == ref.order + 2
+
+    def velocity_response(motion, f):  # noqa: ANN001, ANN202
+        s = 2j * math.pi * f
+        x = np.linalg.solve(s * np.eye(motion.order) - motion.a, motion.b[:, 0])
+        return s * (motion.c @ x)
+
+    w = 2 * math.pi * 30.0
+    for f in (0.01, 10.0, 30.0):
+        s = 2j * math.pi * f
+        mode = w * w / (s * s + 2 * 0.2 * w * s + w * w)
+        assert velocity_response(mo, f) == pytest.approx(velocity_response(ref, f) * mode)
+    assert abs(velocity_response(mo, 0.01) / velocity_response(ref, 0.01)) == pytest.approx(
+        1.0, abs=1e-6
+    )
 
 
 @pytest.mark.parametrize(

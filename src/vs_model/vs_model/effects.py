@@ -89,6 +89,9 @@ class Effect:
     params: ClassVar[tuple[Param, ...]] = ()
     summary: ClassVar[str] = ""
     separate: ClassVar[str] = ""  # the experiment that tells this effect from look-alikes
+    # A stand-in is a generic shape, not a named physical effect: the diagnosis uses it only
+    # where no named effect comes near it, and says so.
+    stand_in: ClassVar[bool] = False
 
     def __init__(self, **values: object) -> None:
         known = {p.name: p for p in self.params}
@@ -338,6 +341,57 @@ class MotorLag(Effect):
         return replace(motor, lag_time_constant=self["tau"])
 
 
+class MotorDynamics(Effect):
+    """Stand-in: the drive reaches the motion through w^2 / (s^2 + 2 damping w s + w^2),
+    w = 2 pi f_hz, in series with the rest of the motor path (unit gain at DC)."""
+
+    name = "motor_dynamics"
+    path = "motor"
+    stand_in = True
+    params = (
+        Param("f_hz", "Hz", 30.0, 0.0, 1e6),
+        Param("damping", "", 0.2, 0.0, 100.0),
+    )
+    summary = "second-order dynamics between the drive and the motion (no named effect)"
+    separate = (
+        "a velocity step: an underdamped response rings at f_hz; then model the physical cause"
+    )
+
+    def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
+        return {"f_hz": (0.05 / period, 1.0 / period), "damping": (0.02, 2.0)}
+
+    def explain(self, period: float) -> str:
+        f, z = self["f_hz"], self["damping"]
+        if z < 1.0:
+            shape = (
+                f"a mode at {f:.3g} Hz with damping ratio {z:.2g} (a structural resonance, "
+                "a compliant coupling, a driver's resonant filter)"
+            )
+        else:
+            r = z - math.sqrt(z * z - 1.0)
+            shape = (
+                f"two real poles at {f * r:.3g} and {f / r:.3g} Hz (two lags, a driver's "
+                "low-pass filter)"
+            )
+        return (
+            f"the motion answers the drive as if through second-order dynamics, {shape}; a "
+            "stand-in, not the physics: find the cause, model it (README: adding an effect) "
+            "and diagnose again"
+        )
+
+    def shape_motion(self, motion: ContinuousMotion) -> ContinuousMotion:
+        w, z = 2.0 * math.pi * self["f_hz"], self["damping"]
+        n = motion.order
+        a = np.zeros((n + 2, n + 2))
+        a[:n, :n] = motion.a
+        a[:n, n : n + 1] = motion.b  # the filtered drive enters where the drive did
+        a[n, n + 1] = 1.0
+        a[n + 1, n : n + 2] = (-w * w, -2.0 * z * w)
+        b = np.zeros((n + 2, 1))
+        b[n + 1, 0] = w * w
+        return ContinuousMotion(a, b, np.concatenate([motion.c, [0.0, 0.0]]))
+
+
 class ComputeDelay(Effect):
     """The command computed from the sample at kT is applied at kT + seconds."""
 
@@ -495,6 +549,7 @@ EFFECTS: dict[str, type[Effect]] = {
         RollingShutter,
         Projection,
         ComputeDelay,
+        MotorDynamics,
     )
 }
 

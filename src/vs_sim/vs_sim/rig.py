@@ -97,7 +97,10 @@ class SimRig:
         )
         self._command_maps = [e for e in model.effects if _overrides(e, "map_command")]
         self._encoder_maps = [e for e in model.effects if _overrides(e, "map_encoder")]
-        self._projections = [e for e in model.effects if e.name == "projection"]
+        # every effect mapping the arm into the image (projection, a user's lens model)
+        self._projections = [
+            e for e in model.effects if _overrides(e, "map_image") or _overrides(e, "map_image_row")
+        ]
         # straight motion along a row, one exposure window: the image in closed form
         self._linear_path = self._integrator and self.rolling is None and not self._projections
         self._halves: dict[int, np.ndarray] = {}  # n -> (0.5, 1.5, ..., n - 0.5)
