@@ -39,6 +39,7 @@ TRADE_OFF) are reported with the combination that is determined and its sd.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
@@ -438,10 +439,34 @@ class Diagnosis:
             1.0,  # type: ignore[index]
         )
         starts = [x_now]
+        idx = [i for i, q in enumerate(free) if q[0] == new]
         for frac in (0.5,) if new else ():
             x0 = x_now.copy()
-            x0[[i for i, q in enumerate(free) if q[0] == new]] = frac
+            x0[idx] = frac
             starts.append(x0)
+        new_effect = model.effect(new) if new else None
+        if new_effect is not None and new_effect.stand_in and idx:
+            # a generic shape has many local optima beside the others: the best two points of
+            # a coarse grid over its own parameters (the others held) start the refit too,
+            # and, since what it stands in for was mimicked by the path's other effects before
+            # it came, the best two with those effects' parameters at a third of their values
+            same_path = [
+                i
+                for i, q in enumerate(free)
+                if q[0] != new and model.effect(q[0]).path == new_effect.path  # type: ignore[union-attr]
+            ]
+            for shrink in (1.0, 1.0 / 3.0) if same_path else (1.0,):
+                grid = []
+                for point in itertools.product(np.linspace(0.05, 0.95, 5), repeat=len(idx)):
+                    x0 = x_now.copy()
+                    x0[same_path] *= shrink
+                    x0[idx] = point
+                    grid.append((cost(x0), x0))
+                grid.sort(key=lambda g: g[0])
+                starts += [x0 for _, x0 in grid[:2]]
+        fev = 40
+        if new_effect is not None and new_effect.stand_in:
+            fev = 150
         best_x, best_c = x_now, cost(x_now)
         for x0 in starts:
             res = minimize(
@@ -449,7 +474,7 @@ class Diagnosis:
                 x0,
                 method="Powell",
                 bounds=[(0.0, 1.0)] * len(free),
-                options={"xtol": 1e-4, "ftol": 1e-6, "maxfev": 40 * len(free)},
+                options={"xtol": 1e-4, "ftol": 1e-6, "maxfev": fev * len(free)},
             )
             if res.fun < best_c:
                 best_x, best_c = np.clip(res.x, 0.0, 1.0), float(res.fun)
@@ -663,7 +688,11 @@ def _joint_candidates(
     """The JOINT_CANDIDATES best of `ranked` refitted with the accepted effects' parameters
     (the joint fit kept when it is better), best first."""
     out = []
-    for cand in ranked[:JOINT_CANDIDATES]:
+    # a stand-in fitted with the others held is often far from what it can do beside them
+    # refitted (a 13 ms compute delay mimicking a driver's filter leaves it no room): it is
+    # always refitted jointly
+    pool = ranked[:JOINT_CANDIDATES] + [c for c in ranked[JOINT_CANDIDATES:] if c.effect.stand_in]
+    for cand in pool:
         if accepted:
             names = [*accepted, cand.effect.name]
             j = d.joint(cand.model, names, k + cand.k, new=cand.effect.name)

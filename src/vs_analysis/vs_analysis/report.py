@@ -206,6 +206,10 @@ def write_report(
             if final.get("explained") and final.get("effects")
             else "not explained"
         )
+        if final.get("stand_ins") and verdict != "not explained":
+            verdict += (
+                f", with a stand-in for what no named effect is ({', '.join(final['stand_ins'])})"
+            )
         parts += [
             f"<h2>Diagnosis: <span id='verdict'>{verdict}</span></h2>",
             f"<p id='explanation'>{html.escape(str(diagnosis.get('explanation', '')))}</p>",
@@ -227,7 +231,7 @@ def write_report(
         ranking = [
             [
                 str(i + 1),
-                c["effect"],
+                c["effect"] + (" (stand-in: no named effect)" if c.get("stand_in") else ""),
                 c["path"],
                 _fmt_params(c["params"]),
                 ", ".join(

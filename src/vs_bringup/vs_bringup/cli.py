@@ -353,6 +353,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
                 elif c["at_bound"]:
                     params += " (at its bound)"
                 twin = "  (indistinguishable)" if c["indistinguishable"] else ""
+                if c.get("stand_in"):
+                    twin = "  (stand-in: no named effect)"
                 both = c["error_after_both"]
                 print(
                     f" {i + 1:4d}  {c['effect']:20s}  {c['path']:6s}  {params:29s} "
