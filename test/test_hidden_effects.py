@@ -162,6 +162,44 @@ def test_an_effect_outside_the_catalogue_beside_one_inside_it(tmp_path):
     assert "conditional on the stand-in" in caveat
 
 
+class DriverFilter(Effect):
+    """Not in the catalogue and not second-order: the driver smooths the drive through a
+    third-order Butterworth low-pass, w^3 / ((s + w)(s^2 + w s + w^2))."""
+
+    name = "test_driver_filter"
+    path = "motor"
+    params = (Param("f_hz", "Hz", 25.0),)
+
+    def shape_motion(self, motion: ContinuousMotion) -> ContinuousMotion:
+        w, n = 2 * np.pi * self["f_hz"], motion.order
+        a = np.zeros((n + 3, n + 3))
+        a[:n, :n], a[:n, n : n + 1] = motion.a, motion.b
+        a[n, n + 1] = a[n + 1, n + 2] = 1.0
+        a[n + 2, n:] = (-(w**3), -2 * w * w, -2 * w)
+        b = np.zeros((n + 3, 1))
+        b[-1, 0] = w**3
+        return ContinuousMotion(a, b, np.concatenate([motion.c, np.zeros(3)]))
+
+
+def test_a_stand_in_of_lower_order_than_the_effect_is_approximate_and_said_to_be(tmp_path):
+    """A third-order driver filter (25 Hz) beside a 1.3 ms delay: the second-order stand-in
+    with a compute delay approximates the filter (compute delay 4.0 ms, 24.3 Hz, damping
+    0.65: 1.42 times what noise gives), the delay is found within 5 % (1.316 ms seen) and the
+    camera error falls 17 times, to within 2 times the true model's (1.6 times seen: the
+    stand-in's motion within the frame is close, not exact)."""
+    hidden = [DriverFilter(), "delay:seconds=0.0013"]
+    m = run_bag(tmp_path, 100.0, hidden)
+    result, improved = diagnose(m, builtin("paper", 100.0))
+    assert {"delay", "motor_dynamics"} <= set(result["final"]["effects"])
+    assert improved.effect("delay")["seconds"] == pytest.approx(0.0013, rel=0.05)
+    assert result["final"]["noise_ratio"] < 3.0
+    best = true_error(m, 100.0, hidden)
+    camera = result["final"]["error"]["camera"]
+    assert camera < result["baseline_error"]["camera"] / 10
+    assert camera <= 2.0 * best["camera"]
+    assert result["final"]["error"]["motor"] < result["baseline_error"]["motor"] / 20
+
+
 class PincushionDistortion(Effect):
     """Not in the catalogue, and no linear stand-in can mimic it: the lens magnifies more
     away from the centre, image = K_I p (1 + (p / angle)^2), a third harmonic in the centroid

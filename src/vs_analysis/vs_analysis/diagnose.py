@@ -687,12 +687,16 @@ def _joint_candidates(
 ) -> list[Candidate]:
     """The JOINT_CANDIDATES best of `ranked` refitted with the accepted effects' parameters
     (the joint fit kept when it is better), best first."""
-    out = []
+    out: list[Candidate] = []
     # a stand-in fitted with the others held is often far from what it can do beside them
     # refitted (a 13 ms compute delay mimicking a driver's filter leaves it no room): it is
-    # always refitted jointly
-    pool = ranked[:JOINT_CANDIDATES] + [c for c in ranked[JOINT_CANDIDATES:] if c.effect.stand_in]
+    # refitted jointly wherever it ranks, after the named effects, unless one of them already
+    # explains its path
+    named = [c for c in ranked[:JOINT_CANDIDATES] if not c.effect.stand_in]
+    pool = named + [c for c in ranked if c.effect.stand_in]
     for cand in pool:
+        if cand.effect.stand_in and any(d.path_explained(c.fit, cand.effect.path) for c in out):
+            continue
         if accepted:
             names = [*accepted, cand.effect.name]
             j = d.joint(cand.model, names, k + cand.k, new=cand.effect.name)

@@ -62,13 +62,17 @@ def _run(h: DiscreteTransfer, x: np.ndarray) -> np.ndarray:
     """h applied to x; poles outside the unit circle (the encoder path's sampling zeros, which
     the encoder-to-centroid transfer divides by, lie there once the motion's relative degree is
     3) are applied anticausally, the stable inverse whose frequency response is h's."""
-    den = np.asarray(h.den, dtype=float)
-    poles = np.roots(den) if den.size > 1 else np.zeros(0)
-    outside = poles[np.abs(poles) > 1.0]
+    split = getattr(h, "_stable_split", None)  # computed once per (immutable) transfer
+    if split is None:
+        poles = np.roots(h.den) if h.den.size > 1 else np.zeros(0)
+        outside = poles[np.abs(poles) > 1.0]
+        inside = np.real(np.poly(poles[np.abs(poles) <= 1.0])) * h.den[0]
+        split = (inside, outside)
+        object.__setattr__(h, "_stable_split", split)
+    inside, outside = split
     if outside.size == 0:
-        return lfilter(h.num, den, x)
-    inside = poles[np.abs(poles) <= 1.0]
-    y = lfilter(h.num, den[0] * np.real(np.poly(inside)), x).astype(complex)
+        return lfilter(h.num, h.den, x)
+    y = lfilter(h.num, inside, x).astype(complex)
     for r in outside:  # 1 / (1 - r z^-1) = -(z / r) / (1 - z / r), run backwards in time
         v = lfilter([1.0], [1.0, -1.0 / r], y[::-1])[::-1]
         y = np.concatenate([-v[1:] / r, [0.0]])
