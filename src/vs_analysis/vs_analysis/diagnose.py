@@ -35,6 +35,16 @@ several starts), so a second effect that needs the first one's parameter to move
 final pass tries removing each accepted effect (the others refitted) and drops it unless the
 BIC rises by more than DELTA_BIC. Parameters that trade off on the data (|correlation| above
 TRADE_OFF) are reported with the combination that is determined and its sd.
+
+Stand-ins (effects with `stand_in`, `motor_dynamics`): generic shapes for what no named effect
+is. One is fitted only on a path the current model leaves unexplained, ranks behind any named
+effect within DELTA_BIC of it, is never a named effect's twin, is refitted jointly wherever it
+ranks (from a coarse grid over its parameters) unless a named candidate explains its path, and
+is said as "no named effect". Camera-path parameters found beside a motor stand-in carry a
+caveat: the exposure integrates the motion the motor model predicts within each frame.
+
+A model explained without the encoder's lattice is offered it once more (kept if it lowers
+the BIC by more than DELTA_BIC): the bootstrap resamples the lattice's sawtooth as noise.
 """
 
 from __future__ import annotations
