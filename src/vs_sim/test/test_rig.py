@@ -227,19 +227,17 @@ def test_the_closed_form_image_of_the_integrator_matches_the_instants():
 
 def test_a_user_effect_mapping_the_image_is_rendered():
     """Any effect overriding map_image is the sim's geometry, not only `projection`: a user's
-    lens model (image = K_I p (1 + (p / 0.25)^2)) puts the marker at its mapped pixel."""
-    from vs_model.effects import Effect, Param
+    pinhole view of a marker sliding on a plane (image = K_I tan p) puts it at that pixel."""
+    from vs_model.effects import Effect
 
-    class Lens(Effect):
-        name = "test_lens"
+    class Pinhole(Effect):
+        name = "test_pinhole"
         path = "camera"
         linear = False
-        params = (Param("angle", "rad", 0.25),)
 
         def map_image(self, position: np.ndarray, interaction_gain: float) -> np.ndarray:
-            p = np.asarray(position, dtype=float)
-            return interaction_gain * p * (1.0 + (p / self["angle"]) ** 2)
+            return interaction_gain * np.tan(np.asarray(position, dtype=float))
 
-    rig = SimRig(model(100.0, Lens()))
+    rig = SimRig(model(100.0, Pinhole()))
     x, _ = rig.to_pixels(np.array([0.0, 0.1, -0.2]))
-    assert x - rig.centre[0] == pytest.approx(K_I * np.array([0.0, 0.116, -0.328]))
+    assert x - rig.centre[0] == pytest.approx(K_I * np.array([0.0, 0.100335, -0.202710]), 1e-5)
