@@ -903,7 +903,7 @@ def diagnose(
         explanation = (
             f"a combination of {len(accepted)} effects: "
             + "; ".join(parts)
-            + f" (first: {evidence})"
+            + f" (the misfit before any effect: {evidence})"
             + (twin_words if best.effect.name in accepted else "")
         )
     else:

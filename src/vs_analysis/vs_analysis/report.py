@@ -208,7 +208,7 @@ def write_report(
         )
         if final.get("stand_ins") and verdict != "not explained":
             verdict += (
-                f", with a stand-in for what no named effect is ({', '.join(final['stand_ins'])})"
+                f", with a stand-in ({', '.join(final['stand_ins'])}) where no named effect fits"
             )
         parts += [
             f"<h2>Diagnosis: <span id='verdict'>{verdict}</span></h2>",
