@@ -507,14 +507,17 @@ class Diagnosis:
     def rank(self, base: LoopModel, only: set[str] | None = None) -> list[Candidate]:
         """Every catalogue effect (or those named in `only`) added to `base` and fitted, best
         first."""
-        out = []
+        out: list[Candidate] = []
         base_fit: Fit | None = None
-        for cls in EFFECTS.values():
+        # named effects first; a stand-in only on a path that the model and every named
+        # candidate leave unexplained
+        for cls in sorted(EFFECTS.values(), key=lambda cls: cls.stand_in):
             if only is not None and cls.name not in only:
                 continue
-            if cls.stand_in:  # only where the named effects leave the path unexplained
+            if cls.stand_in:
                 base_fit = base_fit or self.fit(base)
-                if self.path_explained(base_fit, cls.path):
+                fits = [base_fit, *(c.fit for c in out)]
+                if any(self.path_explained(f, cls.path) for f in fits):
                     continue
             c = self.candidate(base, cls)
             if c is not None:
