@@ -171,14 +171,9 @@ class DriverFilter(Effect):
     params = (Param("f_hz", "Hz", 25.0),)
 
     def shape_motion(self, motion: ContinuousMotion) -> ContinuousMotion:
-        w, n = 2 * np.pi * self["f_hz"], motion.order
-        a = np.zeros((n + 3, n + 3))
-        a[:n, :n], a[:n, n : n + 1] = motion.a, motion.b
-        a[n, n + 1] = a[n + 1, n + 2] = 1.0
-        a[n + 2, n:] = (-(w**3), -2 * w * w, -2 * w)
-        b = np.zeros((n + 3, 1))
-        b[-1, 0] = w**3
-        return ContinuousMotion(a, b, np.concatenate([motion.c, np.zeros(3)]))
+        w = 2 * np.pi * self["f_hz"]
+        a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-(w**3), -2 * w * w, -2 * w]])
+        return motion.driven_through(a, np.array([0.0, 0.0, w**3]), np.array([1.0, 0.0, 0.0]))
 
 
 def test_a_stand_in_of_lower_order_than_the_effect_is_approximate_and_said_to_be(tmp_path):

@@ -1,9 +1,10 @@
 """An effect of your own: a structural resonance of the arm (not in the catalogue).
 
 The velocity answers the command through a lightly damped second-order mode,
-v = K_M w^2 / (s^2 + 2 zeta w s + w^2) u. One class, registered: the simulator (`vs simulate`,
-the sim node's `effects` parameter), model files, `--add` and `vs analyze diagnose` then all know
-it as `structural_resonance`. Make it importable and name it in VS_EFFECT_MODULES:
+v = K_M w^2 / (s^2 + 2 zeta w s + w^2) u, in series with the rest of the motor path. One class,
+registered: the simulator (`vs simulate`, the sim node's `effects` parameter), model files,
+`--add` and `vs analyze diagnose` then all know it as `structural_resonance`. Make it importable
+and name it in VS_EFFECT_MODULES:
 
     PYTHONPATH=docs/examples VS_EFFECT_MODULES=structural_resonance vs analyze diagnose BAG
 
@@ -34,10 +35,10 @@ class StructuralResonance(Effect):
     separate = "a velocity step: a resonance rings at f_hz, a lag does not"
 
     def shape_motion(self, motion: ContinuousMotion) -> ContinuousMotion:
-        k = float(motion.b.sum())  # K_M of the integrator it replaces (states: position first)
+        # the drive reaches the rest of the motor path (K_M, any lag) through the mode
         w, z = 2 * math.pi * self["f_hz"], self["damping"]
-        a = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [0.0, -w * w, -2 * z * w]])
-        return ContinuousMotion(a, np.array([[0.0], [0.0], [k * w * w]]), np.array([1.0, 0, 0]))
+        mode = np.array([[0.0, 1.0], [-w * w, -2 * z * w]])
+        return motion.driven_through(mode, np.array([0.0, w * w]), np.array([1.0, 0.0]))
 
     def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
         return {"f_hz": (0.05 / period, 0.6 / period), "damping": (0.02, 1.0)}

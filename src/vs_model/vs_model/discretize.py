@@ -63,6 +63,18 @@ class ContinuousMotion:
         """Number of states."""
         return int(self.a.shape[0])
 
+    def driven_through(self, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> ContinuousMotion:
+        """This motion with its drive first passed through the filter x_f' = a x_f + b u,
+        output c x_f (the filter's states after the motion's; position still first)."""
+        a, b, c = np.atleast_2d(a), np.reshape(b, (-1, 1)), np.ravel(c)
+        n, m = self.order, a.shape[0]
+        big = np.zeros((n + m, n + m))
+        big[:n, :n] = self.a
+        big[:n, n:] = self.b @ c[None, :]  # the filtered drive enters where the drive did
+        big[n:, n:] = a
+        drive = np.vstack([np.zeros((n, 1)), b])
+        return ContinuousMotion(big, drive, np.concatenate([self.c, np.zeros(m)]))
+
     def integrals(self, s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(e^{As}, F1(s), F2(s)) for 0 <= s."""
         n = self.order

@@ -381,15 +381,8 @@ class MotorDynamics(Effect):
 
     def shape_motion(self, motion: ContinuousMotion) -> ContinuousMotion:
         w, z = 2.0 * math.pi * self["f_hz"], self["damping"]
-        n = motion.order
-        a = np.zeros((n + 2, n + 2))
-        a[:n, :n] = motion.a
-        a[:n, n : n + 1] = motion.b  # the filtered drive enters where the drive did
-        a[n, n + 1] = 1.0
-        a[n + 1, n : n + 2] = (-w * w, -2.0 * z * w)
-        b = np.zeros((n + 2, 1))
-        b[n + 1, 0] = w * w
-        return ContinuousMotion(a, b, np.concatenate([motion.c, [0.0, 0.0]]))
+        mode = np.array([[0.0, 1.0], [-w * w, -2.0 * z * w]])
+        return motion.driven_through(mode, np.array([0.0, w * w]), np.array([1.0, 0.0]))
 
 
 class ComputeDelay(Effect):
