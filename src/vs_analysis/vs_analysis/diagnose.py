@@ -53,6 +53,7 @@ import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
@@ -184,7 +185,11 @@ class Diagnosis:
         self.command_peak = float(np.max(np.abs(cmd))) if cmd.size else 1.0
         self.n = 6 * sum(p.f.size for p in self.paths.values())  # gain, phase, 2 x 2 harmonics
         self.nuisance = 2 if self.calibrate else 0
-        self._noise: NoiseCalibration | None = None
+
+    @cached_property
+    def lattice_counts(self) -> float | None:
+        """The counts per revolution the encoder readings lie on (encoder_counts), once."""
+        return encoder_counts(self.m.encoder)
 
     def predict(self, model: LoopModel) -> Prediction:
         m = self.m
@@ -246,14 +251,12 @@ class Diagnosis:
         """chi2 in the units of the recording's noise: each path's over its bootstrap scale."""
         return sum(c2 / self.noise_scale(p) for p, c2 in fit.path_chi2.items())
 
-    @property
+    @cached_property
     def noise(self) -> NoiseCalibration:
         """The bootstrap of the recording's own noise (computed once)."""
-        if self._noise is None:
-            m = self.m
-            paths = {"camera": (m.encoder, m.centroid), "motor": (m.command, m.encoder)}
-            self._noise = calibrate(m.fs, paths, m.segments, self._noise_chi2)
-        return self._noise
+        m = self.m
+        paths = {"camera": (m.encoder, m.centroid), "motor": (m.command, m.encoder)}
+        return calibrate(m.fs, paths, m.segments, self._noise_chi2)
 
     def _noise_chi2(
         self, name: str, measured: list[Point], truth: list[Point]
@@ -282,7 +285,7 @@ class Diagnosis:
         start = base.effect(cls.name)
         proto = start if start is not None else cls()
         if cls is EncoderQuantization:
-            counts = encoder_counts(self.m.encoder)
+            counts = self.lattice_counts
             if counts is None:
                 return None
             proto = proto.with_values(counts=counts)
@@ -362,22 +365,8 @@ class Diagnosis:
         model = model_at(x)
         f = self.fit(model)
         k = len(names)
-        h = 1e-4
-        hess = np.zeros((k, k))
-        for i in range(k):
-            for j in range(k):
-                ei, ej = np.eye(k)[i] * h, np.eye(k)[j] * h
-                hess[i, j] = (
-                    cost(x + ei + ej) - cost(x + ei - ej) - cost(x - ei + ej) + cost(x - ei - ej)
-                ) / (4 * h * h)
-        try:
-            cov = np.linalg.inv(hess / 2.0) * max(1.0, f.chi2 / self.dof(k))
-            sd = {
-                n: float(math.sqrt(cov[i, i]) * span[i]) if cov[i, i] > 0 else math.inf
-                for i, n in enumerate(names)
-            }
-        except np.linalg.LinAlgError:
-            sd = dict.fromkeys(names, math.inf)
+        var = np.diag(self.covariance(cost, x, span, f, k))
+        sd = {n: float(math.sqrt(v)) if v > 0 else math.inf for n, v in zip(names, var)}
         return Candidate(model.effect(proto.name), f, k, sd, self.bic(f, k), model)
 
     def covariance(
@@ -971,12 +960,9 @@ def diagnose(
         )
     if not final_explained:
         result["final"]["residual"] = describe_misfit_after(d, fit, k)  # type: ignore[index]
-    camera_effects = [n for n in accepted if current.effect(n).path == "camera"]  # type: ignore[union-attr]
-    motor_stand_ins = [
-        n
-        for n in accepted
-        if current.effect(n).stand_in and current.effect(n).path == "motor"  # type: ignore[union-attr]
-    ]
+    found = {n: current.effect(n) for n in accepted}
+    camera_effects = [n for n, e in found.items() if e.path == "camera"]  # type: ignore[union-attr]
+    motor_stand_ins = [n for n, e in found.items() if e.stand_in and e.path == "motor"]  # type: ignore[union-attr]
     why = (
         "the exposure integrates the motion within each frame, which the motor model predicts"
         " (a 3 ms motor lag at 100 frames/s moves the camera path 1.1 dB at 20 Hz)"

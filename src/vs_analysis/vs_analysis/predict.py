@@ -17,22 +17,16 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
 
-from vs_model.effects import Effect
 from vs_model.loop import LoopModel
 from vs_model.transfer import DiscreteTransfer
 
 from .frequency import ByIdentity, Point, Segment, response
 
 
-def _overrides(effect: Effect, method: str) -> bool:
-    return getattr(type(effect), method) is not getattr(Effect, method)
-
-
 def has_maps(model: LoopModel, methods: tuple[str, ...]) -> bool:
     """Whether any effect of the model overrides one of the static maps."""
-    return any(_overrides(e, m) for e in model.effects for m in methods)
+    return any(e.overrides(m) for e in model.effects for m in methods)
 
 
 _FILLED = ByIdentity(4)
@@ -58,27 +52,6 @@ def _hold_last(x: np.ndarray) -> np.ndarray:
     return x
 
 
-def _run(h: DiscreteTransfer, x: np.ndarray) -> np.ndarray:
-    """h applied to x; poles outside the unit circle (the encoder path's sampling zeros, which
-    the encoder-to-centroid transfer divides by, lie there once the motion's relative degree is
-    3) are applied anticausally, the stable inverse whose frequency response is h's."""
-    split = getattr(h, "_stable_split", None)  # computed once per (immutable) transfer
-    if split is None:
-        poles = np.roots(h.den) if h.den.size > 1 else np.zeros(0)
-        outside = poles[np.abs(poles) > 1.0]
-        inside = np.real(np.poly(poles[np.abs(poles) <= 1.0])) * h.den[0]
-        split = (inside, outside)
-        object.__setattr__(h, "_stable_split", split)
-    inside, outside = split
-    if outside.size == 0:
-        return lfilter(h.num, h.den, x)
-    y = lfilter(h.num, inside, x).astype(complex)
-    for r in outside:  # 1 / (1 - r z^-1) = -(z / r) / (1 - z / r), run backwards in time
-        v = lfilter([1.0], [1.0, -1.0 / r], y[::-1])[::-1]
-        y = np.concatenate([-v[1:] / r, [0.0]])
-    return np.real(y)
-
-
 def predicted_motion(
     model: LoopModel, command: np.ndarray, encoder: np.ndarray, segs: list[Segment]
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -94,13 +67,13 @@ def predicted_motion(
     out_enc, out_img = np.full(u.size, np.nan), np.full(u.size, np.nan)
     for s in segs:
         a, b = s.crossings[0], min(s.crossings[-1] + 1, u.size)
-        moved = _run(h_enc, u[a:b])
+        moved = h_enc.filter_stable(u[a:b])
         x0 = float(np.mean(enc[a:b] - moved))  # the start position that fits the readings best
         x = x0 + moved
         for e in model.effects:
             x = e.map_encoder(x)
         out_enc[a:b] = x
-        out_img[a:b] = x0 + _run(h_img, u[a:b])
+        out_img[a:b] = x0 + h_img.filter_stable(u[a:b])
     return out_enc, out_img
 
 
@@ -111,11 +84,11 @@ def predicted_centroid(model: LoopModel, encoder: np.ndarray) -> np.ndarray:
     k_i = model.small_signal_interaction()
     img = k_i * (enc - centre)
     for e in model.effects:
-        if _overrides(e, "map_image"):
+        if e.overrides("map_image"):
             img = e.map_image(enc, model.interaction_gain) - e.map_image(
                 np.array(centre), model.interaction_gain
             )
-    return _run(model.camera(), img / k_i) * k_i
+    return model.camera().filter_stable(img / k_i) * k_i
 
 
 @dataclass

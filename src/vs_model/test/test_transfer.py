@@ -61,3 +61,20 @@ def test_bad_inputs_are_model_errors():
         DiscreteTransfer([np.nan], [1.0], 0.01)
     with pytest.raises(ModelError, match="sampling periods differ"):
         DiscreteTransfer.gain(1, 0.01) * DiscreteTransfer.gain(1, 0.002)
+
+
+def test_filter_stable_runs_poles_outside_the_circle_backwards():
+    """1 / (1 - 3 z^-1) diverges causally; its stable (anticausal) inverse has the same
+    frequency response, and a transfer with its poles inside filters as `filter` does."""
+    import math
+
+    h = DiscreteTransfer(np.array([1.0, 0.5]), np.array([1.0, -3.0]), 0.01)
+    n, f = np.arange(4000), 7.0
+    x = np.sin(2 * math.pi * f * n * 0.01)
+    y = h.filter_stable(x)
+    e = np.exp(-2j * math.pi * f * n[1000:3000] * 0.01)
+    measured = np.sum(y[1000:3000] * e) / np.sum(x[1000:3000] * e)
+    assert measured == pytest.approx(h.frequency_response([f])[0], rel=1e-9)
+    assert np.abs(y).max() < 1.0
+    g = DiscreteTransfer(np.array([0.5]), np.array([1.0, -0.5]), 0.01)
+    assert np.array_equal(g.filter_stable(x), g.filter(x))

@@ -124,6 +124,10 @@ class Effect:
         """A copy with some parameters changed."""
         return type(self)(**{**self.values, **values})
 
+    def overrides(self, method: str) -> bool:
+        """Whether this effect replaces the base Effect's `method` (a static map, a hook)."""
+        return getattr(type(self), method) is not getattr(Effect, method)
+
     # Diagnosis: what to fit, and the fitted effect in plain words.
     def fit_bounds(self, period: float, command_peak: float) -> dict[str, tuple[float, float]]:
         """Ranges (SI) the diagnosis searches for the free parameters; the others stay fixed.

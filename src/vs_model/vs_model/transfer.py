@@ -10,6 +10,7 @@ from __future__ import annotations
 import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy import signal
@@ -209,6 +210,29 @@ class DiscreteTransfer:
     def filter(self, x: ArrayLike) -> np.ndarray:
         """Response to the input sequence x from rest."""
         return signal.lfilter(self.num, self.den, np.asarray(x, dtype=float))
+
+    def filter_stable(self, x: ArrayLike) -> np.ndarray:
+        """x through the stable filter whose frequency response is this transfer's: poles
+        outside the unit circle are applied anticausally (an inverse of sampling zeros that
+        lie there: the encoder-to-centroid transfer once the motion's relative degree is 3).
+        The same as `filter` when every pole is inside or on the circle."""
+        inside, outside = self._stable_split
+        x = np.asarray(x, dtype=float)
+        if outside.size == 0:
+            return signal.lfilter(self.num, self.den, x)
+        y = signal.lfilter(self.num, inside, x).astype(complex)
+        for r in outside:  # 1 / (1 - r z^-1) = -(z / r) / (1 - z / r), run backwards in time
+            v = signal.lfilter([1.0], [1.0, -1.0 / r], y[::-1])[::-1]
+            y = np.concatenate([-v[1:] / r, [0.0]])
+        return np.real(y)
+
+    @cached_property
+    def _stable_split(self) -> tuple[np.ndarray, np.ndarray]:
+        """(the denominator's factor with the poles inside or on the unit circle, the poles
+        outside it)."""
+        poles = np.roots(self.den) if self.den.size > 1 else np.zeros(0)
+        out = np.abs(poles) > 1.0
+        return np.real(np.poly(poles[~out])) * self.den[0], poles[out]
 
     def step(self, n: int) -> np.ndarray:
         """First n samples of the unit-step response."""

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vs_model.effects import Effect, RollingShutter
+from vs_model.effects import RollingShutter
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
 
@@ -46,11 +46,6 @@ class Frame:
     true_position: float  # rad, at the sampling instant
     true_pixel: tuple[float, float]  # (x, y) of the marker at the sampling instant
     exposure_mean_pixel: tuple[float, float]  # mean (x, y) over the exposure of this image
-
-
-def _overrides(effect: Effect, method: str) -> bool:
-    """Whether the effect replaces the identity static map `method` of the base Effect."""
-    return getattr(type(effect), method) is not getattr(Effect, method)
 
 
 class SimRig:
@@ -95,11 +90,11 @@ class SimRig:
         self._px_per_drive = model.motor_parameters().velocity_gain * (
             radius["radius"] if radius is not None else abs(self.k_i)
         )
-        self._command_maps = [e for e in model.effects if _overrides(e, "map_command")]
-        self._encoder_maps = [e for e in model.effects if _overrides(e, "map_encoder")]
+        self._command_maps = [e for e in model.effects if e.overrides("map_command")]
+        self._encoder_maps = [e for e in model.effects if e.overrides("map_encoder")]
         # every effect mapping the arm into the image (projection, a user's lens model)
         self._projections = [
-            e for e in model.effects if _overrides(e, "map_image") or _overrides(e, "map_image_row")
+            e for e in model.effects if e.overrides("map_image") or e.overrides("map_image_row")
         ]
         # straight motion along a row, one exposure window: the image in closed form
         self._linear_path = self._integrator and self.rolling is None and not self._projections
