@@ -2,7 +2,7 @@
 
 import pytest
 
-from vs_bringup.servo_report import ServoReport
+from vs_bringup.servo_report import ServoReport, StepResult
 
 
 def report(status: dict) -> ServoReport:
@@ -62,3 +62,10 @@ def test_the_shares_count_each_frame_instant_once_from_the_first_drive_to_the_la
     assert shares["instants"] == 4003
     assert shares["without_command_percent"] == pytest.approx(100 * 20 / 4003)
     assert report({"/tracker": {}}).command_shares() == {}  # a rig: no simulated board
+
+
+def test_a_step_that_does_not_settle_reads_so():
+    """The unstable loop's steps (Fig. 11) read 'does not settle', not 'settles in did not
+    settle'; a settled one its time in ms."""
+    assert StepResult(0.2, 10.0, None, 401.0).settles() == "does not settle"
+    assert StepResult(0.2, 10.0, 0.124, 4.0).settles() == "settles in 124 ms"

@@ -246,10 +246,7 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
         )
         ax.plot(c.stamp - t0, c.value, "C0", drawstyle="steps-post", label="centroid (tracked)")
         ax.set_ylim(np.nanmin(r.value) - 25, np.nanmax(r.value) + 25)
-        settle = ", ".join(
-            "does not settle" if st.settling is None else f"settles in {st.settling * 1e3:.0f} ms"
-            for st in rep.steps
-        )
+        settle = ", ".join(st.settles() for st in rep.steps)
         # live runs (wall-clock stamps): the hop as the actuator measured it (the recorder,
         # below the loop, lags); lockstep's computation takes no time
         hop = rep.node_hops_ms().get("command received (actuator)")

@@ -26,6 +26,12 @@ class StepResult:
     settling: float | None
     overshoot_percent: float
 
+    def settles(self) -> str:
+        """'settles in N ms' or 'does not settle'."""
+        if self.settling is None:
+            return "does not settle"
+        return f"settles in {self.settling * 1e3:.0f} ms"
+
 
 @dataclass
 class ServoReport:
@@ -47,9 +53,8 @@ class ServoReport:
             f"{self.max_command:.4g}"
         ]
         for s in self.steps:
-            settle = f"{s.settling * 1e3:.0f} ms" if s.settling is not None else "did not settle"
             lines.append(
-                f"  step of {s.size:+.1f} px at {s.time:.3f} s: settles in {settle}, "
+                f"  step of {s.size:+.1f} px at {s.time:.3f} s: {s.settles()}, "
                 f"overshoot {s.overshoot_percent:.0f} %"
             )
         if self.latency_ms:
