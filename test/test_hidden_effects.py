@@ -66,6 +66,27 @@ def test_diagnosis_names_the_hidden_effect(tmp_path, name, fs, hidden, amps, par
     assert compare(m, improved)[path]["error"] < before / 5
 
 
+def test_the_lattice_found_after_the_best_effect_explains_is_said_too(tmp_path):
+    """The demo's short plan (12 frequencies): the delay alone already leaves only noise, then
+    the re-check adds the 2000-count lattice; the explanation, not only `final`, says so (the
+    demo's report used to describe the delay alone beside an error of the final model's)."""
+    plan = SteppedSine(100.0, tuple(np.round(np.linspace(0.01, 0.2, 12) * 100.0, 6)), (0.1,))
+    bag = tmp_path / "ident"
+    write_bag(
+        simulate_ident(
+            sim_model(100.0).with_effect(parse_effect("delay:seconds=0.0013")), plan, seed=1
+        ),
+        bag,
+    )
+    result, improved = diagnose(measure(bag), builtin("paper", 100.0))
+    assert result["explained"] and result["final"]["effects"] == ["delay", "encoder_quantization"]
+    assert improved.effect("encoder_quantization")["counts"] == 2000
+    assert (
+        "The final model also has encoder_quantization: the encoder reads whole counts"
+        in (result["explanation"])
+    )
+
+
 def test_delay_and_rolling_shutter_are_reported_together_with_the_experiment(tmp_path):
     m = run_bag(tmp_path, 100.0, ["delay:seconds=0.0013"])
     result, _ = diagnose(m, builtin("paper", 100.0))

@@ -890,6 +890,14 @@ def diagnose(
         words += twin_words
     if best_explained:
         explanation = words
+        beside = [n for n in accepted if n != best.effect.name]  # the lattice, re-checked
+        if beside:
+            err = d.error(current)
+            explanation += (
+                f". The final model also has {', '.join(beside)}: "
+                + "; ".join(_explain(current.effect(n), d) for n in beside)  # type: ignore[arg-type]
+                + f" (error camera {err['camera']:.3g}, motor {err['motor']:.3g})"
+            )
     elif final_explained:
         parts = [_explain(current.effect(n), d) for n in accepted]  # type: ignore[arg-type]
         explanation = (
