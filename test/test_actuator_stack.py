@@ -168,8 +168,7 @@ def test_parameters_set_at_runtime_are_applied_or_refused_with_a_reason(stack):
     assert not ok and why
     ok, why = stack.set(position_min=1.0, position_max=0.0)  # together invalid: neither set
     assert not ok and "position_min must be below position_max" in why
-    ok, why = stack.set(position_min=-1.0)  # needs the encoder subscription made at configure
-    assert not ok and "set them while unconfigured" in why
+    assert stack.set(position_min=-1.0) == (True, "")  # subscribes to the encoder now
     ok, why = stack.set(driver="sim")  # read at configure
     assert not ok and "read at configure" in why
     ok, why = stack.set(driver="bogus")
@@ -180,6 +179,26 @@ def test_parameters_set_at_runtime_are_applied_or_refused_with_a_reason(stack):
     assert stack.send(5.0) == ("clipped", 2.0)  # the refused sets changed nothing
     assert stack.set(command_limit=float("inf")) == (True, "")  # unlimited: an explicit choice
     assert stack.send(500.0) == ("ok", 500.0)
+
+
+def test_position_limits_set_while_servoing_act_from_the_next_encoder_reading(stack):
+    """The README's "limits apply from the next command" for the position limits too: set on
+    an active node without limits, the encoder subscription is made then, and a drive further
+    out of [position_min, position_max] is refused once the encoder is read."""
+    from rclpy.qos import qos_profile_sensor_data
+    from sensor_msgs.msg import JointState
+
+    node = stack.peer.node
+    enc = node.create_publisher(JointState, "/actuator/encoder", qos_profile_sensor_data)
+    assert stack.send(1.0) == ("ok", 1.0)
+    assert stack.set(position_min=-0.5, position_max=0.5) == (True, "")
+    assert stack.peer.spin_until(lambda: enc.get_subscription_count() > 0, 10.0)
+    for _ in range(5):
+        enc.publish(JointState(position=[0.6]))
+        stack.peer.spin_until(lambda: False, 0.05)
+    assert stack.send(1.0) == ("position_limit", 0.0)  # further out: refused
+    assert stack.send(-1.0) == ("ok", -1.0)  # back towards the travel: allowed
+    assert "limits now position_max 0.5, position_min -0.5" in stack.text()
 
 
 def test_a_lifecycle_manager_configures_activates_and_reconfigures_it(processes, peer, tmp_path):

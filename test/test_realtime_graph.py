@@ -10,12 +10,14 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from vs_analysis.bag import read_series
 from vs_bringup.servo_report import servo_report
@@ -168,3 +170,123 @@ def test_a_cpu_hog_beside_the_graph_leaves_the_loop_stable_and_no_stale_command_
     age = applied.received[moving] - applied.stamp[moving]
     assert age.size > 50 and np.all(age < 0.1), np.max(age)
     assert rep["max_command"] < 1000.0  # never at the limit: the loop stayed stable
+
+
+def launch_file_nodes(launch_file: Path, **args: str) -> list[tuple[str, list[str], dict]]:
+    """The nodes a launch file starts with `args` over its defaults, as (executable, ROS
+    arguments, environment) in the file's order: `$(var)`, `$(eval)` and `$(find-pkg-share)`
+    substituted as ros2 launch does (no launch wheel here to run the file itself)."""
+    import re
+    import xml.etree.ElementTree as ET
+
+    share = Path(__file__).resolve().parents[1] / "src" / "vs_bringup"
+    values: dict[str, str] = {}
+
+    def sub(text: str) -> str:
+        text = text.replace("$(find-pkg-share vs_bringup)", str(share))
+        text = re.sub(r"\$\(var (\w+)\)", lambda m: values[m.group(1)], text)
+        return re.sub(
+            r"\$\(eval '([^']*)'\)", lambda m: repr(eval(m.group(1), {}, {"max": max})), text
+        )
+
+    root = ET.parse(launch_file).getroot()
+    for a in root.iter("arg"):
+        values[a.get("name")] = args.get(a.get("name"), sub(a.get("default", "")))
+    nodes = []
+    for n in root.iter("node"):
+        ros = ["-r", f"__node:={n.get('name')}"]
+        for p in n.iter("param"):
+            if p.get("from"):
+                ros += ["--params-file", sub(p.get("from"))]
+            else:
+                ros += ["-p", f"{p.get('name')}:={sub(p.get('value'))}"]
+        env = {e.get("name"): sub(e.get("value")) for e in n.iter("env")}
+        nodes.append((n.get("exec"), ros, env))
+    return nodes
+
+
+def test_the_sim_launch_file_at_500_frames_per_second_settles(processes, tmp_path):
+    """servo_sim.launch.xml started with frame_rate:=500 as ros2 launch would start it: the
+    controller and the actuator get the launch file's actuation_delay (max(1/fs, 6 ms), the
+    nodes' own default too, vs_common.loop_timing), the auto controller is then the RST, and
+    both steps settle within 0.2 s (with the 2 ms the nodes used to default to, the deadbeat
+    chosen for it overshot 622 % and did not settle)."""
+    launch_file = Path(__file__).resolve().parents[1] / "src/vs_bringup/launch/servo_sim.launch.xml"
+
+    def run(where: Path) -> dict:
+        bag = where / "bag"
+        procs = []
+        for exe, ros, env in launch_file_nodes(launch_file, frame_rate="500.0", bag=str(bag)):
+            if exe == "sim_node":
+                ros += ["-p", "duration:=1.5"]
+            procs.append(processes.start(exe, *ros, log=where / f"{exe}.log", env=env))
+        try:
+            procs[-1].wait(timeout=60.0)
+        finally:
+            processes.stop_all()
+        return servo_report(str(bag), band=0.05).to_json()
+
+    rep = settles_on_a_run_that_holds_its_schedule(
+        tmp_path, 0.2, run, lambda where, rep: rep["steps"]
+    )
+    actuator = next(v for k, v in rep["status"].items() if k.endswith("actuator"))
+    assert float(actuator["actuation_delay_s"]) == 0.006
+    logs = [p.read_text() for p in tmp_path.glob("run*/controller_node.log")]
+    assert all("auto: rst for an actuation delay of 6 ms" in log for log in logs), logs
+
+
+def test_the_launch_files_and_the_nodes_default_the_actuation_delay_alike():
+    """One default (vs_common.loop_timing.default_actuation_delay) for every way of starting
+    the graph: the launch files' expression gives it at each rate."""
+    from vs_common.loop_timing import default_actuation_delay
+
+    root = Path(__file__).resolve().parents[1] / "src/vs_bringup/launch"
+    for launch_file in sorted(root.glob("*.launch.xml")):
+        for fs in (50.0, 100.0, 166.0, 200.0, 500.0, 1000.0):
+            nodes = launch_file_nodes(launch_file, frame_rate=repr(fs), bag="b")
+            got = {
+                exe: float(a.split(":=")[1])
+                for exe, ros, _ in nodes
+                for a in ros
+                if a.startswith("actuation_delay:=")
+            }
+            want = default_actuation_delay(fs)
+            assert got == {"controller_node": want, "actuator_node": want}, (launch_file, fs)
+
+
+def test_calibration_on_the_live_clock_finds_km_within_a_percent(ros_domain, tmp_path):
+    """`vs launch calibrate --sim` live, with the default actuation delay (10 ms at 100
+    frames/s) and with 20 ms: K_M within 1 % of the sim's 1.0 and the delay measured within a
+    millisecond (the fit at lag 0 alone gave 0.9488 and 0.8985 here)."""
+    for delay in (None, 0.02):
+        out = tmp_path / f"rig{delay}.yaml"
+        argv = ["launch", "calibrate", "--sim", "--fs", "100", "--logs", str(tmp_path)]
+        argv += ["--set", f"calibrate.output={out}", "--json", str(tmp_path / "cal.json")]
+        if delay is not None:
+            argv += ["--actuation-delay", str(delay)]
+        p = subprocess.run([str(BIN / "vs"), *argv], capture_output=True, text=True, timeout=90)
+        assert p.returncode == 0, p.stdout + p.stderr
+        model = yaml.safe_load(out.read_text())
+        assert abs(model["motor_velocity_gain"] - 1.0) < 0.01, (delay, model)
+        said = re.search(r"commands take effect ([\d.]+) ms after their sample", p.stdout)
+        assert said, p.stdout
+        assert abs(float(said.group(1)) - 1e3 * (delay or 0.01)) < 1.0, p.stdout
+
+
+def test_nodes_at_another_frame_rate_than_the_camera_refuse_to_servo(ros_domain, tmp_path):
+    """The sim at 500 frames/s, the controller and the actuator left at 100 (the integrator's
+    case: the loop went unstable, command at its limit, the marker lost every second). Within
+    FrameRateCheck's window of 8 frames, before the first step at 0.2 s, the controller holds
+    its law and the actuator latches a stop, each with the one-line reason; the motor never
+    moves more than the noise before the refusal drove it (|command| < 1)."""
+    rep = live_servo(tmp_path, 100.0, 1.5, "sim.frame_rate=500.0")
+    why = "stamps arrive at 500 frames/s but frame_rate is 100: give every node the camera's"
+    logs = tmp_path / "logs"
+    assert f"refusing to servo, commanding 0: {why}" in (logs / "controller.log").read_text()
+    actuator = (logs / "actuator.log").read_text()
+    assert f"EMERGENCY STOP (frame_rate: {why}" in actuator
+    assert "marker lost" not in (logs / "tracker.log").read_text()
+    assert rep["max_command"] < 1.0, rep["max_command"]
+    d = read_series(tmp_path / "bag", {"/actuator/applied": "velocity[0]"})
+    applied = d["/actuator/applied"]
+    assert np.count_nonzero(applied.value) <= 8  # the window's frames, then drive 0

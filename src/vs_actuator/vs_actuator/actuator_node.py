@@ -7,13 +7,16 @@ holds the drive until its instant. A command arriving after its instant is late:
 arrival and counted (/diagnostics, the closing line).
 
 Emergency stop (latched, vs_actuator.safety): `true` on /actuator/estop (std_msgs/Bool), the
-service /actuator/emergency_stop, or a driver fault; only the service /actuator/reset
-(std_srvs/Trigger) clears it, refused while the topic still asserts a stop, logged with the
-nodes that are clients of the service. The state (active, inactive, stopped and why) is latched
-on /actuator/state (diagnostic_msgs/DiagnosticStatus, published on each change); status on
+service /actuator/emergency_stop, a driver fault, or commands stamped at another rate than
+`frame_rate` (vs_common.loop_timing.FrameRateCheck: a loop designed for another period); only
+the service /actuator/reset (std_srvs/Trigger) clears it, refused while the topic still asserts
+a stop, logged with the nodes that are clients of the service. The state (active, inactive,
+stopped and why) is latched on /actuator/state (diagnostic_msgs/DiagnosticStatus, published on
+each change); status on
 /diagnostics; the drive applied on /actuator/applied (stamp of the command).
 
-Parameters: the limits apply at runtime (validated together, atomically); the driver's
+Parameters: the limits apply at runtime (validated together, atomically; position limits from
+the first encoder reading after they are set); the driver's
 (driver, port, expect_ack, board_watchdog_periods) are read in on_configure and can be set only
 while unconfigured; the others are read-only. Lifecycle: with `autostart` false (the default,
 for a lifecycle manager) the node waits to be configured and activated; `vs launch` sets it
@@ -35,6 +38,7 @@ from std_srvs.srv import Trigger
 
 from vs_common import topics as T
 from vs_common.diagnostics import LatencyWindow, StatusPublisher
+from vs_common.loop_timing import LATENCY_BUDGET, FrameRateCheck, default_actuation_delay
 from vs_common.node import (
     GuardedCallbacks,
     StartupError,
@@ -91,9 +95,10 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         delay = float(
             d(
                 "actuation_delay",
-                1.0 / fs,
+                default_actuation_delay(fs),
                 "s from a command's stamp (its image's instant) to its taking effect; the"
-                " controller's design model must hold the same (default: one frame period)",
+                " controller's design model must hold the same (default: one frame period,"
+                f" at least {LATENCY_BUDGET * 1e3:g} ms)",
                 0.0,
                 1.0,
                 read_only=True,
@@ -142,6 +147,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         )
         self.safety = ActuatorSafety(limits)
         self.schedule = ActuationSchedule(delay)
+        # gaps beyond the watchdog's window are pauses: the watchdog stops the motor then
+        self.rate_check = FrameRateCheck(fs, max_gap_periods=limits.watchdog_periods)
         self.arrival = LatencyWindow()  # image stamp to the command's arrival here, s
         self.apply_lag_max = 0.0  # s, the latest a held command was applied after its instant
         self.driver: Driver = NullDriver()
@@ -235,12 +242,8 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             limits = self.limits_from(changes)
         except (ValueError, TypeError) as exc:
             return SetParametersResult(successful=False, reason=str(exc))
-        if limits.bounded and self.encoder_sub is None and self.configured:
-            return SetParametersResult(
-                successful=False,
-                reason="position limits need the encoder subscription made at configure:"
-                " set them while unconfigured",
-            )
+        if limits.bounded:
+            self.subscribe_encoder()
         with self.lock:
             self.safety.set_limits(limits)
         self.get_logger().info(
@@ -274,17 +277,21 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             self.get_logger().error(str(exc))
             return TransitionCallbackReturn.FAILURE
         self.driver_name = name
-        lim = self.limits
-        if lim.bounded and self.encoder_sub is None:
-            # the soft position limits need the encoder; without them it would be one more
-            # callback a frame on the loop's CPU for nothing
-            self.encoder_sub = self.create_subscription(
-                JointState, T.ENCODER.name, self.on_encoder, self.encoder_qos
-            )
+        if self.limits.bounded:
+            self.subscribe_encoder()
         self.configured = True
         self.get_logger().info(f"configured with the {name} driver")
         self.publish_state()
         return TransitionCallbackReturn.SUCCESS
+
+    def subscribe_encoder(self) -> None:
+        """The encoder subscription, made when position limits are first set (at start or at
+        runtime): without limits it would be one more callback a frame for nothing. The limits
+        act from the first reading after it."""
+        if self.encoder_sub is None:
+            self.encoder_sub = self.create_subscription(
+                JointState, T.ENCODER.name, self.on_encoder, self.encoder_qos
+            )
 
     def on_activate(self, state: LifecycleState) -> TransitionCallbackReturn:
         try:  # a zero drive: the link to the board works before the loop may use it
@@ -360,6 +367,9 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             return
         u = msg.velocity[0] if msg.velocity else math.nan
         stamp = from_stamp(msg.header.stamp)
+        mismatch = self.rate_check.add(stamp)
+        if mismatch and not self.safety.estopped:
+            self.estop("frame_rate", mismatch)
         with self.lock:  # the decision under the lock; publishing outside it
             now = self.now()
             decision = self.safety.command(u, stamp, now)
@@ -502,7 +512,9 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
                 self.driver.stop()
         except DriverError as exc:
             self.report("warn", f"driver: {exc}")
-        self.get_logger().error(f"EMERGENCY STOP ({source}): drive 0 until reset")
+        self.get_logger().error(
+            f"EMERGENCY STOP ({source}{': ' + why if why else ''}): drive 0 until reset"
+        )
         self.publish_state()
         self.status.publish()
 
@@ -580,7 +592,9 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
 
     def diagnostics(self) -> tuple[str, str, dict[str, object]]:
         if self.safety.estopped:
-            level, message = "error", "emergency stop"
+            st = self.safety.state()
+            why = f": {st.why}" if st.why else ""
+            level, message = "error", f"emergency stop ({st.source}{why})"
         elif self.safety.watchdog_tripped:
             level, message = "warn", "watchdog: no commands"
         elif not self.active:
@@ -590,6 +604,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         sch = self.schedule
         values: dict[str, object] = {
             **dict(sorted(self.counts.items())),
+            "stamp_rate_hz": f"{self.rate_check.measured:.4g}",
             "drive": f"{self.safety.output:.6g}",
             "watchdog_late_max_s": f"{self.watchdog_late_max:.6f}",
             "actuation_delay_s": f"{sch.delay:.6f}",

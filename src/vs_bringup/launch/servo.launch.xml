@@ -6,6 +6,9 @@
   <arg name="namespace" default="/"/>
   <arg name="params" default="$(find-pkg-share vs_bringup)/config/servo.yaml"/>
   <arg name="frame_rate" default="100.0"/>
+  <!-- s from an image's instant to its command taking effect, for the controller and the
+       actuator alike: one frame period, at least 6 ms (vs_common.loop_timing) -->
+  <arg name="actuation_delay" default="$(eval 'max(1.0 / $(var frame_rate), 0.006)')"/>
   <arg name="driver" default="null"/>
   <arg name="port" default=""/>
   <arg name="source" default="0"/>
@@ -28,11 +31,13 @@
       <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
       <param name="frame_rate" value="$(var frame_rate)"/>
+      <param name="actuation_delay" value="$(var actuation_delay)"/>
     </node>
     <node pkg="vs_actuator" exec="actuator_node" name="actuator">
       <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
       <param name="frame_rate" value="$(var frame_rate)"/>
+      <param name="actuation_delay" value="$(var actuation_delay)"/>
       <param name="driver" value="$(var driver)"/>
       <param name="port" value="$(var port)"/>
       <param name="autostart" value="$(var autostart)"/>

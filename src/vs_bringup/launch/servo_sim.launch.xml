@@ -4,6 +4,9 @@
   <arg name="namespace" default="/"/>
   <arg name="params" default="$(find-pkg-share vs_bringup)/config/servo.yaml"/>
   <arg name="frame_rate" default="100.0"/>
+  <!-- s from an image's instant to its command taking effect, for the controller and the
+       actuator alike: one frame period, at least 6 ms (vs_common.loop_timing) -->
+  <arg name="actuation_delay" default="$(eval 'max(1.0 / $(var frame_rate), 0.006)')"/>
   <arg name="bag" default="servo_bag"/>
   <!-- the loop nodes' SCHED_FIFO priority where permitted (0: normal scheduling) -->
   <arg name="rt_priority" default="10"/>
@@ -22,11 +25,13 @@
       <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
       <param name="frame_rate" value="$(var frame_rate)"/>
+      <param name="actuation_delay" value="$(var actuation_delay)"/>
     </node>
     <node pkg="vs_actuator" exec="actuator_node" name="actuator">
       <env name="VS_RT_PRIORITY" value="$(var rt_priority)"/>
       <param from="$(var params)"/>
       <param name="frame_rate" value="$(var frame_rate)"/>
+      <param name="actuation_delay" value="$(var actuation_delay)"/>
       <param name="driver" value="sim"/>
       <param name="autostart" value="true"/>
     </node>

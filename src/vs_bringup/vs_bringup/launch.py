@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from vs_common import topics as T
+from vs_common.loop_timing import default_actuation_delay
 from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
 from vs_model.errors import ModelError
 
@@ -113,7 +114,8 @@ def build_graph(
 
     `actuation_delay` (s) goes to the actuator and the controller alike (one value: the plant
     the controller is designed for is the one the actuator makes). Default: 0 in lockstep (the
-    computation takes no time, as the paper's rig), realtime_actuation_delay(fs) otherwise.
+    computation takes no time, as the paper's rig), otherwise the nodes' own default
+    (vs_common.loop_timing.default_actuation_delay).
     On the live clock every node but the recorder runs at real-time priority `rt_priority`
     (SCHED_FIFO, where permitted; 0: normal scheduling) and the recorder under normal
     scheduling; lockstep leaves scheduling as inherited (time waits for the computation).
@@ -128,7 +130,7 @@ def build_graph(
     lock = clock == "lockstep"
     time_params = {"use_sim_time": "true"} if lock else {}
     if actuation_delay is None:
-        actuation_delay = 0.0 if lock else realtime_actuation_delay(fs)
+        actuation_delay = 0.0 if lock else default_actuation_delay(fs)
     if not 0.0 <= actuation_delay <= 1.0:
         raise ModelError(f"--actuation-delay must be in [0, 1] s, got {actuation_delay:g}")
     timing = {"actuation_delay": repr(float(actuation_delay))}
@@ -275,16 +277,6 @@ def check_namespace(namespace: str) -> str:
             f" got '{namespace}'"
         )
     return ns
-
-
-def realtime_actuation_delay(fs: float) -> float:
-    """The default actuation delay of a live graph at `fs` frames/s: one frame period, and
-    never under REALTIME_LATENCY_BUDGET (what the graph's image-to-command latency needs at
-    its 99th percentile here; README, "The loop on a live clock")."""
-    return max(1.0 / fs, REALTIME_LATENCY_BUDGET)
-
-
-REALTIME_LATENCY_BUDGET = 0.006  # s
 
 
 def _terminate(signum: int, frame: object) -> None:

@@ -10,7 +10,9 @@ While /actuator/state says the actuator is stopped or inactive, the law is held 
 no integration) and restarts bumplessly when it is active again. A centroid stamped more than
 one frame period after the last one means frames were missed (a skipped image, a lost message):
 the law steps over them with the command the actuator held and the design plant's prediction
-(vs_control.servo, up to MAX_MISSED frames; `frames_bridged` on /diagnostics).
+(vs_control.servo, up to MAX_MISSED frames; `frames_bridged` on /diagnostics). Centroids
+stamped at another rate than `frame_rate` (vs_common.loop_timing.FrameRateCheck) latch a refusal
+to servo: zero commands, one error line, an error on /diagnostics, until the node is restarted.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from sensor_msgs.msg import JointState
 
 from vs_common import topics as T
 from vs_common.diagnostics import LatencyWindow, StatusPublisher
+from vs_common.loop_timing import LATENCY_BUDGET, FrameRateCheck, default_actuation_delay
 from vs_common.node import (
     CommandAnswer,
     StartupError,
@@ -77,9 +80,10 @@ class ControllerNode(VsNode):
             actuation_delay=float(
                 d(
                     "actuation_delay",
-                    1.0 / s.frame_rate,
+                    default_actuation_delay(s.frame_rate),
                     "s from the image's instant to the command taking effect, as the actuator"
-                    " applies it; designed for as a compute_delay (default: one frame period)",
+                    " applies it; designed for as a compute_delay (default: one frame period,"
+                    f" at least {LATENCY_BUDGET * 1e3:g} ms)",
                     0.0,
                     1.0,
                     read_only=True,
@@ -117,6 +121,8 @@ class ControllerNode(VsNode):
         self.published_reference = math.nan
         self.period = 1.0 / s.frame_rate
         self.last_frame: float | None = None  # stamp of the last centroid, s
+        self.rate_check = FrameRateCheck(s.frame_rate, max_gap_periods=10.0)
+        self.refused = ""  # why the law is held for good (a frame-rate mismatch), latched
         self.get_logger().info(
             ("auto: " if asked == "auto" else "")
             + f"{s.kind} for an actuation delay of {s.actuation_delay * 1e3:.3g} ms:"
@@ -172,19 +178,33 @@ class ControllerNode(VsNode):
 
     def diagnostics(self) -> tuple[str, str, dict[str, object]]:
         """Level, message and values of this node's /diagnostics status."""
-        level, message = (
-            ("warn", f"law held: actuator {self.actuator_state}")
-            if self.held
-            else (("warn", "marker lost") if self.servo.lost else ("ok", "servoing"))
-        )
+        if self.refused:
+            level, message = "error", f"refusing to servo: {self.refused}"
+        else:
+            level, message = (
+                ("warn", f"law held: actuator {self.actuator_state}")
+                if self.held
+                else (("warn", "marker lost") if self.servo.lost else ("ok", "servoing"))
+            )
         values = {
             **self.counts,
             "frames_bridged": self.servo.bridged,
             "reference_px": f"{self.servo.reference:.3f}",
             "actuator_state": self.actuator_state,
+            "stamp_rate_hz": f"{self.rate_check.measured:.4g}",
             **self.latency.summary(),
         }
         return level, message, values
+
+    def check_rate(self, stamp: float) -> None:
+        """Latch a refusal to servo once the centroids' stamps disagree with frame_rate: a law
+        designed for another frame period would drive the loop unstable."""
+        if self.refused:
+            return
+        why = self.rate_check.add(stamp)
+        if why:
+            self.refused = why
+            self.get_logger().error(f"refusing to servo, commanding 0: {why}")
 
     def on_reference(self, msg: PointStamped) -> None:
         if math.isfinite(msg.point.x):
@@ -208,7 +228,8 @@ class ControllerNode(VsNode):
         if self.last_frame is not None and t > self.last_frame:
             missed = max(round((t - self.last_frame) / self.period) - 1, 0)
         self.last_frame = t if self.last_frame is None else max(t, self.last_frame)
-        out = self.servo.hold() if self.held else self.servo.update(x, missed)
+        self.check_rate(t)
+        out = self.servo.hold() if self.held or self.refused else self.servo.update(x, missed)
         if out.status == "lost":
             self.report("warn", "marker lost: commanding the safe output (0) until it returns")
         elif out.status == "recovered":

@@ -284,6 +284,7 @@ class CalibrateNode(EncoderLoopNode):
             "interaction_gain": cal.interaction_gain,
             "encoder_rms_rad": cal.encoder_rms,
             "image_rms_px": cal.image_rms,
+            "actuation_delay_s": cal.actuation_delay,
             "loop_gain": cal.motor_velocity_gain * cal.interaction_gain / self.fs,
             "model_file": self.output or None,
         }

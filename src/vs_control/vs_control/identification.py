@@ -99,6 +99,12 @@ def format_result(graph: str, r: dict) -> str:
             f"K_M = {r['motor_velocity_gain']:.6g} rad/s per unit (rms {r['encoder_rms_rad']:.2g}"
             f" rad), K_I = {r['interaction_gain']:.6g} px/rad (rms {r['image_rms_px']:.2g} px),"
             f" loop gain K = T K_M K_I = {r['loop_gain']:.4g}"
+            + (
+                f"; commands take effect {r['actuation_delay_s'] * 1e3:.3g} ms after their"
+                " sample"
+                if "actuation_delay_s" in r
+                else ""
+            )
             + (f"; wrote {r['model_file']}" if r.get("model_file") else "")
         )
     lines = [

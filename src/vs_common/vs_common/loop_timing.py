@@ -1,0 +1,67 @@
+"""The loop's timing contract between its nodes: the actuation delay's default and a check
+that the stamps arrive at the frame rate a node was configured for.
+
+The actuator applies each command `actuation_delay` s after its image's instant and the
+controller designs for that delay: both take their default from `default_actuation_delay`, as
+does `vs launch` on the live clock (in lockstep it sets 0: time waits for the computation). The
+launch files compute the same expression; a test pins them to this function.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections import deque
+from dataclasses import dataclass
+
+# s: what the graph's image-to-command latency needs at its 99th percentile on a 2-core host
+LATENCY_BUDGET = 0.006
+
+
+def default_actuation_delay(frame_rate: float) -> float:
+    """One frame period, and never under LATENCY_BUDGET (s), at `frame_rate` frames/s."""
+    return max(1.0 / frame_rate, LATENCY_BUDGET)
+
+
+@dataclass
+class FrameRateCheck:
+    """Compares the spacing of consecutive stamps with the configured frame period.
+
+    `add(stamp)` returns None while the median of the last `window` gaps is within `tolerance`
+    (relative) of 1/frame_rate, or while fewer gaps were seen; otherwise a one-line reason.
+    The median keeps a few dropped frames (gaps of several periods) from counting as a
+    mismatch. Gaps over `max_gap_periods` periods are pauses (the watchdog's business), not a
+    rate; repeated or earlier stamps (a resent frame) and non-finite ones are not gaps.
+    """
+
+    frame_rate: float
+    window: int = 8
+    tolerance: float = 0.2
+    max_gap_periods: float = 5.0
+
+    def __post_init__(self) -> None:
+        self.last: float | None = None
+        self.gaps: deque[float] = deque(maxlen=self.window)
+        self.measured: float = math.nan  # frames/s, once `window` gaps were seen
+
+    def add(self, stamp: float) -> str | None:
+        """Take one stamp (s); the reason for refusing to servo, or None."""
+        if not math.isfinite(stamp):
+            return None
+        last = self.last
+        if last is not None and stamp <= last:
+            return None
+        self.last = stamp
+        if last is None or (stamp - last) * self.frame_rate > self.max_gap_periods:
+            return None
+        self.gaps.append(stamp - last)
+        if len(self.gaps) < self.window:
+            return None
+        gap = statistics.median(self.gaps)
+        self.measured = 1.0 / gap
+        if abs(gap * self.frame_rate - 1.0) <= self.tolerance:
+            return None
+        return (
+            f"stamps arrive at {self.measured:.4g} frames/s but frame_rate is"
+            f" {self.frame_rate:.4g}: give every node the camera's frame rate"
+        )
