@@ -12,15 +12,15 @@ service /actuator/emergency_stop, a driver fault, or commands stamped at another
 the service /actuator/reset (std_srvs/Trigger) clears it, refused while the topic still asserts
 a stop, logged with the nodes that are clients of the service. The state (active, inactive,
 stopped and why) is latched on /actuator/state (diagnostic_msgs/DiagnosticStatus, published on
-each change); status on
-/diagnostics; the drive applied on /actuator/applied (stamp of the command).
+each change); status on /diagnostics; the drive applied on /actuator/applied (stamp of the
+command).
 
 Parameters: the limits apply at runtime (validated together, atomically; position limits from
-the first encoder reading after they are set); the driver's
-(driver, port, expect_ack, board_watchdog_periods) are read in on_configure and can be set only
-while unconfigured; the others are read-only. Lifecycle: with `autostart` false (the default,
-for a lifecycle manager) the node waits to be configured and activated; `vs launch` sets it
-true. Inactive, it drives zero.
+the first encoder reading after they are set); the driver's (driver, port, expect_ack,
+board_watchdog_periods) are read in on_configure and can be set only while unconfigured; the
+others are read-only. Lifecycle: with `autostart` false (the default, for a lifecycle manager)
+the node waits to be configured and activated; `vs launch` sets it true. Inactive, it drives
+zero.
 """
 
 from __future__ import annotations
