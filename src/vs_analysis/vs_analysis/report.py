@@ -10,6 +10,7 @@ from __future__ import annotations
 import base64
 import html
 import json
+import textwrap
 from pathlib import Path
 
 import numpy as np
@@ -102,15 +103,27 @@ def plot_bode(runs: list[tuple[str, dict]], out: Path) -> list[Path]:
     return files
 
 
-def plot_overlay(m: Measurement, models: list[tuple[str, LoopModel, dict]], out: Path) -> Path:
-    """Measured encoder and centroid on the middle segment, and each model's prediction."""
+def overlay_figure(m: Measurement, models: list[tuple[str, LoopModel, dict]]):  # noqa: ANN201
+    """The overlay's figure: measured encoder and centroid on the middle segment, and each
+    model's prediction, each panel's legend to the right of it. The constrained layout makes
+    room for the legends, so they lie inside the figure however long the models' names (long
+    labels wrap, so the axes keep most of the width)."""
     plt = pyplot()
+
+    def wrap(text: str) -> str:
+        return textwrap.fill(text, 48, break_on_hyphens=False)
+
     seg = m.segments[len(m.segments) // 2]
     a, b = seg.crossings[0], seg.crossings[-1]
     b = min(b, a + int(round(4 * m.fs / seg.f_hz)) + 1)  # four periods
     t = np.arange(a, b) / m.fs
     fig, (ae, ac, ar) = plt.subplots(
-        3, 1, figsize=(11, 8), sharex=True, gridspec_kw={"height_ratios": [2, 2, 1.3]}
+        3,
+        1,
+        figsize=(11, 8),
+        sharex=True,
+        gridspec_kw={"height_ratios": [2, 2, 1.3]},
+        layout="constrained",
     )
     ae.plot(t, m.encoder[a:b], "k.", ms=5, label="measured encoder")
     cen = m.centroid[a:b] - np.nanmean(m.centroid[a:b])
@@ -118,12 +131,12 @@ def plot_overlay(m: Measurement, models: list[tuple[str, LoopModel, dict]], out:
     for (label, model, data), color in zip(models, ("C3", "C0", "C2")):
         model = model.with_frame_rate(m.fs)
         enc, _ = predicted_motion(model, m.command, m.encoder, [seg])
-        ae.plot(t, enc[a:b], "-", color=color, label=f"{label}: from the measured command")
+        ae.plot(t, enc[a:b], "-", color=color, label=wrap(f"{label}: from the measured command"))
         scale = data["camera"]["interaction_gain"]
         c = predicted_centroid(model, m.encoder)[a:b] * scale / model.small_signal_interaction()
         c = c - np.mean(c)
-        ac.plot(t, c, "-", color=color, label=f"{label}: from the measured encoder")
-        ar.plot(t, cen - c, ".-", color=color, label=label)
+        ac.plot(t, c, "-", color=color, label=wrap(f"{label}: from the measured encoder"))
+        ar.plot(t, cen - c, ".-", color=color, label=wrap(label))
     ae.set_title(f"time domain at {seg.f_hz:.3g} Hz")
     ae.set_ylabel("encoder, rad")
     ac.set_ylabel("centroid - mean, px")
@@ -132,10 +145,15 @@ def plot_overlay(m: Measurement, models: list[tuple[str, LoopModel, dict]], out:
     for ax in (ae, ac, ar):
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
         ax.grid(alpha=0.3)
-    fig.tight_layout()
+    return fig
+
+
+def plot_overlay(m: Measurement, models: list[tuple[str, LoopModel, dict]], out: Path) -> Path:
+    """DIR/overlay.png: `overlay_figure` saved (bbox_inches='tight' trims, never cuts)."""
+    fig = overlay_figure(m, models)
     path = out / "overlay.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
+    fig.savefig(path, dpi=90, bbox_inches="tight", pad_inches=0.1)
+    pyplot().close(fig)
     return path
 
 

@@ -69,3 +69,15 @@ def test_a_step_that_does_not_settle_reads_so():
     settle'; a settled one its time in ms."""
     assert StepResult(0.2, 10.0, None, 401.0).settles() == "does not settle"
     assert StepResult(0.2, 10.0, 0.124, 4.0).settles() == "settles in 124 ms"
+
+
+def test_a_step_is_named_by_the_reference_before_and_after_it():
+    """For the figure titles: 'step 2: 137.5 -> 127.5 px, settles in 30 ms'; without the level
+    (a report built without it), the size."""
+    assert StepResult(0.7, -10.0, 0.03, 4.0, 127.5).named(2) == (
+        "step 2: 137.5 -> 127.5 px, settles in 30 ms"
+    )
+    assert StepResult(0.2, 10.0, None, 401.0, 10.0).named(1) == (
+        "step 1: 0 -> 10 px, does not settle"
+    )
+    assert StepResult(0.2, 10.0, 0.124, 4.0).named(1) == "step 1: +10 px, settles in 124 ms"

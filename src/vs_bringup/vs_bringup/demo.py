@@ -127,18 +127,48 @@ def _loops() -> tuple[list[dict[str, object]], list[tuple[str, object]]]:
     return rows, runs
 
 
-def _plot_steps(path: Path, runs: list[tuple[str, object]]) -> None:
+STEP_YLIM = 60.0  # px: the y-range of each step-response panel (a diverging loop's is clipped)
+
+
+def _clip_note(lo: float, hi: float, series: dict[str, np.ndarray], diverges: bool = False) -> str:
+    """'' when every series lies within [lo, hi] (NaN ignored); otherwise what the panel
+    leaves out: 'clipped at +-60 px: centroid up to 3.2e+03 px, arm up to 75 px' (a symmetric
+    range), 'clipped at 102.5 to 162.5 px: centroid 0 to 255 px' (any other); `diverges`
+    (an unstable loop): 'clipped at +-60 px: diverges, centroid up to ...'."""
+    out = []
+    for name, x in series.items():
+        x = np.asarray(x, dtype=float)
+        x = x[np.isfinite(x)]
+        if not x.size or (x.min() >= lo and x.max() <= hi):
+            continue
+        if lo == -hi:
+            out.append(f"{name} up to {np.abs(x).max():.3g} px")
+        else:
+            out.append(f"{name} {x.min():.4g} to {x.max():.4g} px")
+    if not out:
+        return ""
+    where = f"\u00b1{hi:g} px" if lo == -hi else f"{lo:.4g} to {hi:.4g} px"
+    return f"clipped at {where}: " + ("diverges, " if diverges else "") + ", ".join(out)
+
+
+def _steps_figure(runs: list[tuple[str, object]], stable: list[bool] | None = None):  # noqa: ANN201
+    """One panel per loop: reference, centroid and arm position (px), each panel with its own
+    legend (to its right: the constrained layout keeps it in the figure) and, where a signal
+    leaves the +-STEP_YLIM range, the title saying so ('diverges' for an unstable loop)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(runs), 1, figsize=(8, 2.1 * len(runs)))
-    for ax, (label, run) in zip(axes, runs):
+    fig, axes = plt.subplots(
+        len(runs), 1, figsize=(10, 2.4 * len(runs)), squeeze=False, layout="constrained"
+    )
+    lim = STEP_YLIM
+    for i, (ax, (label, run)) in enumerate(zip(axes[:, 0], runs)):
         ax.plot(run.time, run.reference, "k--", lw=1, label="reference")
-        y = np.clip(run.output, -60, 60)
+        y = np.clip(run.output, -lim, lim)
         ax.plot(run.time, y, "C0", drawstyle="steps-post", label="centroid (camera)")
-        enc = np.clip(run.extra["encoder"], -60, 60)
+        enc = np.clip(run.extra["encoder"], -lim, lim)
         ax.plot(
             run.time,
             enc,
@@ -148,15 +178,65 @@ def _plot_steps(path: Path, runs: list[tuple[str, object]]) -> None:
             drawstyle="steps-post",
             label="arm position x K_I (encoder)",
         )
-        ax.set_ylim(-60, 60)
-        ax.set_title(label, fontsize=9)
+        ax.set_ylim(-lim, lim)
+        diverges = stable is not None and not stable[i]
+        note = _clip_note(
+            -lim, lim, {"centroid": run.output, "arm": run.extra["encoder"]}, diverges
+        )
+        ax.set_title(label + (f"\n{note}" if note else ""), fontsize=9)
         ax.set_ylabel("pixels")
         ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=7)
-    axes[-1].set_xlabel("time, s")
-    fig.tight_layout()
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
+    axes[-1, 0].set_xlabel("time, s")
+    return fig
+
+
+def _plot_steps(
+    path: Path, runs: list[tuple[str, object]], stable: list[bool] | None = None
+) -> None:
+    import matplotlib.pyplot as plt
+
+    fig = _steps_figure(runs, stable)
     fig.savefig(path, dpi=100)
     plt.close(fig)
+
+
+def _servo_title(label: str, rep: object, clipped: str = "") -> str:
+    """A servo panel's title: the run; each step named ('step 1: 127.5 -> 137.5 px, settles
+    in 30 ms; step 2: ...'); on live runs the image-to-command hop at the actuator; and what
+    the y-range clips, if anything."""
+    steps = "; ".join(st.named(n + 1) for n, st in enumerate(rep.steps)) or "no step"
+    lines = [label, steps]
+    # live runs (wall-clock stamps): the hop as the actuator measured it (the recorder,
+    # below the loop, lags); lockstep's computation takes no time
+    hop = rep.node_hops_ms().get("command received (actuator)")
+    if hop and rep.latency_ms:
+        lines.append(f"image to command at the actuator p50 {hop[0]:.1f} ms, p99 {hop[1]:.1f} ms")
+    if clipped:
+        lines.append(clipped)
+    return "\n".join(lines)
+
+
+def _servo_panel(ax, label: str, rep: object, c: object, r: object) -> None:  # noqa: ANN001
+    """One run of servo_steps.png: the reference in force and the tracked centroid (Series
+    from the bag), 25 px around the reference's range, with its own legend and title."""
+    t0 = c.stamp[0]
+    # the reference in force: each value holds from its stamp to the next (and the end)
+    ax.step(
+        np.append(r.stamp - t0, c.stamp[-1] - t0),
+        np.append(r.value, r.value[-1]),
+        "k--",
+        where="post",
+        lw=1,
+        label="reference",
+    )
+    ax.plot(c.stamp - t0, c.value, "C0", drawstyle="steps-post", label="centroid (tracked)")
+    lo, hi = np.nanmin(r.value) - 25, np.nanmax(r.value) + 25
+    ax.set_ylim(lo, hi)
+    ax.set_title(_servo_title(label, rep, _clip_note(lo, hi, {"centroid": c.value})), fontsize=8)
+    ax.set_ylabel("pixels")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), borderaxespad=0)
 
 
 SERVO_RUNS = [  # (label, frame rate, clock, --set)
@@ -215,7 +295,9 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
     os.environ["ROS_DOMAIN_ID"] = os.environ.get("VS_DEMO_DOMAIN", "87")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     rows = []
-    fig, axes = plt.subplots(len(SERVO_RUNS), 1, figsize=(8, 2.2 * len(SERVO_RUNS)))
+    fig, axes = plt.subplots(
+        len(SERVO_RUNS), 1, figsize=(10, 2.8 * len(SERVO_RUNS)), layout="constrained"
+    )
     for ax, (i, (label, fs, clock, sets)) in zip(axes, enumerate(SERVO_RUNS)):
         bag = out / f"servo_bag_{i}"
         shutil.rmtree(bag, ignore_errors=True)
@@ -224,6 +306,7 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
         if not (bag.exists() and list(bag.glob("*.mcap"))):
             print(f"\n{label}: the graph did not run (exit {code}); see {out}/servo_logs_{i}")
             rows.append({"case": label, "exit": code, "frames": 0})
+            ax.set_title(f"{label}\nthe graph did not run (exit {code})", fontsize=8)
             continue
         rep = servo_report(str(bag))
         print(f"\n{label}  (exit {code}, bag {bag})\n{rep.text()}")
@@ -233,34 +316,11 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
         )
         c, r = d[T.CENTROID.absolute], d[T.REFERENCE_ACTIVE.absolute]
         if not len(c) or not np.isfinite(r.value).any():
+            what = "no frame" if not len(c) else "no reference"
+            ax.set_title(f"{label}\n{what} recorded (exit {code}): nothing to show", fontsize=8)
             continue
-        t0 = c.stamp[0]
-        # the reference in force: each value holds from its stamp to the next (and the end)
-        ax.step(
-            np.append(r.stamp - t0, c.stamp[-1] - t0),
-            np.append(r.value, r.value[-1]),
-            "k--",
-            where="post",
-            lw=1,
-            label="reference",
-        )
-        ax.plot(c.stamp - t0, c.value, "C0", drawstyle="steps-post", label="centroid (tracked)")
-        ax.set_ylim(np.nanmin(r.value) - 25, np.nanmax(r.value) + 25)
-        settle = ", ".join(st.settles() for st in rep.steps)
-        # live runs (wall-clock stamps): the hop as the actuator measured it (the recorder,
-        # below the loop, lags); lockstep's computation takes no time
-        hop = rep.node_hops_ms().get("command received (actuator)")
-        lat = (
-            f"\nimage to command at the actuator p50 {hop[0]:.1f} ms, p99 {hop[1]:.1f} ms"
-            if hop and rep.latency_ms
-            else ""
-        )
-        ax.set_title(f"{label}: {settle or '-'}{lat}", fontsize=8)
-        ax.set_ylabel("pixels")
-        ax.grid(True, alpha=0.3)
-    axes[0].legend(fontsize=7)
+        _servo_panel(ax, label, rep, c, r)
     axes[-1].set_xlabel("time from the first frame, s")
-    fig.tight_layout()
     fig.savefig(out / "servo_steps.png", dpi=100)
     plt.close(fig)
     return rows
@@ -339,7 +399,7 @@ def run_demo(out: Path) -> dict[str, object]:
     for r in rows:
         settle = ", ".join("-" if s is None else f"{s:.3f}" for s in r["settling_s"])  # type: ignore[union-attr]
         print(f"{r['case']:55s} {str(r['stable']):>6s} {r['max_pole_radius']:7.3f}  {settle}")
-    _plot_steps(out / "step_responses.png", runs)
+    _plot_steps(out / "step_responses.png", runs, [bool(r["stable"]) for r in rows])
     print("\nThe visual loop as a ROS 2 node graph (sim, tracker, controller, actuator, recorder):")
     servo = _servo_graph(out)
     lockstep = [row for row in servo if row.get("clock") != "realtime"]

@@ -25,12 +25,22 @@ class StepResult:
     size: float
     settling: float | None
     overshoot_percent: float
+    level: float = float("nan")  # the reference after the step, px (NaN: not known)
 
     def settles(self) -> str:
         """'settles in N ms' or 'does not settle'."""
         if self.settling is None:
             return "does not settle"
         return f"settles in {self.settling * 1e3:.0f} ms"
+
+    def named(self, number: int) -> str:
+        """'step N: A -> B px, settles in M ms' (the reference before and after the step;
+        without the level, its size: 'step N: +10 px, ...'), for one of several steps."""
+        if np.isfinite(self.level):
+            what = f"{self.level - self.size:.4g} -> {self.level:.4g} px"
+        else:
+            what = f"{self.size:+.4g} px"
+        return f"step {number}: {what}, {self.settles()}"
 
 
 @dataclass
@@ -243,7 +253,7 @@ def servo_report(bag: str, band: float = BAND) -> ServoReport:
             settled = float(ts[out[-1] + 1] - t[i])
         dev = (seg - rv[i]) * np.sign(size)
         over = max(0.0, float(np.nanmax(dev))) / abs(size) * 100 if np.isfinite(dev).any() else 0.0
-        steps.append(StepResult(float(t[i] - t[0]), float(size), settled, over))
+        steps.append(StepResult(float(t[i] - t[0]), float(size), settled, over, float(rv[i])))
     u = d[T.COMMAND.absolute].value
     frames = d[T.ENCODER.absolute].stamp if len(d[T.ENCODER.absolute]) else y.stamp
     gaps = StampGaps()
