@@ -81,3 +81,13 @@ def test_launching_a_graph_without_ros_says_what_is_missing(env):
     assert "Traceback" not in p.stderr, p.stderr
     assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr  # one line
     assert "this command needs ROS 2 (rclpy is not installed)" in p.stderr
+
+
+@pytest.mark.parametrize(
+    "exe", ["sim_node", "tracker_node", "controller_node", "actuator_node", "recorder_node"]
+)
+def test_a_node_script_without_ros_says_what_is_missing_in_one_line(env, exe):
+    p = run(env, exe)
+    assert p.returncode == 2, p.stdout + p.stderr
+    assert "Traceback" not in p.stderr and p.stderr.count("\n") == 1, p.stderr
+    assert p.stderr.startswith(f"{exe}: error: this node needs ROS 2 (")

@@ -22,10 +22,16 @@ CONFIG = SRC / "vs_bringup" / "config" / "servo.yaml"
 
 
 def executables(pkg: str) -> dict[str, Path]:
-    """console script -> the module file that defines its node, from the package's setup.py."""
+    """console script -> the module file that defines its node, from the package's setup.py
+    and the script function in the package's __init__ (run_main("MODULE:main", ...))."""
     text = (SRC / pkg / "setup.py").read_text()
+    init = (SRC / pkg / pkg / "__init__.py").read_text()
     out = {}
-    for exe, module in re.findall(r'"(\w+) = ([\w.]+):\w+"', text):
+    for exe, module, attr in re.findall(r'"(\w+) = ([\w.]+):(\w+)"', text):
+        if module == pkg:
+            found = re.search(rf'run_main\("([\w.]+):\w+", "{attr}"\)', init)
+            assert found, f"{pkg}/__init__.py has no script {attr}"
+            module = found.group(1)
         out[exe] = SRC / pkg / (module.replace(".", "/") + ".py")
     return out
 

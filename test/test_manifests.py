@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from vs_bringup.cli import ROS_MODULES
+from vs_common.entry import ROS_MODULES
 
 SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGES = sorted(p.name for p in SRC.glob("vs_*") if (p / "package.xml").is_file())
@@ -101,7 +101,7 @@ ROSDEP_SYSTEM_KEYS = {
     "python3-pytest",
     "python3-rosbags-pip",
 }
-ROS_PACKAGES = ROS_MODULES  # the ROS 2 packages a ROS-free install lacks (vs_bringup.cli)
+ROS_PACKAGES = ROS_MODULES  # the ROS 2 packages a ROS-free install lacks (vs_common.entry)
 
 
 @pytest.mark.parametrize("pkg", PACKAGES)

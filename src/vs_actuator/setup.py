@@ -18,7 +18,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "actuator_node = vs_actuator.actuator_node:main",
+            "actuator_node = vs_actuator:actuator_node",
         ],
     },
 )

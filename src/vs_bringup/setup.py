@@ -39,8 +39,8 @@ setup(
     entry_points={
         "console_scripts": [
             "vs = vs_bringup.cli:main",
-            "recorder_node = vs_bringup.recorder_node:main",
-            "container_node = vs_bringup.composed:container_main",
+            "recorder_node = vs_bringup:recorder_node",
+            "container_node = vs_bringup:container_node",
         ],
     },
 )

@@ -12,7 +12,7 @@ setup(
     ],
     # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
     # README, "Install")
-    install_requires=["setuptools", "vs_model", "numpy", "PyYAML"],
+    install_requires=["setuptools", "vs_common", "vs_model", "numpy", "PyYAML"],
     zip_safe=True,
     description=(
         "Controller synthesis (P, deadbeat, RST), loop simulation, controller and ident nodes."
@@ -20,9 +20,9 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "controller_node = vs_control.controller_node:main",
-            "ident_node = vs_control.encoder_loop_node:ident_main",
-            "calibrate_node = vs_control.encoder_loop_node:calibrate_main",
+            "controller_node = vs_control:controller_node",
+            "ident_node = vs_control:ident_node",
+            "calibrate_node = vs_control:calibrate_node",
         ],
     },
 )

@@ -12,7 +12,7 @@ setup(
     ],
     # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
     # README, "Install")
-    install_requires=["setuptools", "vs_model", "numpy", "scipy"],
+    install_requires=["setuptools", "vs_common", "vs_model", "numpy", "scipy"],
     zip_safe=True,
     description=(
         "Simulated camera-and-motor rig with exposure-integrated rendering and switchable effects."
@@ -20,7 +20,7 @@ setup(
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "sim_node = vs_sim.sim_node:main",
+            "sim_node = vs_sim:sim_node",
         ],
     },
 )

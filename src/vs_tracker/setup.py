@@ -12,13 +12,13 @@ setup(
     ],
     # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
     # README, "Install")
-    install_requires=["setuptools", "numpy", "opencv-python-headless"],
+    install_requires=["setuptools", "vs_common", "numpy", "opencv-python-headless"],
     zip_safe=True,
     description="Centroid extraction (pure) and the tracker node.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
-            "tracker_node = vs_tracker.tracker_node:main",
+            "tracker_node = vs_tracker:tracker_node",
         ],
     },
 )

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from vs_analysis.bag import BagError
+from vs_common.entry import missing_ros
 from vs_common.scheduling import LOOP_RT_PRIORITY
 from vs_model.effects import parse_effect
 from vs_model.errors import ModelError
@@ -626,7 +627,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"vs: error: {exc}", file=sys.stderr)
         return 2
     except ModuleNotFoundError as exc:
-        if (exc.name or "").split(".")[0] not in ROS_MODULES:
+        if not missing_ros(exc):
             raise
         print(
             f"vs: error: this command needs ROS 2 ({exc.name} is not installed): `make setup`"
@@ -640,20 +641,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 130
 
 
-# what a ROS-free install (README, "Install") lacks
-ROS_MODULES = {
-    "rclpy",
-    "rosidl_runtime_py",
-    "builtin_interfaces",
-    "std_msgs",
-    "std_srvs",
-    "sensor_msgs",
-    "geometry_msgs",
-    "diagnostic_msgs",
-    "rcl_interfaces",
-    "lifecycle_msgs",
-    "rosgraph_msgs",
-}
 
 
 if __name__ == "__main__":
