@@ -25,8 +25,11 @@ from vs_bringup.servo_report import servo_report
 BIN = Path(sys.executable).parent
 
 
-def live_servo(tmp_path: Path, fs: float, duration: float, *sets: str) -> dict:
-    """`vs launch servo --sim --clock realtime` with a recording; its JSON report."""
+def live_servo(
+    tmp_path: Path, fs: float, duration: float, *sets: str, code: int = 0, said: list | None = None
+) -> dict:
+    """`vs launch servo --sim --clock realtime` with a recording; its JSON report. The exit
+    status must be `code`; `said` (if given) receives the printed lines."""
     report = tmp_path / "report.json"
     argv = ["launch", "servo", "--sim", "--clock", "realtime", "--fs", str(fs)]
     argv += ["--duration", str(duration), "--record", str(tmp_path / "bag")]
@@ -37,7 +40,9 @@ def live_servo(tmp_path: Path, fs: float, duration: float, *sets: str) -> dict:
         [str(BIN / "vs"), *argv], capture_output=True, text=True, timeout=duration + 90.0
     )
     print(p.stdout)
-    assert p.returncode == 0, p.stdout + p.stderr
+    assert p.returncode == code, p.stdout + p.stderr
+    if said is not None:
+        said += p.stdout.splitlines()
     return json.loads(report.read_text())
 
 
@@ -278,9 +283,14 @@ def test_nodes_at_another_frame_rate_than_the_camera_refuse_to_servo(ros_domain,
     case: the loop went unstable, command at its limit, the marker lost every second). Within
     FrameRateCheck's window of 8 frames, before the first step at 0.2 s, the controller holds
     its law and the actuator latches a stop, each with the one-line reason; the motor never
-    moves more than the noise before the refusal drove it (|command| < 1)."""
-    rep = live_servo(tmp_path, 100.0, 1.5, "sim.frame_rate=500.0")
+    moves more than the noise before the refusal drove it (|command| < 1). `vs launch` prints
+    both errors and exits 1."""
+    said: list[str] = []
+    rep = live_servo(tmp_path, 100.0, 1.5, "sim.frame_rate=500.0", code=1, said=said)
     why = "stamps arrive at 500 frames/s but frame_rate is 100: give every node the camera's"
+    assert f"vs launch: error from controller: refusing to servo, commanding 0: {why}" in "\n".join(
+        said
+    )
     logs = tmp_path / "logs"
     assert f"refusing to servo, commanding 0: {why}" in (logs / "controller.log").read_text()
     actuator = (logs / "actuator.log").read_text()

@@ -77,6 +77,19 @@ def test_deadbeat_with_camera_model_settles_and_without_it_diverges_safely(ros_d
     assert "'clipped'" in log
 
 
+def test_a_run_without_a_recording_prints_each_nodes_closing_line(ros_domain, tmp_path):
+    """`vs launch servo` without --record used to print nothing about the run: now each node's
+    closing summary (lockstep: 121 frames of a 1.2 s run at 100 frames/s)."""
+    p = vs("launch", "servo", "--sim", "--clock", "lockstep", "--duration", "1.2")
+    assert p.returncode == 0, p.stdout + p.stderr
+    out = p.stdout
+    assert "  tracker: tracked 121 images; 0 missing between stamps" in out, out
+    assert "  controller: 121 commands: 0 with the law held, 0 with the marker lost" in out, out
+    assert "  actuator: actuator stopped; decisions: {'ok': 121" in out, out
+    assert "  sim: run complete at frame 120 (duration): 121 frames published" in out, out
+    assert "vs launch: error" not in out
+
+
 def test_recorded_bag_is_complete_for_the_independent_mcap_reader(ros_domain, tmp_path):
     p = vs(
         "launch",

@@ -142,7 +142,15 @@ def cmd_bode(args: argparse.Namespace) -> int:
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
-    from .launch import CONTAINER, build_graph, compose, launch, launch_composed
+    from .launch import (
+        CONTAINER,
+        build_graph,
+        closing_lines,
+        compose,
+        launch,
+        launch_composed,
+        node_errors,
+    )
     from .servo_report import servo_report
 
     record = args.record
@@ -206,6 +214,15 @@ def cmd_launch(args: argparse.Namespace) -> int:
             code = code or 1
     else:
         code = run()
+    names = [n.name for n in nodes]
+    if not record and args.graph in ("servo", "sense"):
+        for line in closing_lines(logs, names):
+            print(f"  {line}")
+    errors = node_errors(logs, names)
+    for line in errors:
+        print(f"vs launch: error from {line}")
+    if errors and code == 0:
+        code = 1
     if record and Path(record).exists() and args.graph == "servo":
         report = servo_report(record)
         print(report.text())

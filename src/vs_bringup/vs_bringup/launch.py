@@ -379,6 +379,33 @@ def _members(nodes: list[NodeSpec]) -> set[str]:
 
 
 GRACE = 30.0  # wall s beyond --duration before a run counts as stalled
+LOG_LINE = re.compile(r"^\[(\w+)\] \[[\d.]+\] \[[\w./]+\]: (.*)$")
+
+
+def node_errors(log_dir: Path, names: list[str], most: int = 3) -> list[str]:
+    """'NODE: text' for the first `most` distinct ERROR lines of each node's log."""
+    out = []
+    for name in names:
+        log = log_dir / f"{name}.log"
+        seen: list[str] = []
+        for line in log.read_text().splitlines() if log.is_file() else ():
+            m = LOG_LINE.match(line)
+            if m and m.group(1) in ("ERROR", "FATAL") and m.group(2) not in seen:
+                seen.append(m.group(2))
+        out += [f"{name}: {text}" for text in seen[:most]]
+    return out
+
+
+def closing_lines(log_dir: Path, names: list[str]) -> list[str]:
+    """'NODE: text' for each node's last log line (its closing summary)."""
+    out = []
+    for name in names:
+        log = log_dir / f"{name}.log"
+        lines = log.read_text().strip().splitlines() if log.is_file() else []
+        if lines:
+            m = LOG_LINE.match(lines[-1])
+            out.append(f"{name}: {m.group(2) if m else lines[-1]}")
+    return out
 
 
 def launch(

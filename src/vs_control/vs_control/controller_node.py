@@ -251,6 +251,15 @@ class ControllerNode(VsNode):
             ref.point.x = self.published_reference = self.servo.reference
             self.pub_ref.publish(ref)
 
+    def destroy_node(self) -> None:
+        c = self.counts
+        self.get_logger().info(
+            f"{c['commands']} commands: {c['held']} with the law held, {c['lost']} with the"
+            f" marker lost, {c['at_limit']} at the command limit, {self.servo.bridged} frames"
+            " bridged" + (f"; refused to servo: {self.refused}" if self.refused else "")
+        )
+        super().destroy_node()
+
 
 def main(args: list[str] | None = None) -> int:
     """Console script `controller_node`."""
