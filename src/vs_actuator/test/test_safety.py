@@ -123,8 +123,8 @@ def test_limits_changed_at_runtime_apply_to_the_next_command():
 
 
 def test_the_defaults_are_finite_and_leave_the_papers_experiments_alone():
-    """Finite defaults (README, "Safe defaults"): no experiment of the paper reaches them;
-    unlimited is an explicit .inf."""
+    """Finite defaults (docs/integration.md, "Safe defaults"): no experiment of the paper
+    reaches them; unlimited is an explicit .inf."""
     assert math.isfinite(DEFAULT_LIMITS.command_limit)
     assert math.isfinite(DEFAULT_LIMITS.rate_limit)
 

@@ -640,7 +640,8 @@ def main(args: list[str] | None = None) -> int:
 
     Publication stays synchronous (the rmw default, the lowest latency); on the project's
     UDP-loopback transport (vs_common.transport) no publish waits out Fast DDS's shared-memory
-    port checks, which held the watchdog for up to 2 s (README, "Stalls in the DDS layer")."""
+    port checks, which held the watchdog for up to 2 s (docs/live-loop.md, "Stalls in the DDS
+    layer")."""
     return run(ActuatorNode, args, name="actuator_node")
 
 

@@ -47,7 +47,8 @@ class Limits:
         return math.isfinite(self.position_min) or math.isfinite(self.position_max)
 
 
-# The defaults a rig starts with (README, "Safe defaults"); unlimited is an explicit .inf.
+# The defaults a rig starts with (docs/integration.md, "Safe defaults"); unlimited is an
+# explicit .inf.
 # Command units are the motor's (rad/s at K_M = 1 rad/s per unit). The project's largest
 # commands: 63 units (the identification at 500 frames/s, 0.1 rad up to 100 Hz), 55 units
 # (the deadbeat's 10 px step at 500 frames/s with a 6 ms actuation delay), changing by at most

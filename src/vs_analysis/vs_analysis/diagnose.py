@@ -667,7 +667,7 @@ def _explain(e: Effect, d: Diagnosis) -> str:
 UNEXPLAINED = (
     "no effect of the catalogue accounts for it. Look for a physical effect outside the "
     "catalogue (a structural resonance, friction, backlash, a filter in the driver), add it "
-    "(README: adding an effect) and diagnose again"
+    "(README: Add an effect of your own) and diagnose again"
 )
 
 

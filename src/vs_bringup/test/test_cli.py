@@ -99,3 +99,16 @@ def test_bad_input_is_one_line_and_exit_2(capsys, argv, message):
     code, out, err = run(capsys, *argv)
     assert code == 2
     assert message in err and err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_launch_help_names_and_explains_every_graph(capsys):
+    """`vs launch --help` said "servo or sense" while ident and calibrate existed."""
+    from vs_bringup.cli import main
+    from vs_bringup.launch import GRAPHS
+
+    with pytest.raises(SystemExit):
+        main(["launch", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for graph in GRAPHS:
+        assert f"{graph}: " in text, graph
+    assert "sense: camera and tracker only, no motion" in text

@@ -512,8 +512,13 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", metavar="FILE", help="write JSON ('-' for stdout)")
     b.set_defaults(func=cmd_bode)
 
-    la = sub.add_parser("launch", help="start a node graph (servo, sense)")
-    la.add_argument("graph", help="servo or sense")
+    la = sub.add_parser("launch", help="start a node graph (servo, ident, calibrate, sense)")
+    la.add_argument(
+        "graph",
+        help="servo: the visual loop; ident: the camera's Bode by the paper's closed-loop"
+        " sinusoidal identification; calibrate: K_M and K_I from constant-command moves;"
+        " sense: camera and tracker only, no motion",
+    )
     la.add_argument("--sim", action="store_true", help="simulated camera and motor")
     la.add_argument("--clock", default="realtime", help="realtime or lockstep (sim only)")
     la.add_argument("--fs", type=positive, default=100.0, help="frame rate, Hz")

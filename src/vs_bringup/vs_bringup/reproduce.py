@@ -505,7 +505,7 @@ def reproduce(
             f"{sum(len(v['f_hz']) for v in f6.values())} frequencies",  # type: ignore[index]
             worst_g < 0.2 and worst_p < 1.0,
             "the sim has no internal delay; with one, `vs analyze diagnose` finds it "
-            "(README: the discrepancy workflow)",
+            "(docs/diagnosis.md)",
         )
     )
 

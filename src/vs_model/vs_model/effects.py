@@ -379,8 +379,8 @@ class MotorDynamics(Effect):
             )
         return (
             f"the motion answers the drive as if through second-order dynamics, {shape}; a "
-            "stand-in, not the physics: find the cause, model it (README: adding an effect) "
-            "and diagnose again"
+            "stand-in, not the physics: find the cause, model it (README: Add an effect of your"
+            " own) and diagnose again"
         )
 
     def shape_motion(self, motion: ContinuousMotion) -> ContinuousMotion:
