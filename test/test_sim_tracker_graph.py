@@ -1,8 +1,10 @@
 """sim_node and tracker_node as separate processes: lockstep repeatability, stamps carried from
-the image to the centroid, the sim's bad parameters."""
+the image to the centroid, the sim's bad parameters; the deadbeat's fast, blurred marker tracked
+(the renderer's frames of its designed motion, and the live loop)."""
 
 from __future__ import annotations
 
+import json
 import math
 import subprocess
 import sys
@@ -10,9 +12,16 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 from geometry_msgs.msg import PointStamped
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
+
+from vs_analysis.bag import read_series
+from vs_control.loop_simulation import ControlLaw, simulate, steps
+from vs_control.servo import ServoSettings, build_controller, design_model
+from vs_sim.render import Sensor, SensorConfig
+from vs_tracker.centroid import CentroidTracker, TrackerConfig
 
 BIN = Path(sys.executable).parent
 
@@ -196,3 +205,78 @@ def test_realtime_duration_counts_from_the_loop_closing(processes, peer, tmp_pat
     assert stamps[-1] - stamps[0] < late + duration + 0.1
     text = log.read_text()
     assert "loop closed at frame 4" in text and "the duration counts from here" in text
+
+
+def deadbeat_exposures(step: float, fs: float = 100.0, n: int = 24) -> tuple[np.ndarray, ...]:
+    """The deadbeat's designed motion for a step (px) at sample 2 and back at n / 2, on the
+    live clock's plant (one frame of actuation delay, command limit 100): the marker's offset
+    (px) at the start and end of each frame's exposure, and the loop's predicted centroid."""
+    s = ServoSettings(kind="deadbeat", frame_rate=fs, actuation_delay=1.0 / fs)
+    controller = build_controller(s)
+    run = simulate(
+        controller.plant, ControlLaw(controller, limit=100.0), steps(n, [(2, step), (n // 2, 0.0)])
+    )
+    px_per_command = design_model(s).loop_gain  # K_M K_I T: px per frame per command unit
+    # command k acts from (k + 1) T (the actuation delay) to (k + 2) T: frame k + 2's exposure
+    at = np.concatenate([[0.0, 0.0], np.cumsum(px_per_command * run.command)])[:n]  # at k T
+    return np.concatenate([[0.0], at[:-1]]), at, run.output
+
+
+@pytest.mark.parametrize("step", [22.5, 28.5])
+def test_the_deadbeats_blurred_marker_is_tracked_in_every_frame(step):
+    """The frames the renderer makes of a deadbeat step at 100 frames/s (22.5 px: 79 px in
+    one exposure; 28.5 px, the largest step below the command limit: 100 px) and back. The
+    paper's fixed threshold loses the marker in them; the tracker finds it in every frame at
+    the exposure mean, the centroid the loop was designed on."""
+    start, end, predicted = deadbeat_exposures(step)
+    x0 = y = 127.5  # the sim's image centre
+    assert np.allclose(0.5 * (start + end), predicted)  # the loop's centroid: the exposure mean
+    assert np.max(np.abs(end - start)) > 3.0 * step  # the designed overshoot, within a frame
+    sensor = Sensor(SensorConfig(), seed=7)
+    images = [sensor.render_path([x0 + a], [x0 + b], y, [1.0]) for a, b in zip(start, end)]
+    paper = CentroidTracker(TrackerConfig(peak_fraction=0.0))
+    assert any(paper.update(img).lost for img in images)
+    tracker = CentroidTracker()
+    found = [tracker.update(img) for img in images]
+    assert not any(c.lost for c in found)
+    err = np.array([c.x for c in found]) - (x0 + predicted)
+    assert np.max(np.abs(err)) < 2.5 and np.sqrt(np.mean(err**2)) < 1.0
+
+
+def test_a_large_deadbeat_step_on_the_live_clock_loses_no_frame(ros_domain, tmp_path):
+    """`vs launch servo --sim` at 100 frames/s, a 22.5 px step and back (issue 27: 19 frames
+    lost): every centroid in the bag is a number and the tracker counted no lost frame, some
+    faint. A run that failed or lost the marker while its nodes counted frames off their
+    schedule (a shared machine) is run again, at most three times; one that failed without
+    any such fault is a failure at once."""
+    tried = []
+    for attempt in range(3):
+        where = tmp_path / f"run{attempt}"
+        report = where / "report.json"
+        argv = ["launch", "servo", "--sim", "--fs", "100", "--duration", "1.2"]
+        argv += ["--record", str(where / "bag"), "--logs", str(where / "logs")]
+        argv += ["--json", str(report), "--set", "controller.reference_steps=[0.2,22.5,0.7,0.0]"]
+        p = subprocess.run([str(BIN / "vs"), *argv], capture_output=True, text=True, timeout=60)
+        assert report.is_file(), p.stdout + p.stderr
+        status = json.loads(report.read_text())["status"]
+        node = {k.rsplit("/", 1)[-1]: v for k, v in status.items()}
+        x = read_series(where / "bag", {"/tracker/centroid": "point.x"})["/tracker/centroid"]
+        lost = int(np.sum(~np.isfinite(x.value)))
+        tracker = node["tracker"]
+        if p.returncode == 0 and lost == 0 and int(tracker["marker_lost_frames"]) == 0:
+            assert len(x) >= 115
+            assert int(tracker["marker_faint_frames"]) > 0  # the blurred frames
+            return
+        faults = {
+            f"{n}.{key}": node.get(n, {}).get(key)
+            for n, key in (
+                ("sim", "frames_dropped"),
+                ("sim", "drives_late"),
+                ("tracker", "images_missing"),
+                ("actuator", "commands_late"),
+            )
+            if float(node.get(n, {}).get(key, 0)) > 0
+        }
+        assert faults, f"exit {p.returncode}, {lost} frames lost, no fault against the schedule"
+        tried.append((p.returncode, lost, faults))
+    raise AssertionError(f"no run of 3 kept the marker: {tried}")

@@ -3,10 +3,11 @@
 The centroid (geometry_msgs/PointStamped) carries the image's header: its stamp and its optical
 frame (REP-103). x and y are in pixels, x to the right and y down from the centre of the
 top-left pixel; they are NaN when the marker is lost; z is the number of pixels above
-threshold. Images that cannot be tracked (unsupported encoding, a
-buffer shorter or longer than height x step) give a NaN centroid and a log line (each text at
-most once a second); the node keeps running. rgb8/bgr8/rgba8/bgra8 and mono16 images are
-converted to mono8.
+threshold. A faint (fast, blurred) marker is thresholded below `threshold` (`peak_fraction`,
+`noise_sigmas`: vs_tracker.centroid); such frames are counted (`marker_faint_frames`). Images
+that cannot be tracked (unsupported encoding, a buffer shorter or longer than height x step)
+give a NaN centroid and a log line (each text at most once a second); the node keeps running.
+rgb8/bgr8/rgba8/bgra8 and mono16 images are converted to mono8.
 """
 
 from __future__ import annotations
@@ -56,6 +57,26 @@ class TrackerNode(VsNode):
                 min_pixels=int(
                     declare(self, "min_pixels", 3, "fewest lit pixels", 1, 100000, read_only=False)
                 ),
+                peak_fraction=float(
+                    declare(
+                        self,
+                        "peak_fraction",
+                        TrackerConfig.peak_fraction,
+                        "faint marker: threshold at this fraction of its peak (0: never)",
+                        0.0,
+                        1.0,
+                    )
+                ),
+                noise_sigmas=float(
+                    declare(
+                        self,
+                        "noise_sigmas",
+                        TrackerConfig.noise_sigmas,
+                        "faint marker: lowest threshold, noise sd above the background",
+                        0.0,
+                        100.0,
+                    )
+                ),
             )
         except ValueError as exc:
             raise StartupError(str(exc)) from None
@@ -69,6 +90,7 @@ class TrackerNode(VsNode):
         )
         self.was_lost = False
         self.lost_count = 0
+        self.faint_count = 0  # frames whose marker was thresholded below `threshold`
         self.warned: set[str] = set()
         self.images = 0
         self.gaps = StampGaps()  # images missing between stamps: dropped by the camera or skipped
@@ -105,6 +127,7 @@ class TrackerNode(VsNode):
                 self.get_logger().info(f"marker found again at ({c.x:.1f}, {c.y:.1f})")
             self.was_lost = c.lost
             self.lost_count += c.lost
+            self.faint_count += not c.lost and c.threshold < self.config.threshold
         except ImageError as exc:
             self.report("error", f"image not tracked: {exc}")
             out.point.x = out.point.y = math.nan
@@ -117,6 +140,7 @@ class TrackerNode(VsNode):
             "images": self.images,
             "images_missing": self.gaps.missing,
             "marker_lost_frames": self.lost_count,
+            "marker_faint_frames": self.faint_count,
             **self.latency.summary(),
         }
         if self.was_lost:
