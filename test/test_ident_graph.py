@@ -157,3 +157,139 @@ def test_calibrate_waits_for_the_trackers_centroids_before_it_estimates(ros_doma
         node.destroy_node()
     finally:
         rclpy.try_shutdown()
+
+
+LOOP_TOPICS_EXCEPT = ("/diagnostics",)  # status: its values and stamps are wall-clock
+
+
+def lockstep_ident_bag(tmp_path: Path, tag: str) -> tuple[dict[str, list[bytes]], str]:
+    """A small lockstep identification (5 and 20 Hz) recorded: every recorded topic but
+    /diagnostics as its messages' bytes (header stamps and data; not the log times), and the
+    sim's log."""
+    from rosbags.rosbag2 import Reader
+
+    bag, logs = tmp_path / f"bag_{tag}", tmp_path / f"logs_{tag}"
+    p = subprocess.run(
+        [
+            str(BIN / "vs"),
+            *("launch", "ident", "--sim", "--fs", "100", "--clock", "lockstep"),
+            *("--duration", "20", "--record", str(bag), "--logs", str(logs)),
+            *("--set", "ident.frequencies=2", "--set", "ident.f_min=0.05"),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=90,
+    )
+    assert p.returncode == 0, p.stdout + p.stderr
+    out: dict[str, list[bytes]] = {}
+    with Reader(bag) as r:
+        for conn, _, raw in r.messages():
+            if conn.topic not in LOOP_TOPICS_EXCEPT:
+                out.setdefault(conn.topic, []).append(bytes(raw))
+    return out, (logs / "sim.log").read_text()
+
+
+def test_lockstep_identification_runs_are_identical_and_end_at_a_frame(ros_domain, tmp_path):
+    """Issue 27: two lockstep runs of the same plan gave 1868 and 1672 frames, and each bag
+    ended with frames the sim resent for a command that never came. Now the bags hold the same
+    messages, byte for byte (stamps and data), and the run ends at the experiment's last frame:
+    the plan, then one frame answered with a stop, on the encoder, the centroid and the
+    command alike; the sim resent nothing."""
+    from rosbags.typesys import Stores, get_typestore
+
+    from vs_control.identification import SteppedSine
+
+    decode = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr
+
+    a, log_a = lockstep_ident_bag(tmp_path, "a")
+    b, log_b = lockstep_ident_bag(tmp_path, "b")
+    plan = SteppedSine(100.0, tuple(np.round(np.linspace(0.05, 0.2, 2) * 100.0, 6)), (0.1,))
+    frames = plan.reference().size + 1
+    loop = ("/actuator/encoder", "/tracker/centroid", "/control/command")
+    assert [len(a[t]) for t in loop] == [frames] * 3
+    assert sorted(a) == sorted(b)
+    for topic in a:
+        assert a[topic] == b[topic], topic
+    # each frame once, in order, from frame 0; the last command stops the arm
+    enc = [decode(m, "sensor_msgs/msg/JointState") for m in a["/actuator/encoder"]]
+    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in enc]
+    assert np.allclose(stamps, np.arange(frames) / 100.0, atol=1e-9)
+    last = decode(a["/control/command"][-1], "sensor_msgs/msg/JointState")
+    assert list(last.velocity) == [0.0]
+    for log in (log_a, log_b):
+        assert "resent" not in log and "without it" not in log
+        assert f"run complete at frame {frames - 1} (the announced last frame)" in log
+
+
+def test_lockstep_ident_starts_at_the_same_frame_whichever_message_comes_first(ros_domain):
+    """On sim time the experiment's first frame is answered once its own centroid is in
+    (issue 27: frame 0's centroid came before its encoder sample in one run and after it in
+    another, and the plan started a frame later): both orders, and a resent frame 0, give the
+    same commands; the last frame is announced on vs/last_frame from the first, answered with
+    a stop, and the result follows once its centroid is in."""
+    from types import SimpleNamespace
+
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import PointStamped
+    from sensor_msgs.msg import JointState
+
+    from vs_common.node import from_stamp
+    from vs_control.encoder_loop_node import IdentNode
+
+    fs = 100.0
+
+    def stamp(frame: int) -> Time:
+        return Time(sec=frame // 100, nanosec=(frame % 100) * 10_000_000)
+
+    def run(centroid_first: bool) -> tuple[list[tuple[float, float]], list[float], IdentNode]:
+        node = IdentNode()
+        sent: list[tuple[float, float]] = []
+        announced: list[float] = []
+        node.command = lambda header, u: sent.append((from_stamp(header.stamp), u))  # type: ignore[method-assign]
+        node.pub_last = SimpleNamespace(publish=lambda t: announced.append(from_stamp(t)))
+        pos = 0.0
+
+        def encoder(frame: int) -> None:
+            m = JointState()
+            m.header.stamp = stamp(frame)
+            m.position = [pos]
+            node.on_encoder(m)
+
+        def centroid(frame: int) -> None:
+            c = PointStamped()
+            c.header.stamp = stamp(frame)
+            c.point.x = 128.0 + 100.0 * pos
+            node.on_centroid(c)
+
+        if centroid_first:
+            centroid(0)
+            encoder(0)
+        else:
+            encoder(0)
+            encoder(0)  # resent: still unanswered
+            assert sent == []
+            centroid(0)
+        assert len(sent) == 1 and node.k == 1
+        frame = 0
+        while not node.finished and frame < 1000:
+            pos += sent[-1][1] / fs  # the motor, K_M = 1
+            frame += 1
+            encoder(frame)
+            centroid(frame)  # the tracker after the encoder loop (it runs ahead)
+        return sent, announced, node
+
+    rclpy.init(args=["--ros-args", *("-p", "use_sim_time:=true", "-p", "frequencies:=1")])
+    try:
+        a, announced_a, node_a = run(centroid_first=True)
+        node_a.destroy_node()
+        b, announced_b, node_b = run(centroid_first=False)
+        node_b.destroy_node()
+    finally:
+        rclpy.shutdown()
+    assert a == b
+    assert len(a) == node_a.length == node_a.reference.size + 1
+    assert np.allclose([t for t, _ in a], np.arange(len(a)) / fs, rtol=0, atol=1e-9)
+    assert announced_a == announced_b and np.allclose(announced_a, [(len(a) - 1) / fs])
+    assert a[-1][1] == 0.0 and any(u != 0.0 for _, u in a)
+    assert node_a.finished and node_a.exit_code == 0

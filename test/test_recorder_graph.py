@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import signal
 
+import numpy as np
 import yaml
 from rosbags.rosbag2 import Reader
 
@@ -51,3 +52,38 @@ def test_any_topic_with_its_offered_qos_and_the_distribution(processes, peer, tm
     log = (tmp_path / "recorder.log").read_text()
     assert "recording /left/operator/note (std_msgs/msg/String), found on the graph" in log
     assert "never offered: /left/nobody/here" in log
+
+
+def test_a_resent_frame_is_stored_once(processes, peer, tmp_path):
+    """The lockstep sim sends a frame again when its command is lost, with the same stamp and
+    bytes: the bag holds each frame once (two runs' bags stay equal whether or not a message
+    was lost), and the closing line counts the copy."""
+    from builtin_interfaces.msg import Time
+    from sensor_msgs.msg import JointState
+
+    from vs_bringup.recorder_node import header_stamp
+    from vs_common.qos import profile
+
+    log = tmp_path / "recorder.log"
+    rec = processes.start(
+        "recorder_node",
+        *("-p", f"bag:={tmp_path / 'bag'}", "-p", "topics:=['actuator/encoder']"),
+        log=log,
+    )
+    node = peer.node
+    enc = node.create_publisher(JointState, "/actuator/encoder", profile("reliable"))
+    assert peer.spin_until(lambda: enc.get_subscription_count() > 0, 30.0)
+    peer.spin_until(lambda: False, 0.5)
+    for frame in (0, 1, 1, 2):  # frame 1 resent
+        msg = JointState()
+        msg.header.stamp = Time(sec=0, nanosec=frame * 10_000_000)
+        msg.position = [0.1 * frame]
+        enc.publish(msg)
+        peer.spin_until(lambda: False, 0.05)
+    peer.spin_until(lambda: False, 0.5)
+    rec.send_signal(signal.SIGTERM)
+    assert rec.wait(timeout=10) == 0
+    with Reader(tmp_path / "bag") as r:
+        stamps = [header_stamp(raw) for _, _, raw in r.messages()]
+    assert np.allclose(stamps, [0.0, 0.01, 0.02])
+    assert "actuator/encoder 3 (0 missing) (1 resent, stored once)" in log.read_text()

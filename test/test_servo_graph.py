@@ -115,7 +115,7 @@ def test_recorded_bag_is_complete_for_the_independent_mcap_reader(ros_domain, tm
             counts[channel.topic] += 1
     frames = 101  # frames 0..100 at 200 frames/s for 0.5 s
     sim_log = (tmp_path / "logs" / "sim.log").read_text()
-    assert f"duration reached: {frames} frames" in sim_log
+    assert f"run complete at frame {frames - 1} (duration): {frames} frames published" in sim_log
     assert counts["/sim/true_position"] == frames, counts
     # the loop's topics: one message per frame, plus any frame the lockstep sim had to resend
     # (same stamp) because a message was lost; every frame is there

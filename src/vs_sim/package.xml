@@ -10,6 +10,7 @@
   <exec_depend>vs_model</exec_depend>
   <exec_depend>vs_common</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <exec_depend>geometry_msgs</exec_depend>

@@ -1,7 +1,9 @@
 """`recorder_node`: topics into a rosbag2 bag (MCAP storage, written with rosbags).
 
-Messages are stored as received (serialized CDR, no conversion); log times are the recorder's
-receive times; topic names are resolved in the recorder's namespace (relative names: a
+Messages are stored as received (serialized CDR, no conversion), each once: a message equal to
+the previous one on a stamped per-frame topic (RESENT_TOPICS) is a frame the lockstep sim sent
+again, or a node's repeated answer to it, and is counted, not stored; log times are the
+recorder's receive times; topic names are resolved in the recorder's namespace (relative names: a
 recorder in /left records /left/tracker/centroid). The topics of the project's table
 (vs_common.topics) are subscribed at start with their known type, so nothing is missed while
 the graph discovers itself; any other topic is subscribed once a publisher offers it (its type
@@ -60,6 +62,8 @@ KNOWN_TOPICS = {t.name: t for t in (*RECORDED, T.IMAGE)}
 DEFAULT_TOPICS = [t.name for t in RECORDED] + [T.DIAGNOSTICS]
 TRUTH_TOPICS = tuple(t.name for t in RECORDED if t.truth)
 FRAME_TOPICS = tuple(t.name for t in T.TOPICS if t.per_frame)
+# a lockstep frame resent (its command lost) comes again on these, byte for byte
+RESENT_TOPICS = (*FRAME_TOPICS, T.CAMERA_INFO.name, T.APPLIED.name)
 DIAGNOSTICS_TYPE = "diagnostic_msgs/msg/DiagnosticArray"
 
 
@@ -175,6 +179,9 @@ class RecorderNode(VsNode):
         self.pending: list[str] = []  # not in the table: subscribed once the graph has them
         self.names = {t: self.resolve_topic_name(t) for t in topics}  # as the bag holds them
         self.gaps = {t: StampGaps() for t in topics if T.relative(t) in FRAME_TOPICS}
+        # the last message stored of each RESENT_TOPICS topic, and the copies left out
+        self.previous: dict[str, bytes] = {t: b"" for t in topics if T.relative(t) in RESENT_TOPICS}
+        self.resent = dict.fromkeys(self.previous, 0)
         for topic in topics:
             self.counts[topic] = 0
             known = KNOWN_TOPICS.get(T.relative(topic))
@@ -214,6 +221,7 @@ class RecorderNode(VsNode):
         """Level, message and values of this node's /diagnostics status."""
         values: dict[str, object] = {f"messages {self.names[t]}": n for t, n in self.counts.items()}
         values.update({f"missing {self.names[t]}": g.missing for t, g in self.gaps.items()})
+        values.update({f"resent {self.names[t]}": n for t, n in self.resent.items() if n})
         values["queued"] = self.inbox.qsize()
         if self.pending:
             values["never_offered"] = ", ".join(self.names[t] for t in self.pending)
@@ -275,6 +283,12 @@ class RecorderNode(VsNode):
         """Write what the callbacks queued, until a None arrives."""
         while (item := self.inbox.get()) is not None:
             topic, received, data = item
+            if topic in self.previous:
+                data = bytes(data)
+                if data == self.previous[topic]:
+                    self.resent[topic] += 1
+                    continue
+                self.previous[topic] = data
             conn = self.connections.get(topic)
             if conn is None:  # the first message: the publishers' QoS into the metadata
                 conn = self.connections[topic] = self.writer.add_connection(
@@ -312,7 +326,9 @@ class RecorderNode(VsNode):
             self.writer.close()
             set_distribution(self.bag, os.environ.get("ROS_DISTRO", "jazzy"))
             summary = ", ".join(
-                f"{t} {n}" + (f" ({self.gaps[t].missing} missing)" if t in self.gaps else "")
+                f"{t} {n}"
+                + (f" ({self.gaps[t].missing} missing)" if t in self.gaps else "")
+                + (f" ({self.resent[t]} resent, stored once)" if self.resent.get(t) else "")
                 for t, n in self.counts.items()
                 if n
             )

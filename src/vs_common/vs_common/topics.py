@@ -48,6 +48,8 @@ EXPOSURE_MEAN = Topic("sim/exposure_mean", "geometry_msgs/msg/PointStamped", "re
 RECORDER_READY = Topic("vs/recorder_ready", "std_msgs/msg/Empty", "reliable")
 IDENT_RESULT = Topic("ident/result", "std_msgs/msg/String", "latched")
 CALIBRATE_RESULT = Topic("calibrate/result", "std_msgs/msg/String", "latched")
+# the stamp of an experiment's last frame (ident, calibrate): the sim ends the run there
+LAST_FRAME = Topic("vs/last_frame", "builtin_interfaces/msg/Time", "latched")
 DIAGNOSTICS = "/diagnostics"  # absolute: the stack's aggregator
 
 TOPICS: tuple[Topic, ...] = (
@@ -69,6 +71,7 @@ TOPICS: tuple[Topic, ...] = (
     RECORDER_READY,
     IDENT_RESULT,
     CALIBRATE_RESULT,
+    LAST_FRAME,
 )
 BY_NAME = {t.name: t for t in TOPICS}
 

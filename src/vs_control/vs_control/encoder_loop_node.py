@@ -3,20 +3,34 @@
 the encoder sample, collect /tracker/centroid by stamp, and publish their result as JSON on the
 latched topic `<name>/result` (std_msgs/String; also printed) before they finish.
 
-A stack starts them when it is ready: with `wait_for_start` true the node commands zero until
-a call of its `<name>/start` service (std_srvs/Trigger); otherwise it starts on the first
-encoder sample. A start while running, or after the end, is refused with the reason.
+A stack starts them when it is ready: with `wait_for_start` true the node listens to the
+encoder only from a call of its `<name>/start` service (std_srvs/Trigger), so a sim that waits
+for its encoder readers (`wait_for`, as `vs launch` sets it) holds frame 0 until then; otherwise
+it starts on the first encoder sample. A start while running, or after the end, is refused
+with the reason.
+
+The experiment's frames follow from the stamps: it starts at the first frame it receives once
+the camera is seen (a centroid), announces its last frame on `vs/last_frame` (latched; a sim
+ends the run with that frame) and answers that frame with a zero command (the arm stops). On
+sim time (`use_sim_time`: a lockstep sim, which waits for each command) the first frame waits
+for its own centroid before it is answered, so a run's frames do not depend on which message
+came first; on the live clock each frame without a centroid yet is answered with zero. After
+the last frame the node waits up to CENTROID_WAIT_S wall s for the tracker's centroids to
+reach it, then publishes its result and finishes.
 """
 
 from __future__ import annotations
 
 import json
 import math
+import time
 from pathlib import Path
 
 import numpy as np
 import yaml
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
+from rclpy.clock import Clock, ClockType
 from sensor_msgs.msg import JointState
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
@@ -30,6 +44,7 @@ from vs_common.node import (
     declare_qos,
     from_stamp,
     run,
+    to_stamp,
 )
 from vs_common.qos import deep, profile
 from vs_model.errors import ModelError
@@ -55,18 +70,23 @@ class EncoderLoopNode(VsNode):
             JointState, T.COMMAND.name, declare_qos(self, "command", "best_effort")
         )
         self.answer = CommandAnswer(self.pub)
-        self.create_subscription(
-            JointState,
-            T.ENCODER.name,
-            self.on_encoder,
-            declare_qos(self, "encoder", "sensor_data"),
-        )
+        self.encoder_qos = declare_qos(self, "encoder", "sensor_data")
+        self.encoder_sub = None  # made at the start
         # a record of the experiment, not a loop input: a lagging tracker's burst is kept
         centroid_qos = deep(declare_qos(self, "centroid", "sensor_data"), CENTROID_QUEUE)
         self.create_subscription(PointStamped, T.CENTROID.name, self.on_centroid, centroid_qos)
-        self.k = 0
-        self.held = 0  # frames held still after the experiment, waiting for centroids
+        self.k = 0  # frames of the experiment answered
+        self.length = 1  # frames of the experiment, its last (a stop) included: set by the node
         self.unseen = 0  # frames held still before it, waiting for the first centroid
+        self.lockstep = bool(self.get_parameter("use_sim_time").value)
+        self.pending: JointState | None = None  # lockstep: the first frame, until its centroid
+        self.pending_since = math.inf  # wall (monotonic) s
+        self.last_frame: int | None = None  # frame_of the experiment's last frame
+        self.ended_at: float | None = None  # wall (monotonic) s its last frame was answered
+        self.pub_last = self.create_publisher(Time, T.LAST_FRAME.name, profile("latched"))
+        # wall time: sim time stands still once the sim has ended the run
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(0.05, self.on_wall_timer, clock=steady)
         self.stamps: list[float] = []
         self.encoder: list[float] = []
         self.centroids: dict[int, float] = {}
@@ -75,6 +95,15 @@ class EncoderLoopNode(VsNode):
         )
         self.pub_result = self.create_publisher(String, f"{name}/result", profile("latched"))
         self.create_service(Trigger, f"{name}/start", self.srv_start)
+        if self.started:
+            self.listen()
+
+    def listen(self) -> None:
+        """Subscribe to the encoder: the experiment's frames."""
+        if self.encoder_sub is None:
+            self.encoder_sub = self.create_subscription(
+                JointState, T.ENCODER.name, self.on_encoder, self.encoder_qos
+            )
 
     def srv_start(self, request: Trigger.Request, response: Trigger.Response) -> Trigger.Response:
         if self.finished:
@@ -83,23 +112,88 @@ class EncoderLoopNode(VsNode):
             response.success, response.message = False, "already running"
         else:
             self.started = True
+            self.listen()
             response.success, response.message = True, "started"
             self.get_logger().info("started by a call of the start service")
         return response
 
-    def waiting(self, msg: JointState) -> bool:
-        """Not started yet, or started but the camera not seen yet (no centroid: the tracker's
-        side of discovery can lag under load, and moves it misses cannot be identified; at most
-        CENTROID_WAIT_S of frames): answer the frame with a zero command (a lockstep sim waits
-        for one) and do nothing else."""
-        if self.started and (
-            self.k > 0 or self.centroids or self.unseen >= CENTROID_WAIT_S * self.fs
-        ):
-            return False
-        if not self.resent(msg):
+    def on_encoder(self, msg: JointState) -> None:
+        """One frame: of the experiment, or held still before or after it."""
+        if self.finished or not msg.position or self.resent(msg):
+            return
+        if self.ended_at is not None:  # a sim that goes on after the last frame: held still
             self.command(msg.header, 0.0)
-            self.unseen += self.started
+            self.check_done()
+            return
+        if self.waiting(msg):
+            return
+        if self.k == 0:
+            self.announce_last_frame(msg)
+        self.experiment_frame(msg)
+        self.k += 1
+        if self.k >= self.length:
+            self.ended_at = time.monotonic()
+            self.check_done()
+
+    def experiment_frame(self, msg: JointState) -> None:
+        """Answer frame `self.k` of the experiment (the node's law)."""
+        raise NotImplementedError
+
+    def waiting(self, msg: JointState) -> bool:
+        """Before the experiment: True while the camera is not seen (the tracker's side of
+        discovery can lag under load, and moves it misses cannot be identified). On sim time
+        the frame is held unanswered until its own centroid is in (`pending`; a frame the sim
+        sent instead is answered zero); live, it is answered with zero. At most
+        CENTROID_WAIT_S s (of frames, live) of waiting."""
+        if self.k > 0:
+            return False
+        if not self.lockstep:
+            if self.centroids or self.unseen >= CENTROID_WAIT_S * self.fs:
+                return False
+            self.command(msg.header, 0.0)
+            self.unseen += 1
+            return True
+        frame = self.frame_of(from_stamp(msg.header.stamp))
+        if frame in self.centroids or time.monotonic() - self.pending_since > CENTROID_WAIT_S:
+            self.pending = None
+            return False
+        if self.pending is not None and self.pending.header.stamp != msg.header.stamp:
+            self.command(self.pending.header, 0.0)  # the sim went on without it
+            self.unseen += 1
+        self.pending_since = min(self.pending_since, time.monotonic())
+        self.pending = msg
         return True
+
+    def announce_last_frame(self, msg: JointState) -> None:
+        """Latch the stamp of the experiment's last frame on vs/last_frame, from its first."""
+        stamp = from_stamp(msg.header.stamp)
+        self.last_frame = self.frame_of(stamp) + self.length - 1
+        self.pub_last.publish(to_stamp(stamp + (self.length - 1) / self.fs))
+
+    def on_wall_timer(self) -> None:
+        if self.finished:
+            return
+        if self.pending is not None and time.monotonic() - self.pending_since > CENTROID_WAIT_S:
+            msg, self.pending = self.pending, None
+            self.get_logger().warning(
+                f"no centroid of frame {self.frame_of(from_stamp(msg.header.stamp))} in"
+                f" {CENTROID_WAIT_S:g} s: the experiment starts without the camera"
+            )
+            self.on_encoder(msg)
+        self.check_done()
+
+    def check_done(self) -> None:
+        """After the last frame: done once the tracker's centroids reached it (the encoder
+        loop can run ahead of the tracker), or CENTROID_WAIT_S s after it."""
+        if self.ended_at is None or self.finished:
+            return
+        reached = bool(self.centroids) and max(self.centroids) >= self.last_frame
+        if reached or time.monotonic() - self.ended_at >= CENTROID_WAIT_S:
+            self.done()
+
+    def done(self) -> None:
+        """Publish the result and finish."""
+        raise NotImplementedError
 
     def publish_result(self, result: dict[str, object]) -> None:
         """The result, latched on `<name>/result` as JSON."""
@@ -109,7 +203,15 @@ class EncoderLoopNode(VsNode):
         return round(stamp * self.fs)
 
     def on_centroid(self, msg: PointStamped) -> None:
-        self.centroids[self.frame_of(from_stamp(msg.header.stamp))] = msg.point.x
+        frame = self.frame_of(from_stamp(msg.header.stamp))
+        self.centroids[frame] = msg.point.x
+        if self.finished:
+            return
+        pending = self.pending
+        if pending is not None and frame == self.frame_of(from_stamp(pending.header.stamp)):
+            self.pending = None
+            self.on_encoder(pending)  # the first frame: its centroid is in
+        self.check_done()
 
     def command(self, header: object, u: float) -> None:
         out = JointState()
@@ -122,23 +224,8 @@ class EncoderLoopNode(VsNode):
         """A frame the lockstep sim sent again (its command was lost): answered again."""
         return self.answer.repeated(from_stamp(msg.header.stamp))
 
-    def hold_for_centroids(self, msg: JointState, last_frame: int) -> bool:
-        """After the experiment: True (the frame answered with a zero command) while the
-        tracker's centroids have not reached `last_frame` and less than CENTROID_WAIT_S of
-        frames were held; the encoder loop can run ahead of the tracker (lockstep under load)."""
-        if (self.centroids and max(self.centroids) >= last_frame) or (
-            self.held >= CENTROID_WAIT_S * self.fs
-        ):
-            return False
-        self.command(msg.header, 0.0)
-        self.held += 1
-        return True
-
     def centroid_series(self) -> np.ndarray:
         return np.array([self.centroids.get(self.frame_of(t), math.nan) for t in self.stamps])
-
-    def on_encoder(self, msg: JointState) -> None:
-        raise NotImplementedError
 
 
 class IdentNode(EncoderLoopNode):
@@ -170,16 +257,14 @@ class IdentNode(EncoderLoopNode):
             JointState, T.IDENT_REFERENCE.name, declare_qos(self, "reference", "best_effort")
         )
         self.seg = -1
+        self.length = self.reference.size + 1  # the plan, then a stop
         self.get_logger().info(
             f"identification: {len(self.segments)} segments, {self.reference.size / self.fs:.1f} s"
         )
 
-    def on_encoder(self, msg: JointState) -> None:
-        if self.finished or not msg.position or self.waiting(msg) or self.resent(msg):
-            return
-        if self.k >= self.reference.size:
-            if not self.hold_for_centroids(msg, self.frame_of(self.stamps[-1])):
-                self.done()
+    def experiment_frame(self, msg: JointState) -> None:
+        if self.k >= self.reference.size:  # the last frame: the arm stops
+            self.command(msg.header, 0.0)
             return
         r = float(self.reference[self.k])
         seg = next(i for i, s in enumerate(self.segments) if s.start <= self.k < s.stop)
@@ -198,10 +283,8 @@ class IdentNode(EncoderLoopNode):
         ref.name = ["arm"]
         ref.position = [r]
         self.pub_ref.publish(ref)
-        self.k += 1
 
     def done(self) -> None:
-        self.command(JointState().header, 0.0)
         cen, enc = self.centroid_series(), np.array(self.encoder)
         rows = []
         for s in self.segments:
@@ -243,19 +326,13 @@ class CalibrateNode(EncoderLoopNode):
             self.plan = calibration_commands(frames, amp)
         except ModelError as exc:
             raise StartupError(str(exc)) from None
+        self.length = self.plan.size + 2  # the moves, then two frames still
 
-    def on_encoder(self, msg: JointState) -> None:
-        if self.finished or not msg.position or self.waiting(msg) or self.resent(msg):
-            return
+    def experiment_frame(self, msg: JointState) -> None:
         frame = self.frame_of(from_stamp(msg.header.stamp))
-        if self.k >= self.plan.size + 2:
-            if not self.hold_for_centroids(msg, max(self.by_frame)):
-                self.done()
-            return
         u = float(self.plan[self.k]) if self.k < self.plan.size else 0.0
         self.command(msg.header, u)
         self.by_frame[frame] = (msg.position[0], u)  # aligned by stamp: a lost message is a gap
-        self.k += 1
 
     def done(self) -> None:
         frames = np.arange(min(self.by_frame), max(self.by_frame) + 1)

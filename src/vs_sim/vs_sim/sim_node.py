@@ -20,7 +20,14 @@ Clock modes:
   frame k (stamped at or after frame k's instant) arrives. Without it for RESEND_AFTER s (a
   message lost, e.g. while DDS discovery completes), frame k's image and encoder are sent
   again with the same stamp (the nodes answer a repeated stamp with their previous command);
-  after `lockstep_timeout` s the sim advances without it and says so.
+  after `lockstep_timeout` s the sim advances without it and says so. With no command source
+  on /sim/drive (no publisher CONNECT_SETTLE s after the rest of the graph connected) the sim
+  says so once and runs open loop at full speed; the first source that appears (a publisher
+  or a drive) locks every later frame to its drive.
+
+Either clock ends the run after `duration`, or after the last frame an experiment announces
+(its stamp, latched on `vs/last_frame`): in lockstep once that frame's drive is in, so the run
+ends at a frame boundary.
 """
 
 from __future__ import annotations
@@ -30,6 +37,7 @@ import threading
 import time
 from dataclasses import replace
 
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -38,6 +46,7 @@ from vs_common import topics as T
 from vs_common.camera_info import OPTICAL_FRAME, camera_info
 from vs_common.diagnostics import GridSlots, StatusPublisher
 from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run, to_stamp
+from vs_common.qos import profile
 from vs_model.effects import ExposureAveraging, parse_effect
 from vs_model.errors import ModelError
 from vs_model.modelfile import load
@@ -46,7 +55,10 @@ from .render import SensorConfig
 from .rig import Frame, SimRig
 
 RESEND_AFTER = 0.2  # lockstep: wall s without the frame's command before the frame is resent
-CONNECT_SETTLE = 1.0  # realtime: wall s from the graph looking connected to frame 0
+CONNECT_SETTLE = 1.0  # realtime: wall s from the graph looking connected to frame 0; lockstep:
+# wall s from the rest connected to frame 0 open loop, while no command source is on the graph
+LOCKSTEP_SETTLE = 0.3  # lockstep: wall s from the whole loop connected to frame 0
+OPEN_LOOP_BURST = 0.01  # lockstep open loop: wall s of frames per timer callback
 
 
 class SimNode(VsNode):
@@ -182,6 +194,8 @@ class SimNode(VsNode):
         self.last_drive_stamp = -math.inf  # lockstep: the apply instant accepted last
         self.expect_drives = False  # realtime: a command source was on the graph at frame 0
         self.closed_k: int | None = None  # realtime: the frame the first drive arrived for
+        self.last_frame_stamp: float | None = None  # announced on vs/last_frame
+        self.create_subscription(Time, T.LAST_FRAME.name, self.on_last_frame, profile("latched"))
         self.status = StatusPublisher(self, self.diagnostics)
         self.current: Frame | None = None
         self.resends = 0
@@ -189,8 +203,11 @@ class SimNode(VsNode):
         if self.clock_mode == "lockstep":
             self.pub_clock = self.create_publisher(Clock, "/clock", 10)
             self.created = time.monotonic()
-            self.connected_at: float | None = None
+            self.connected_at: float | None = None  # the whole loop, command source too
+            self.inputs_at: float | None = None  # image subscribers and wait_for
             self.waiting_since = math.inf
+            self.open_timer = None  # open loop: the timer that steps the frames
+            self.open_loop_frames = 0
             self.create_timer(min(self.timeout / 4, 0.05), self.on_lockstep_timer)
         else:
             self.start = time.time()
@@ -251,6 +268,9 @@ class SimNode(VsNode):
             origin = self.duration_origin()
             if origin is not None and (k - origin) * period > self.duration + 1e-9:
                 return
+            last = self.last_frame()
+            if last is not None and k > last:
+                return
 
     def on_drive(self, msg: JointState) -> None:
         if not msg.velocity or not math.isfinite(msg.velocity[0]):
@@ -282,6 +302,10 @@ class SimNode(VsNode):
                     at = now
                 self.rig.command(u, at + lag)
             return
+        if self.finished:
+            return
+        if self.open_timer is not None:  # a command source, before the graph showed it
+            self.lock_to_source()
         t_k = self.rig.k * self.model.period
         if t_k - 1e-9 <= stamp <= self.last_drive_stamp + 1e-9 and u == 0.0:
             self.rig.command(u, stamp + lag)  # a stop after this frame's drive: no step
@@ -302,24 +326,109 @@ class SimNode(VsNode):
         else:
             self.step()
 
-    # Lockstep.
-    def loop_connected(self) -> bool:
-        """A command source and the awaited image subscribers are on the graph."""
-        # lockstep needs a command source; realtime runs without one too (sense graphs)
-        drivers = self.count_publishers(self.sub_drive.topic_name) or self.clock_mode == "realtime"
-        rest = all(self.count_subscribers(t) >= n for t, n in self.wait_for)
-        return (
-            bool(drivers) and self.pub_image.get_subscription_count() >= self.wait_images and rest
+    def on_last_frame(self, msg: Time) -> None:
+        """An experiment's last frame: the run ends with it."""
+        self.last_frame_stamp = from_stamp(msg)
+        last = self.last_frame()
+        self.get_logger().info(
+            f"the run ends with frame {last} ({self.last_frame_stamp:.6f} s), announced on"
+            f" {T.LAST_FRAME.name}"
+            if last is not None
+            else f"the run ends with the frame stamped {self.last_frame_stamp:.6f} s"
         )
+
+    def last_frame(self) -> int | None:
+        """The index of the frame announced on vs/last_frame (None: none, or the realtime
+        frame clock not started)."""
+        if self.last_frame_stamp is None:
+            return None
+        if self.clock_mode == "realtime":
+            if not self.running:
+                return None
+            return round((self.last_frame_stamp - self.start) / self.model.period)
+        return round(self.last_frame_stamp / self.model.period)
+
+    # Lockstep.
+    def inputs_connected(self) -> bool:
+        """The awaited image subscribers and `wait_for` counts are on the graph."""
+        rest = all(self.count_subscribers(t) >= n for t, n in self.wait_for)
+        return self.pub_image.get_subscription_count() >= self.wait_images and rest
+
+    def has_source(self) -> bool:
+        """A command source (a publisher of /sim/drive) is on the graph."""
+        return self.count_publishers(self.sub_drive.topic_name) > 0
+
+    def loop_connected(self) -> bool:
+        """The inputs are connected and, in lockstep, a command source is on the graph
+        (realtime runs without one too: sense graphs)."""
+        return (self.clock_mode == "realtime" or self.has_source()) and self.inputs_connected()
+
+    def start_lockstep(self, now: float) -> None:
+        """Frame 0: LOCKSTEP_SETTLE s after the whole loop connected (the other side may still
+        be matching us); open loop CONNECT_SETTLE s after the inputs connected with no command
+        source; or at `start_timeout`."""
+        source = self.has_source()
+        inputs = self.inputs_connected()
+        if self.inputs_at is None and inputs:
+            self.inputs_at = now
+        if self.connected_at is None and inputs and source:
+            self.connected_at = now
+        if self.connected_at is not None and now - self.connected_at > LOCKSTEP_SETTLE:
+            self.step()
+        elif now - self.created > self.start_timeout and source:
+            self.step()
+        elif now - self.created > self.start_timeout:
+            self.start_open_loop()
+        elif not source and self.inputs_at is not None and now - self.inputs_at > CONNECT_SETTLE:
+            self.start_open_loop()
+
+    def start_open_loop(self) -> None:
+        """No command source: frames at full speed, the drive held (the board's watchdog as
+        set), until a source appears."""
+        self.get_logger().info(
+            f"lockstep: no command source on {self.sub_drive.topic_name}: running open loop at"
+            " full speed; a source that appears locks each later frame to its drive"
+        )
+        self.open_timer = self.create_timer(0.001, self.on_open_loop)
+
+    def on_open_loop(self) -> None:
+        """Open loop: frames for OPEN_LOOP_BURST s, unless a command source appeared."""
+        if self.finished or self.open_timer is None:
+            return
+        if self.has_source():
+            self.lock_to_source()
+            return
+        until = time.monotonic() + OPEN_LOOP_BURST
+        while time.monotonic() < until:
+            if self.duration_reached():
+                self.stop_open_loop()
+                self._report_end()
+                return
+            self.step()
+            self.open_loop_frames += 1
+
+    def stop_open_loop(self) -> None:
+        if self.open_timer is not None:
+            self.destroy_timer(self.open_timer)
+            self.open_timer = None
+
+    def lock_to_source(self) -> None:
+        """A command source appeared: the frame just produced waits for its drive, and so does
+        every later one."""
+        self.stop_open_loop()
+        self.get_logger().info(
+            f"lockstep: a command source is on {self.sub_drive.topic_name}: from frame"
+            f" {max(self.rig.k, 0)} each frame waits for its drive"
+        )
+        self.resends = 0
+        self.waiting_since = time.monotonic()
 
     def on_lockstep_timer(self) -> None:
         now = time.monotonic()
+        if self.finished or self.open_timer is not None:
+            return
         if self.frames == 0:
-            if self.connected_at is None and self.loop_connected():
-                self.connected_at = now  # give the other side a moment to match us too
-            ready = self.connected_at is not None and now - self.connected_at > 0.3
-            if ready or now - self.created > self.start_timeout:
-                self.step()
+            self.start_lockstep(now)
             return
         waited = now - self.waiting_since
         if waited > self.timeout:
@@ -426,7 +535,11 @@ class SimNode(VsNode):
         return self.closed_k
 
     def duration_reached(self) -> bool:
-        """The last frame of `duration` has been produced."""
+        """The run's last frame has been produced: that of `duration`, or the one announced on
+        vs/last_frame."""
+        last = self.last_frame()
+        if last is not None and self.rig.k >= last:
+            return True
         origin = self.duration_origin()
         return origin is not None and (
             (self.rig.k - origin) * self.model.period >= self.duration - 1e-12
@@ -439,6 +552,7 @@ class SimNode(VsNode):
             "frames_dropped": self.dropped,
             "frames_before_loop_closed": self.closed_k or 0,
             "frames_without_command": self.late_frames,
+            "frames_open_loop": self.open_loop_frames if self.clock_mode == "lockstep" else 0,
             "drives": self.drives,
             # from the first drive's instant to the last: how many got one, how many none
             "drive_instants": self.drive_slots.span,
@@ -455,9 +569,13 @@ class SimNode(VsNode):
 
     def _report_end(self) -> None:
         v = self.status_values()
+        last = self.last_frame()
+        why = "the announced last frame" if last is not None and self.rig.k >= last else "duration"
         self.get_logger().info(
-            f"duration reached: {v['frames']} frames published, {v['frames_dropped']} dropped"
-            f" (instant missed), {v['frames_without_command']} without their command (lockstep),"
+            f"run complete at frame {self.rig.k} ({why}): {v['frames']} frames published,"
+            f" {v['frames_dropped']} dropped (instant missed),"
+            f" {v['frames_without_command']} without their command (lockstep),"
+            f" {v['frames_open_loop']} open loop (lockstep, no command source),"
             f" {v['drives_late']} drives late (at most {v['drives_late_max_ms']} ms),"
             f" {v['board_watchdog_stops']} board watchdog stops"
         )
@@ -466,7 +584,7 @@ class SimNode(VsNode):
 
     def _check_duration(self) -> None:
         """Realtime: stop after the last frame (lockstep waits for its command first)."""
-        if self.duration_reached():
+        if not self.finished and self.duration_reached():
             self._report_end()
 
 
