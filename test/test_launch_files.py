@@ -5,6 +5,7 @@ launch wheel): each names installed executables and parameters its nodes declare
 from __future__ import annotations
 
 import ast
+import importlib
 import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
@@ -14,6 +15,7 @@ import yaml
 
 from vs_bringup.composed import CLASSES, NODE_NAMES
 from vs_bringup.launch import build_graph, config_file
+from vs_common.parameters import ParameterSchema
 from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
 
 SRC = Path(__file__).resolve().parents[1] / "src"
@@ -36,10 +38,19 @@ def executables(pkg: str) -> dict[str, Path]:
     return out
 
 
+def schemas(module: Path) -> list[ParameterSchema]:
+    """The parameter tables (vs_common.parameters.ParameterSchema) a node module defines."""
+    name = ".".join(module.relative_to(module.parents[1]).with_suffix("").parts)
+    mod = importlib.import_module(name)
+    return [v for v in vars(mod).values() if isinstance(v, ParameterSchema)]
+
+
 def declared(module: Path) -> set[str]:
-    """Parameter names a node module declares: declare(self, NAME, ...), its local shorthands
-    d(NAME, ...) / p(NAME, ...), and declare_qos(self, KEY, ...) as qos.KEY."""
+    """Parameter names a node module declares: its ParameterSchema tables, declare(self,
+    NAME, ...), its local shorthands d(NAME, ...) / p(NAME, ...), and declare_qos(self, KEY,
+    ...) as qos.KEY."""
     names: set[str] = {"use_sim_time"}  # every rclpy node's
+    names |= {p.name for schema in schemas(module) for p in schema.params}
     for node in ast.walk(ast.parse(module.read_text())):
         if not isinstance(node, ast.Call) or not isinstance(node.func, ast.Name):
             continue
@@ -132,7 +143,8 @@ def runtime_declared(module: Path) -> tuple[set[str], set[str]]:
             return names(value.left) | names(value.right)
         return set()
 
-    writable, runtime = set(), set()
+    writable = {n for schema in schemas(module) for n in schema.runtime}
+    runtime: set[str] = set()
     for node in ast.walk(tree):
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Name):
             kw = {k.arg: k.value for k in node.keywords}
@@ -145,7 +157,10 @@ def runtime_declared(module: Path) -> tuple[set[str], set[str]]:
         if isinstance(node, ast.Assign) and any(
             isinstance(t, ast.Name) and t.id == "RUNTIME_PARAMETERS" for t in node.targets
         ):
-            runtime |= names(node.value)
+            if isinstance(node.value, ast.Attribute):  # PARAMETERS.runtime
+                runtime |= {n for schema in schemas(module) for n in schema.runtime}
+            else:
+                runtime |= names(node.value)
     return writable, runtime
 
 
@@ -163,7 +178,14 @@ def test_the_runtime_parameter_finder_sees_them():
     assert {"driver", "command_limit", "position_max"} <= writable
     assert writable == runtime
     writable, _ = runtime_declared(executables("vs_tracker")["tracker_node"])
-    assert writable == {"threshold", "weighting", "roi_half_size", "min_pixels"}
+    assert writable == {
+        "threshold",
+        "weighting",
+        "roi_half_size",
+        "min_pixels",
+        "peak_fraction",
+        "noise_sigmas",
+    }
 
 
 def test_the_analysis_reads_the_topics_of_the_table():
@@ -193,3 +215,31 @@ def test_each_launch_file_runs_the_loop_at_real_time_priority_and_the_recorder_b
         env = {e.get("name"): e.get("value") for e in n.iter("env")}
         want = "0" if n.get("name") == "recorder" else "$(var rt_priority)"
         assert env == {RT_PRIORITY_ENV: want}, n.get("name")
+
+
+def test_the_parameter_page_is_what_the_nodes_declare():
+    """docs/parameters.md is generated from the nodes' tables: regenerate it with
+    `python -m vs_bringup.parameter_docs docs/parameters.md` when a parameter changes."""
+    from vs_bringup.parameter_docs import page
+
+    assert (SRC.parent / "docs" / "parameters.md").read_text() == page()
+
+
+@pytest.mark.parametrize("exe", sorted(CLASSES))
+def test_each_node_prints_its_parameters_on_help_without_starting(exe):
+    """`NODE --help` used to start the node; now its usage and table, exit 0, no DDS."""
+    import subprocess
+    import sys
+
+    p = subprocess.run(
+        [str(Path(sys.executable).parent / exe), "--help"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+    )
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith(f"usage: {exe} [--ros-args")
+    module, _, cls = CLASSES[exe].partition(":")
+    schema = getattr(importlib.import_module(module), cls).PARAMETERS
+    shown = [ln.split()[0] for ln in p.stdout.splitlines() if ln.startswith("  ")]
+    assert shown == [q.name for q in schema.params]

@@ -75,13 +75,14 @@ def blocks(text: str) -> list[Block]:
 def pattern(quoted: str) -> tuple[re.Pattern, list[str]]:
     """A regex matching the quoted line with any numbers in place of its numbers, and them."""
     parts, numbers, pos = [], [], 0
+    quoted = quoted.strip()
     for m in NUMBER.finditer(quoted):
         parts.append(re.escape(quoted[pos : m.start()]))
         parts.append(f"({NUMBER.pattern})")
         numbers.append(m.group())
         pos = m.end()
     parts.append(re.escape(quoted[pos:]))
-    body = re.sub(r"(\\ )+", r"\\s+", "".join(parts).strip())
+    body = re.sub(r"(\\ )+", r"\\s+", "".join(parts))
     return re.compile(body), numbers
 
 
@@ -146,7 +147,7 @@ def test_each_readme_block_runs_as_pasted_and_prints_what_it_quotes(block, workd
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     for cmd in block.commands:
         p = subprocess.run(
-            ["bash", "-c", cmd],
+            ["bash", "-c", cmd.line],
             cwd=workdir,
             env=env,
             capture_output=True,
@@ -154,10 +155,7 @@ def test_each_readme_block_runs_as_pasted_and_prints_what_it_quotes(block, workd
             timeout=600,
         )
         out = p.stdout + p.stderr
-        assert p.returncode == 0, f"README line {block.start}: `{cmd}` exited {p.returncode}\n{out}"
-        missing = check(out, cmd_quoted(cmd, block), block.rel)
-        assert not missing, f"README line {block.start}: `{cmd}`:\n" + "\n".join(missing)
-
-
-def cmd_quoted(cmd: str, block: Block) -> list[str]:
-    return next(c.quoted for c in block.commands if c.line == cmd)
+        where = f"README line {block.start}: `{cmd.line}`"
+        assert p.returncode == 0, f"{where} exited {p.returncode}\n{out}"
+        missing = check(out, cmd.quoted, block.rel)
+        assert not missing, f"{where}:\n" + "\n".join(missing)

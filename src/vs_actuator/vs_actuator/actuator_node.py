@@ -42,13 +42,12 @@ from vs_common.loop_timing import LATENCY_BUDGET, FrameRateCheck, default_actuat
 from vs_common.node import (
     GuardedCallbacks,
     StartupError,
-    declare,
-    declare_qos,
     from_stamp,
     reject_choices,
     run,
     to_stamp,
 )
+from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
 from vs_common.qos import profile
 
 from .drivers import Driver, DriverError, NullDriver, SerialDriver, SimDriver
@@ -69,82 +68,100 @@ LIMIT_PARAMETERS = (
 )
 
 
+LIM = DEFAULT_LIMITS
+PARAMETERS = ParameterSchema(
+    Parameter(
+        "driver", "null", "motor driver (read at configure)", choices=DRIVERS, runtime=True
+    ),
+    Parameter("port", "", "serial: device path (read at configure)", runtime=True),
+    Parameter("expect_ack", False, "serial: wait for OK after each line", runtime=True),
+    Parameter(
+        "board_watchdog_periods",
+        10,
+        "serial: the board's own watchdog, frame periods (0: the board has none)",
+        0,
+        100000,
+        runtime=True,
+    ),
+    Parameter("frame_rate", 100.0, "loop rate, Hz (watchdog unit)", 1.0, 5000.0),
+    Parameter(
+        "actuation_delay",
+        lambda v: default_actuation_delay(v.number("frame_rate")),
+        "s from a command's stamp (its image's instant) to its taking effect; the"
+        " controller's design model must hold the same",
+        0.0,
+        1.0,
+        shown=f"max(1/frame_rate, {LATENCY_BUDGET * 1e3:g} ms)",
+    ),
+    Parameter(
+        "command_limit",
+        LIM.command_limit,
+        "|drive| max (.inf: none)",
+        1e-9,
+        math.inf,
+        runtime=True,
+    ),
+    Parameter(
+        "rate_limit",
+        LIM.rate_limit,
+        "drive change per s (.inf: none)",
+        1e-9,
+        math.inf,
+        runtime=True,
+    ),
+    Parameter(
+        "position_min", math.nan, "soft limit, rad or m (-.inf: none; NaN: unset)", runtime=True
+    ),
+    Parameter(
+        "position_max", math.nan, "soft limit, rad or m (.inf: none; NaN: unset)", runtime=True
+    ),
+    Parameter(
+        "watchdog_periods",
+        LIM.watchdog_periods,
+        "frames without command",
+        1,
+        10000,
+        runtime=True,
+    ),
+    Parameter(
+        "max_command_age",
+        LIM.max_command_age,
+        "older commands refused, s",
+        1e-6,
+        1e3,
+        runtime=True,
+    ),
+    Parameter(
+        "autostart",
+        False,
+        "configure and activate at start (false: a lifecycle manager drives it)",
+    ),
+    qos_parameter("applied", "best_effort"),
+    qos_parameter("drive", "best_effort"),
+    qos_parameter("command", "best_effort"),
+    qos_parameter("encoder", "best_effort"),
+)
+
+
 class ActuatorNode(GuardedCallbacks, LifecycleNode):
-    """Limits, watchdog and emergency stop in front of a driver."""
+    """The hardware boundary: limits, watchdog and emergency stop in front of a driver."""
 
     finished = False
     exit_code = 0
-    RUNTIME_PARAMETERS = CONFIGURE_PARAMETERS + LIMIT_PARAMETERS
+    PARAMETERS = PARAMETERS
+    RUNTIME_PARAMETERS = PARAMETERS.runtime
 
     def __init__(self) -> None:
         super().__init__("actuator")
-        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        lim = DEFAULT_LIMITS
-        d("driver", "null", "motor driver (read at configure)", choices=DRIVERS, read_only=False)
-        d("port", "", "serial: device path (read at configure)", read_only=False)
-        d("expect_ack", False, "serial: wait for OK after each line", read_only=False)
-        d(
-            "board_watchdog_periods",
-            10,
-            "serial: the board's own watchdog, frame periods (0: the board has none)",
-            0,
-            100000,
-            read_only=False,
-        )
-        fs = float(d("frame_rate", 100.0, "loop rate, Hz (watchdog unit)", 1.0, 5000.0))
-        delay = float(
-            d(
-                "actuation_delay",
-                default_actuation_delay(fs),
-                "s from a command's stamp (its image's instant) to its taking effect; the"
-                " controller's design model must hold the same (default: one frame period,"
-                f" at least {LATENCY_BUDGET * 1e3:g} ms)",
-                0.0,
-                1.0,
-                read_only=True,
-            )
-        )
-        runtime = {"read_only": False}
-        d("command_limit", lim.command_limit, "|drive| max (.inf: none)", 1e-9, math.inf, **runtime)
-        d(
-            "rate_limit",
-            lim.rate_limit,
-            "drive change per s (.inf: none)",
-            1e-9,
-            math.inf,
-            **runtime,
-        )
-        d("position_min", math.nan, "soft limit, rad or m (-.inf: none; NaN: unset)", **runtime)
-        d("position_max", math.nan, "soft limit, rad or m (.inf: none; NaN: unset)", **runtime)
-        d(
-            "watchdog_periods",
-            lim.watchdog_periods,
-            "frames without command",
-            1,
-            10000,
-            **runtime,
-        )
-        d(
-            "max_command_age",
-            lim.max_command_age,
-            "older commands refused, s",
-            1e-6,
-            1e3,
-            **runtime,
-        )
+        v = PARAMETERS.declare(self)
+        fs = v.number("frame_rate")
+        delay = v.number("actuation_delay")
         self.frame_period = 1.0 / fs
         try:
             limits = self.limits_from({})
         except ValueError as exc:
             raise StartupError(str(exc)) from None
-        self.autostart = bool(
-            d(
-                "autostart",
-                False,
-                "configure and activate at start (false: a lifecycle manager drives it)",
-                read_only=True,
-            )
-        )
+        self.autostart = v.flag("autostart")
         self.safety = ActuatorSafety(limits)
         self.schedule = ActuationSchedule(delay)
         # gaps beyond the watchdog's window are pauses: the watchdog stops the motor then
@@ -162,18 +179,18 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         )
         self.published_state: tuple | None = None
         self.pub_applied = self.create_lifecycle_publisher(
-            JointState, T.APPLIED.name, declare_qos(self, "applied", "best_effort")
+            JointState, T.APPLIED.name, v.qos("applied")
         )
         self.pub_drive = self.create_lifecycle_publisher(
-            JointState, T.DRIVE.name, declare_qos(self, "drive", "best_effort")
+            JointState, T.DRIVE.name, v.qos("drive")
         )
         self.create_subscription(
             JointState,
             T.COMMAND.name,
             self.on_command,
-            declare_qos(self, "command", "best_effort"),
+            v.qos("command"),
         )
-        self.encoder_qos = declare_qos(self, "encoder", "best_effort")
+        self.encoder_qos = v.qos("encoder")
         self.create_subscription(Bool, T.ESTOP.name, self.on_estop, 10)
         self.create_service(Trigger, T.EMERGENCY_STOP, self.srv_estop)
         self.create_service(Trigger, T.RESET, self.srv_reset)

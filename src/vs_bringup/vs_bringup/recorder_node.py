@@ -40,7 +40,8 @@ from std_msgs.msg import Empty
 
 from vs_common import topics as T
 from vs_common.diagnostics import StampGaps, StatusPublisher
-from vs_common.node import StartupError, VsNode, declare, run
+from vs_common.node import StartupError, VsNode, run
+from vs_common.parameters import Parameter, ParameterSchema
 from vs_common.qos import deep, profile
 
 # the topics recorded by default (relative: resolved in the recorder's namespace), the
@@ -130,38 +131,41 @@ DEPTH = 2000
 IMAGE_DEPTH = 100
 
 
+PARAMETERS = ParameterSchema(
+    Parameter("bag", "", "output bag folder (must not exist)"),
+    Parameter("topics", DEFAULT_TOPICS, "topics to record"),
+    Parameter("duration", 0.0, "stop after s (0: never)", 0.0, 1e7),
+    Parameter(
+        "niceness",
+        10,
+        "added to this process's nice value at start (lower CPU priority than the loop)",
+        0,
+        19,
+    ),
+    Parameter(
+        "ready_when_matched",
+        [""],
+        "topics whose publishers must be matched before the recorder announces itself ready"
+        f" (a subscription on {READY_TOPIC})",
+    ),
+)
+
+
 class RecorderNode(VsNode):
-    """Writes what it receives."""
+    """Writes what it receives to an MCAP bag (rosbag2), log times = receive times."""
+
+    PARAMETERS = PARAMETERS
 
     def __init__(self) -> None:
         super().__init__("recorder")
-        bag = str(declare(self, "bag", "", "output bag folder (must not exist)"))
-        topics = list(declare(self, "topics", DEFAULT_TOPICS, "topics to record"))
-        self.duration = float(declare(self, "duration", 0.0, "stop after s (0: never)", 0.0, 1e7))
-        niceness = int(
-            declare(
-                self,
-                "niceness",
-                10,
-                "added to this process's nice value at start (lower CPU priority than the loop)",
-                0,
-                19,
-                read_only=True,
-            )
-        )
+        v = PARAMETERS.declare(self)
+        bag = v.text("bag")
+        topics = v.sequence("topics")
+        self.duration = v.number("duration")
+        niceness = v.integer("niceness")
         if niceness:
             os.nice(niceness)
-        self.required = [
-            t
-            for t in declare(
-                self,
-                "ready_when_matched",
-                [""],
-                "topics whose publishers must be matched before the recorder announces "
-                f"itself ready (a subscription on {READY_TOPIC})",
-            )
-            if t
-        ]
+        self.required = [t for t in v.sequence("ready_when_matched") if t]
         if not bag:
             raise StartupError("parameter 'bag' is required (the output folder)")
         if Path(bag).exists():

@@ -16,29 +16,37 @@ from sensor_msgs.msg import CameraInfo, Image
 from vs_common import topics as T
 from vs_common.camera_info import OPTICAL_FRAME, camera_info
 from vs_common.diagnostics import StatusPublisher
-from vs_common.node import StartupError, VsNode, declare, declare_qos, run, to_stamp
+from vs_common.node import StartupError, VsNode, run, to_stamp
+from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
 
 from .source import Capture, SourceError, open_source
 
+PARAMETERS = ParameterSchema(
+    Parameter("source", "", "device index, /dev/videoN, video file or folder"),
+    Parameter("frame_rate", 0.0, "Hz (0: the source's own)", 0.0, 10000.0),
+    Parameter("exposure", 0.0, "exposure, s (0: leave as is)", 0.0, 1.0),
+    Parameter("loop", False, "replay a file or folder forever"),
+    Parameter("frame_id", OPTICAL_FRAME, "frame_id of the images (an optical frame)"),
+    Parameter("duration", 0.0, "stop after s (0: never)", 0.0, 1e7),
+    Parameter("wait_for_subscribers", 0, "files: start once this many subscribers", 0, 100),
+    qos_parameter("image", "reliable"),
+    qos_parameter("camera_info", "reliable"),
+)
+
 
 class CameraNode(VsNode):
-    """Publishes what the source captures."""
+    """Publishes what a device, a video file or an image folder captures, as mono8 images."""
+
+    PARAMETERS = PARAMETERS
 
     def __init__(self) -> None:
         super().__init__("camera")
-        spec = str(declare(self, "source", "", "device index, /dev/videoN, video file or folder"))
-        rate = float(declare(self, "frame_rate", 0.0, "Hz (0: the source's own)", 0.0, 10000.0))
-        exposure = float(declare(self, "exposure", 0.0, "exposure, s (0: leave as is)", 0.0, 1.0))
-        self.loop = bool(declare(self, "loop", False, "replay a file or folder forever"))
-        self.frame_id = str(
-            declare(self, "frame_id", OPTICAL_FRAME, "frame_id of the images (an optical frame)")
-        )
-        self.duration = float(declare(self, "duration", 0.0, "stop after s (0: never)", 0.0, 1e7))
-        self.wait_subscribers = int(
-            declare(
-                self, "wait_for_subscribers", 0, "files: start once this many subscribers", 0, 100
-            )
-        )
+        v = PARAMETERS.declare(self)
+        spec, rate, exposure = v.text("source"), v.number("frame_rate"), v.number("exposure")
+        self.loop = v.flag("loop")
+        self.frame_id = v.text("frame_id")
+        self.duration = v.number("duration")
+        self.wait_subscribers = v.integer("wait_for_subscribers")
         try:
             self.source = open_source(spec, rate, exposure)
         except SourceError as exc:
@@ -47,10 +55,10 @@ class CameraNode(VsNode):
             for line in self.source.report.lines():
                 self.get_logger().info(line)
         self.pub = self.create_publisher(
-            Image, T.IMAGE.name, declare_qos(self, "image", "reliable")
+            Image, T.IMAGE.name, v.qos("image")
         )
         self.pub_info = self.create_publisher(
-            CameraInfo, T.CAMERA_INFO.name, declare_qos(self, "camera_info", "reliable")
+            CameraInfo, T.CAMERA_INFO.name, v.qos("camera_info")
         )
         self.published = 0
         self.started = time.monotonic()

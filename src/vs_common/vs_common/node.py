@@ -1,4 +1,5 @@
-"""Node plumbing: ranged parameters, per-topic QoS parameters, stamps, and a clean `main`."""
+"""Node plumbing: stamps, guarded callbacks, signals, bounded spinning, a clean `main` and
+`--help` (parameters: vs_common.parameters)."""
 
 from __future__ import annotations
 
@@ -12,93 +13,16 @@ from collections.abc import Callable, Sequence
 
 import rclpy
 from builtin_interfaces.msg import Time
-from rcl_interfaces.msg import (
-    FloatingPointRange,
-    IntegerRange,
-    ParameterDescriptor,
-    SetParametersResult,
-)
 from rclpy.node import Node
 
-from .qos import PROFILES, profile
+from .parameters import (  # noqa: F401 - the nodes import these from here
+    StartupError,
+    declare,
+    declare_qos,
+    reject_choices,
+    warn_unknown_parameters,
+)
 from .scheduling import RT_PRIORITY_ENV, realtime_priority
-
-
-class StartupError(Exception):
-    """A node cannot start (bad parameter, missing device); main() prints it and exits 2."""
-
-
-def declare(
-    node: Node,
-    name: str,
-    default: object,
-    description: str,
-    lo: float | None = None,
-    hi: float | None = None,
-    choices: Sequence[str] | None = None,
-    read_only: bool = True,
-) -> object:
-    """Declare a parameter with a descriptor (range or choices) and return its value.
-
-    Read-only unless the node applies changes at runtime (read_only=False: the node's
-    on-set-parameters callback validates and applies them; list them in the node's
-    RUNTIME_PARAMETERS): no parameter is accepted and then ignored. Out-of-range or unknown
-    values given at start-up raise StartupError with one line.
-    """
-    desc = ParameterDescriptor(description=description, read_only=read_only)
-    if choices:
-        desc.additional_constraints = "one of: " + ", ".join(choices)
-    if lo is not None and hi is not None:
-        if isinstance(default, bool):
-            pass
-        elif isinstance(default, int):
-            desc.integer_range = [IntegerRange(from_value=int(lo), to_value=int(hi), step=1)]
-        elif isinstance(default, float):
-            desc.floating_point_range = [FloatingPointRange(from_value=lo, to_value=hi, step=0.0)]
-    try:
-        value = node.declare_parameter(name, default, desc).value
-    except Exception as exc:  # rclpy raises several exception types here
-        raise StartupError(f"parameter '{name}': {str(exc).splitlines()[0]}") from None
-    if choices and value not in choices:
-        raise StartupError(f"parameter '{name}' must be one of {', '.join(choices)}, got '{value}'")
-    return value
-
-
-def warn_unknown_parameters(node: Node) -> list[str]:
-    """Log, once at start-up, every parameter override this node did not declare."""
-    overrides = getattr(node, "_parameter_overrides", {}) or {}
-    unknown = sorted(k for k in overrides if not node.has_parameter(k))
-    for name in unknown:
-        node.get_logger().warn(
-            f"unknown parameter '{name}' ignored (not a parameter of {node.get_name()})"
-        )
-    return unknown
-
-
-def declare_qos(node: Node, key: str, default: str) -> object:
-    """A `qos.<key>` parameter naming a profile; returns the QoSProfile."""
-    name = declare(
-        node,
-        f"qos.{key}",
-        default,
-        f"QoS profile of the {key} topic",
-        choices=PROFILES,
-        read_only=True,
-    )
-    return profile(str(name))
-
-
-def reject_choices(
-    params: Sequence[rclpy.parameter.Parameter], allowed: dict[str, Sequence[str]]
-) -> SetParametersResult:
-    """Runtime check of choice parameters (ranges are checked by rclpy itself)."""
-    for p in params:
-        if p.name in allowed and p.value not in allowed[p.name]:
-            return SetParametersResult(
-                successful=False,
-                reason=f"{p.name} must be one of {', '.join(allowed[p.name])}",
-            )
-    return SetParametersResult(successful=True)
 
 
 def to_stamp(seconds: float) -> Time:
@@ -280,6 +204,23 @@ def spin_until_stopped(
             return
 
 
+def asks_for_help(args: Sequence[str] | None) -> bool:
+    """-h or --help before any --ros-args."""
+    argv = list(sys.argv[1:] if args is None else args)
+    head = argv[: argv.index("--ros-args")] if "--ros-args" in argv else argv
+    return "-h" in head or "--help" in head
+
+
+def help_text(make: Callable[[], Node], name: str) -> str:
+    """The node's usage and its parameter table (the class's PARAMETERS), without starting
+    ROS: nothing is declared, nothing is published."""
+    schema = getattr(make, "PARAMETERS", None)
+    summary = (getattr(make, "__doc__", "") or "").strip().splitlines()[0:1]
+    if schema is None:
+        return f"usage: {name} [--ros-args ...]"
+    return schema.help_text(name, summary[0] if summary else "")
+
+
 def run(
     make: Callable[[], Node],
     args: Sequence[str] | None = None,
@@ -293,6 +234,9 @@ def run(
     loop uses spin_once: EventsExecutor's spin() and spin_until_future_complete() (rclpy 7.1)
     do not return when a callback raises SystemExit or completes the future.
     """
+    if asks_for_help(args):
+        print(help_text(make, name))
+        return 0
     # a thread that wakes (the sim's frame clock, the actuator's timing thread, the executor's
     # callbacks) waits at most this long for the interpreter lock (CPython's default: 5 ms,
     # more than a frame at 500 frames/s)

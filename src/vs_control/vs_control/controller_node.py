@@ -18,7 +18,6 @@ to servo: zero commands, one error line, an error on /diagnostics, until the nod
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
@@ -31,11 +30,10 @@ from vs_common.node import (
     CommandAnswer,
     StartupError,
     VsNode,
-    declare,
-    declare_qos,
     from_stamp,
     run,
 )
+from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
 from vs_common.qos import profile
 from vs_model.errors import ModelError
 
@@ -48,65 +46,74 @@ from .servo import (
     resolve_kind,
 )
 
+PARAMETERS = ParameterSchema(
+    Parameter(
+        "kind",
+        "auto",
+        "controller (auto: deadbeat up to one frame of actuation delay, else rst with an"
+        " integrator)",
+        choices=KINDS,
+    ),
+    Parameter("model", "paper", "design model: file or built-in"),
+    Parameter("frame_rate", 100.0, "loop rate, Hz", 1.0, 5000.0),
+    Parameter("motor_velocity_gain", 1.0, "K_M", 1e-9, 1e9),
+    Parameter("interaction_gain", 100.0, "K_I, px/rad", 1e-9, 1e9),
+    Parameter("reference_kind", "ramp", "deadbeat target", choices=("step", "ramp")),
+    Parameter("natural_period", 10.0, "rst: 1/(wn T)", 0.1, 1e4),
+    Parameter("integrator", False, "rst: add an integrator"),
+    Parameter("threshold", 0.0, "integrate only above |e|, px", 0.0, 1e6),
+    Parameter("p_gain", 0.5, "p: u = p_gain e / K", 1e-6, 2.0),
+    Parameter(
+        "actuation_delay",
+        lambda v: default_actuation_delay(v.number("frame_rate")),
+        "s from the image's instant to the command taking effect, as the actuator applies"
+        " it; designed for as a compute_delay",
+        0.0,
+        1.0,
+        shown=f"max(1/frame_rate, {LATENCY_BUDGET * 1e3:g} ms)",
+    ),
+    Parameter("reference", math.nan, "reference, px (NaN: use reference_steps)"),
+    Parameter(
+        "command_limit",
+        100.0,
+        "|u| bound, remembered (anti-windup); the actuator's default limit",
+        1e-9,
+        math.inf,
+    ),
+    Parameter(
+        "reference_steps", [0.2, 10.0, 0.7, 0.0], "[t, offset px, ...] after the first centroid"
+    ),
+    qos_parameter("command", "best_effort"),
+    qos_parameter("reference_active", "latched"),
+    qos_parameter("centroid", "best_effort"),
+    qos_parameter("reference", "latched"),
+)
+
 
 class ControllerNode(VsNode):
-    """Visual servo on the x coordinate of the centroid."""
+    """Visual servo on the x coordinate of the centroid: /tracker/centroid -> /control/command."""
+
+    PARAMETERS = PARAMETERS
 
     def __init__(self) -> None:
         super().__init__("controller")
-        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
+        v = PARAMETERS.declare(self)
         s = ServoSettings(
-            kind=str(
-                d(
-                    "kind",
-                    "auto",
-                    "controller (auto: deadbeat up to one frame of actuation delay, else rst"
-                    " with an integrator)",
-                    choices=KINDS,
-                )
-            ),
-            model=str(d("model", "paper", "design model: file or built-in")),
-            frame_rate=float(d("frame_rate", 100.0, "loop rate, Hz", 1.0, 5000.0)),
-            motor_velocity_gain=float(d("motor_velocity_gain", 1.0, "K_M", 1e-9, 1e9)),
-            interaction_gain=float(d("interaction_gain", 100.0, "K_I, px/rad", 1e-9, 1e9)),
-            reference=str(d("reference_kind", "ramp", "deadbeat target", choices=("step", "ramp"))),
-            natural_period=float(d("natural_period", 10.0, "rst: 1/(wn T)", 0.1, 1e4)),
-            integrator=bool(d("integrator", False, "rst: add an integrator")),
-            threshold=float(d("threshold", 0.0, "integrate only above |e|, px", 0.0, 1e6)),
-            p_gain=float(d("p_gain", 0.5, "p: u = p_gain e / K", 1e-6, 2.0)),
+            kind=v.text("kind"),
+            model=v.text("model"),
+            frame_rate=v.number("frame_rate"),
+            motor_velocity_gain=v.number("motor_velocity_gain"),
+            interaction_gain=v.number("interaction_gain"),
+            reference=v.text("reference_kind"),
+            natural_period=v.number("natural_period"),
+            integrator=v.flag("integrator"),
+            threshold=v.number("threshold"),
+            p_gain=v.number("p_gain"),
+            actuation_delay=v.number("actuation_delay"),
         )
-        s = replace(
-            s,
-            actuation_delay=float(
-                d(
-                    "actuation_delay",
-                    default_actuation_delay(s.frame_rate),
-                    "s from the image's instant to the command taking effect, as the actuator"
-                    " applies it; designed for as a compute_delay (default: one frame period,"
-                    f" at least {LATENCY_BUDGET * 1e3:g} ms)",
-                    0.0,
-                    1.0,
-                    read_only=True,
-                )
-            ),
-        )
-        ref = float(d("reference", math.nan, "reference, px (NaN: use reference_steps)"))
-        limit = float(
-            d(
-                "command_limit",
-                100.0,
-                "|u| bound, remembered (anti-windup); the actuator's default limit",
-                1e-9,
-                math.inf,
-            )
-        )
-        self.steps = list(
-            d(
-                "reference_steps",
-                [0.2, 10.0, 0.7, 0.0],
-                "[t, offset px, ...] after the first centroid",
-            )
-        )
+        ref = v.number("reference")
+        limit = v.number("command_limit")
+        self.steps = v.sequence("reference_steps")
         asked = s.kind
         s = resolve_kind(s)
         try:
@@ -129,25 +136,25 @@ class ControllerNode(VsNode):
             f" {self.controller.difference_equation()}"
         )
         self.pub = self.create_publisher(
-            JointState, T.COMMAND.name, declare_qos(self, "command", "best_effort")
+            JointState, T.COMMAND.name, v.qos("command")
         )
         self.answer = CommandAnswer(self.pub)
         self.pub_ref = self.create_publisher(
             PointStamped,
             T.REFERENCE_ACTIVE.name,
-            declare_qos(self, "reference_active", "latched"),
+            v.qos("reference_active"),
         )
         self.create_subscription(
             PointStamped,
             T.CENTROID.name,
             self.on_centroid,
-            declare_qos(self, "centroid", "best_effort"),
+            v.qos("centroid"),
         )
         self.create_subscription(
             PointStamped,
             T.REFERENCE.name,
             self.on_reference,
-            declare_qos(self, "reference", "latched"),
+            v.qos("reference"),
         )
         # the actuator's state: the law is held while it is stopped or inactive
         self.actuator_state = "unknown"

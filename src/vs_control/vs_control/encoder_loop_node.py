@@ -40,12 +40,11 @@ from vs_common.node import (
     CommandAnswer,
     StartupError,
     VsNode,
-    declare,
-    declare_qos,
     from_stamp,
     run,
     to_stamp,
 )
+from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
 from vs_common.qos import deep, profile
 from vs_model.errors import ModelError
 from vs_model.sine import phasor, ratio_db_deg
@@ -57,23 +56,30 @@ CENTROID_WAIT_S = 5.0  # the longest an experiment holds still for the tracker's
 CENTROID_QUEUE = 2000  # centroids the subscription keeps when they come in a burst
 
 
+ENCODER_LOOP = ParameterSchema(
+    Parameter("frame_rate", 100.0, "frame rate, Hz", 1.0, 5000.0),
+    Parameter("motor_velocity_gain", 1.0, "K_M, rad/s per unit", 1e-9, 1e9),
+    Parameter("wait_for_start", False, "command 0 until the node's start service is called"),
+    qos_parameter("command", "best_effort"),
+    qos_parameter("encoder", "sensor_data"),
+    qos_parameter("centroid", "sensor_data"),
+)
+
+
 class EncoderLoopNode(VsNode):
     """Shared plumbing: encoder in, command out, centroids by stamp."""
 
-    def __init__(self, name: str) -> None:
+    def __init__(self, name: str, schema: ParameterSchema) -> None:
         super().__init__(name)
-        self.fs = float(declare(self, "frame_rate", 100.0, "frame rate, Hz", 1.0, 5000.0))
-        self.k_m = float(
-            declare(self, "motor_velocity_gain", 1.0, "K_M, rad/s per unit", 1e-9, 1e9)
-        )
-        self.pub = self.create_publisher(
-            JointState, T.COMMAND.name, declare_qos(self, "command", "best_effort")
-        )
+        self.values = v = schema.declare(self)
+        self.fs = v.number("frame_rate")
+        self.k_m = v.number("motor_velocity_gain")
+        self.pub = self.create_publisher(JointState, T.COMMAND.name, v.qos("command"))
         self.answer = CommandAnswer(self.pub)
-        self.encoder_qos = declare_qos(self, "encoder", "sensor_data")
+        self.encoder_qos = v.qos("encoder")
         self.encoder_sub = None  # made at the start
         # a record of the experiment, not a loop input: a lagging tracker's burst is kept
-        centroid_qos = deep(declare_qos(self, "centroid", "sensor_data"), CENTROID_QUEUE)
+        centroid_qos = deep(v.qos("centroid"), CENTROID_QUEUE)
         self.create_subscription(PointStamped, T.CENTROID.name, self.on_centroid, centroid_qos)
         self.k = 0  # frames of the experiment answered
         self.length = 1  # frames of the experiment, its last (a stop) included: set by the node
@@ -90,9 +96,7 @@ class EncoderLoopNode(VsNode):
         self.stamps: list[float] = []
         self.encoder: list[float] = []
         self.centroids: dict[int, float] = {}
-        self.started = not bool(
-            declare(self, "wait_for_start", False, f"wait for a call of {name}/start")
-        )
+        self.started = not v.flag("wait_for_start")
         self.pub_result = self.create_publisher(String, f"{name}/result", profile("latched"))
         self.create_service(Trigger, f"{name}/start", self.srv_start)
         if self.started:
@@ -228,33 +232,43 @@ class EncoderLoopNode(VsNode):
         return np.array([self.centroids.get(self.frame_of(t), math.nan) for t in self.stamps])
 
 
+IDENT = ENCODER_LOOP + ParameterSchema(
+    Parameter("f_min", 0.01, "lowest frequency, fraction of fs", 1e-4, 0.49),
+    Parameter("f_max", 0.2, "highest frequency, fraction of fs", 1e-4, 0.49),
+    Parameter("frequencies", 20, "number of frequencies", 1, 1000),
+    Parameter("amplitudes", [0.1], "amplitudes, rad"),
+    Parameter("settle_periods", 2.0, "periods to settle", 0.0, 1e3),
+    Parameter("measure_periods", 5.0, "periods to measure", 1.0, 1e4),
+    Parameter("bandwidth", 0.5, "encoder-loop pole 1-b", 0.01, 1.9),
+    qos_parameter("reference", "best_effort"),
+)
+
+
 class IdentNode(EncoderLoopNode):
     """Stepped sines on a proportional encoder loop; prints the camera Bode table at the end."""
 
+    PARAMETERS = IDENT
+
     def __init__(self) -> None:
-        super().__init__("ident")
-        d = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        lo = float(d("f_min", 0.01, "lowest frequency, fraction of fs", 1e-4, 0.49))
-        hi = float(d("f_max", 0.2, "highest frequency, fraction of fs", 1e-4, 0.49))
-        n = int(d("frequencies", 20, "number of frequencies", 1, 1000))
-        amps = [float(a) for a in d("amplitudes", [0.1], "amplitudes, rad")]
+        super().__init__("ident", IDENT)
+        v = self.values
+        lo, hi, n = v.number("f_min"), v.number("f_max"), v.integer("frequencies")
+        amps = [float(a) for a in v.sequence("amplitudes")]
         try:
             self.plan = SteppedSine(
                 self.fs,
                 tuple(np.round(np.linspace(lo, hi, n) * self.fs, 6)),
                 tuple(amps),
-                float(d("settle_periods", 2.0, "periods to settle", 0.0, 1e3)),
-                float(d("measure_periods", 5.0, "periods to measure", 1.0, 1e4)),
+                v.number("settle_periods"),
+                v.number("measure_periods"),
             )
-            self.kp = encoder_loop_gain(
-                self.k_m / self.fs, float(d("bandwidth", 0.5, "encoder-loop pole 1-b", 0.01, 1.9))
-            )
+            self.kp = encoder_loop_gain(self.k_m / self.fs, v.number("bandwidth"))
         except ModelError as exc:
             raise StartupError(str(exc)) from None
         self.segments = self.plan.segments()
         self.reference = self.plan.reference()
         self.pub_ref = self.create_publisher(
-            JointState, T.IDENT_REFERENCE.name, declare_qos(self, "reference", "best_effort")
+            JointState, T.IDENT_REFERENCE.name, v.qos("reference")
         )
         self.seg = -1
         self.length = self.reference.size + 1  # the plan, then a stop
@@ -313,14 +327,23 @@ class IdentNode(EncoderLoopNode):
         self.finish(0 if rows else 1)
 
 
+CALIBRATE = ENCODER_LOOP + ParameterSchema(
+    Parameter("frames", 20, "frames per move", 3, 100000),
+    Parameter("amplitude", 5.0, "command of each move", 1e-9, 1e9),
+    Parameter("output", "", "model file to write (optional)"),
+)
+
+
 class CalibrateNode(EncoderLoopNode):
     """Constant-command moves; prints K_M and K_I and writes them to a model file."""
 
+    PARAMETERS = CALIBRATE
+
     def __init__(self) -> None:
-        super().__init__("calibrate")
-        frames = int(declare(self, "frames", 20, "frames per move", 3, 100000))
-        amp = float(declare(self, "amplitude", 5.0, "command of each move", 1e-9, 1e9))
-        self.output = str(declare(self, "output", "", "model file to write (optional)"))
+        super().__init__("calibrate", CALIBRATE)
+        v = self.values
+        frames, amp = v.integer("frames"), v.number("amplitude")
+        self.output = v.text("output")
         self.by_frame: dict[int, tuple[float, float]] = {}
         try:
             self.plan = calibration_commands(frames, amp)

@@ -45,7 +45,8 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from vs_common import topics as T
 from vs_common.camera_info import OPTICAL_FRAME, camera_info
 from vs_common.diagnostics import GridSlots, StatusPublisher
-from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run, to_stamp
+from vs_common.node import StartupError, VsNode, from_stamp, run, to_stamp
+from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
 from vs_common.qos import profile
 from vs_model.effects import ExposureAveraging, parse_effect
 from vs_model.errors import ModelError
@@ -61,66 +62,83 @@ LOCKSTEP_SETTLE = 0.3  # lockstep: wall s from the whole loop connected to frame
 OPEN_LOOP_BURST = 0.01  # lockstep open loop: wall s of frames per timer callback
 
 
+PARAMETERS = ParameterSchema(
+    Parameter("frame_rate", 100.0, "frame rate, Hz", 1.0, 5000.0),
+    Parameter("model", "paper", "physics: model file or built-in name"),
+    Parameter(
+        "effects",
+        ["encoder_quantization:counts=2000"],
+        "extra effects, NAME:PARAM=VALUE strings (default: the paper's 500-pulse x4 encoder)",
+    ),
+    Parameter("motor_velocity_gain", 1.0, "K_M, rad/s per unit command", 1e-9, 1e9),
+    Parameter("interaction_gain", 100.0, "K_I, pixels per rad", 1e-9, 1e9),
+    Parameter("exposure_time", 0.0, "exposure, s (0: the whole frame)", 0.0, 1.0),
+    Parameter("clock", "realtime", "realtime or lockstep", choices=("realtime", "lockstep")),
+    Parameter("lockstep_timeout", 0.5, "lockstep: wall s to wait", 1e-3, 60.0),
+    Parameter(
+        "frame_deadline",
+        1.0,
+        "realtime: a frame whose instant passed by more than this many frame periods is"
+        " dropped (counted), as a camera drops what it cannot deliver",
+        0.0,
+        100.0,
+    ),
+    Parameter("duration", 0.0, "stop after this sim time, s (0: never)", 0.0, 1e7),
+    Parameter("width", 256, "image width, px", 8, 4096),
+    Parameter("height", 256, "image height, px", 8, 4096),
+    Parameter("spot_sigma", 2.0, "marker blur radius, px", 0.3, 50.0),
+    Parameter("spot_peak", 200.0, "still-marker peak, DN", 1.0, 1e5),
+    Parameter("read_noise", 1.5, "read noise, DN", 0.0, 100.0),
+    Parameter(
+        "board_watchdog_periods",
+        10,
+        "the motor board zeroes its drive after this many frame periods without a command"
+        " (0: no board watchdog)",
+        0,
+        100000,
+    ),
+    Parameter("initial_position", 0.0, "arm position at start, rad", -1e3, 1e3),
+    Parameter("seed", 0, "noise seed", 0, 2**31 - 1),
+    Parameter("frame_id", OPTICAL_FRAME, "frame_id of the images (an optical frame, REP-103)"),
+    Parameter(
+        "start_timeout", 10.0, "wall s to wait for the loop to connect before frame 0", 0.0, 600.0
+    ),
+    Parameter("wait_image_subscribers", 1, "image subscribers to wait for before frame 0", 0, 100),
+    Parameter("wait_for", [""], "TOPIC:SUBSCRIBERS to wait for before frame 0"),
+    qos_parameter("image", "reliable"),
+    qos_parameter("camera_info", "reliable"),
+    qos_parameter("encoder", "best_effort"),
+    qos_parameter("truth", "reliable"),
+    qos_parameter("drive", "best_effort"),
+)
+
+
 class SimNode(VsNode):
-    """The rig on the ROS graph."""
+    """The simulated camera and motor: blurred images of the marker and encoder readings."""
+
+    PARAMETERS = PARAMETERS
 
     def __init__(self) -> None:
         super().__init__("sim")
-        p = lambda *a, **k: declare(self, *a, **k)  # noqa: E731
-        fs = float(p("frame_rate", 100.0, "frame rate, Hz", 1.0, 5000.0))
-        model_name = str(p("model", "paper", "physics: model file or built-in name"))
-        effects = list(
-            p(
-                "effects",
-                ["encoder_quantization:counts=2000"],
-                "extra effects, NAME:PARAM=VALUE strings (default: the paper's "
-                "500-pulse x4 encoder)",
-            )
-        )
-        k_m = float(p("motor_velocity_gain", 1.0, "K_M, rad/s per unit command", 1e-9, 1e9))
-        k_i = float(p("interaction_gain", 100.0, "K_I, pixels per rad", 1e-9, 1e9))
-        exposure = float(p("exposure_time", 0.0, "exposure, s (0: the whole frame)", 0.0, 1.0))
-        self.clock_mode = str(
-            p("clock", "realtime", "realtime or lockstep", choices=("realtime", "lockstep"))
-        )
-        self.timeout = float(p("lockstep_timeout", 0.5, "lockstep: wall s to wait", 1e-3, 60.0))
-        self.frame_deadline = float(
-            p(
-                "frame_deadline",
-                1.0,
-                "realtime: a frame whose instant passed by more than this many frame periods"
-                " is dropped (counted), as a camera drops what it cannot deliver (default:"
-                " once the next frame's instant has come; measured better than 0.5)",
-                0.0,
-                100.0,
-                read_only=True,
-            )
-        )
-        self.duration = float(
-            p("duration", 0.0, "stop after this sim time, s (0: never)", 0.0, 1e7)
-        )
+        v = PARAMETERS.declare(self)
+        fs = v.number("frame_rate")
+        self.clock_mode = v.text("clock")
+        self.timeout = v.number("lockstep_timeout")
+        self.frame_deadline = v.number("frame_deadline")
+        self.duration = v.number("duration")
+        self.frame_id = v.text("frame_id")
         sensor = SensorConfig(
-            width=int(p("width", 256, "image width, px", 8, 4096)),
-            height=int(p("height", 256, "image height, px", 8, 4096)),
-            spot_sigma=float(p("spot_sigma", 2.0, "marker blur radius, px", 0.3, 50.0)),
-            spot_peak=float(p("spot_peak", 200.0, "still-marker peak, DN", 1.0, 1e5)),
-            read_noise=float(p("read_noise", 1.5, "read noise, DN", 0.0, 100.0)),
+            width=v.integer("width"),
+            height=v.integer("height"),
+            spot_sigma=v.number("spot_sigma"),
+            spot_peak=v.number("spot_peak"),
+            read_noise=v.number("read_noise"),
         )
-        board_periods = int(
-            p(
-                "board_watchdog_periods",
-                10,
-                "the motor board zeroes its drive after this many frame periods without a"
-                " command (0: no board watchdog)",
-                0,
-                100000,
-            )
-        )
-        initial = float(p("initial_position", 0.0, "arm position at start, rad", -1e3, 1e3))
-        seed = int(p("seed", 0, "noise seed", 0, 2**31 - 1))
-        self.frame_id = str(
-            p("frame_id", OPTICAL_FRAME, "frame_id of the images (an optical frame, REP-103)")
-        )
+        board_periods = v.integer("board_watchdog_periods")
+        model_name, effects = v.text("model"), v.sequence("effects")
+        k_m, k_i = v.number("motor_velocity_gain"), v.number("interaction_gain")
+        exposure = v.number("exposure_time")
+        initial, seed = v.number("initial_position"), v.integer("seed")
         try:
             model = load(model_name, fs)
             model = replace(model, motor_velocity_gain=k_m, interaction_gain=k_i)
@@ -143,41 +161,25 @@ class SimNode(VsNode):
         self.get_logger().info(f"simulating {model.describe()}, clock {self.clock_mode}")
 
         self.pub_image = self.create_publisher(
-            Image, T.IMAGE.name, declare_qos(self, "image", "reliable")
+            Image, T.IMAGE.name, v.qos("image")
         )
         self.pub_info = self.create_publisher(
-            CameraInfo, T.CAMERA_INFO.name, declare_qos(self, "camera_info", "reliable")
+            CameraInfo, T.CAMERA_INFO.name, v.qos("camera_info")
         )
         self.pub_encoder = self.create_publisher(
-            JointState, T.ENCODER.name, declare_qos(self, "encoder", "best_effort")
+            JointState, T.ENCODER.name, v.qos("encoder")
         )
-        truth_qos = declare_qos(self, "truth", "reliable")
+        truth_qos = v.qos("truth")
         self.pub_true = self.create_publisher(JointState, T.TRUE_POSITION.name, truth_qos)
         self.pub_true_px = self.create_publisher(PointStamped, T.TRUE_PIXEL.name, truth_qos)
         self.pub_mean_px = self.create_publisher(PointStamped, T.EXPOSURE_MEAN.name, truth_qos)
         self.sub_drive = self.create_subscription(
-            JointState, T.DRIVE.name, self.on_drive, declare_qos(self, "drive", "best_effort")
+            JointState, T.DRIVE.name, self.on_drive, v.qos("drive")
         )
-        self.start_timeout = float(
-            p(
-                "start_timeout",
-                10.0,
-                "wall s to wait for the loop to connect before frame 0",
-                0.0,
-                600.0,
-            )
-        )
-        self.wait_images = int(
-            p(
-                "wait_image_subscribers",
-                1,
-                "image subscribers to wait for before frame 0",
-                0,
-                100,
-            )
-        )
+        self.start_timeout = v.number("start_timeout")
+        self.wait_images = v.integer("wait_image_subscribers")
         self.wait_for = []
-        for item in p("wait_for", [""], "TOPIC:SUBSCRIBERS to wait for before frame 0"):
+        for item in v.sequence("wait_for"):
             if item.strip():
                 topic, _, count = item.rpartition(":")
                 if not topic or not count.isdigit():

@@ -21,73 +21,60 @@ from sensor_msgs.msg import Image
 
 from vs_common import topics as T
 from vs_common.diagnostics import LatencyWindow, StampGaps, StatusPublisher
-from vs_common.node import StartupError, VsNode, declare, declare_qos, from_stamp, run
+from vs_common.node import StartupError, VsNode, from_stamp, run
+from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
 
 from .centroid import WEIGHTINGS, CentroidTracker, ImageError, TrackerConfig
 from .image import image_to_mono8
 
+C = TrackerConfig()  # the defaults
+PARAMETERS = ParameterSchema(
+    Parameter("threshold", C.threshold, "illuminated above, DN", 0, 254, runtime=True),
+    Parameter(
+        "weighting", C.weighting, "centre-of-mass weights", choices=WEIGHTINGS, runtime=True
+    ),
+    Parameter("roi_half_size", C.roi_half_size, "area of interest, px", 2, 4096, runtime=True),
+    Parameter("min_pixels", C.min_pixels, "fewest lit pixels", 1, 100000, runtime=True),
+    Parameter(
+        "peak_fraction",
+        C.peak_fraction,
+        "faint marker: threshold at this fraction of its peak (0: never)",
+        0.0,
+        1.0,
+        runtime=True,
+    ),
+    Parameter(
+        "noise_sigmas",
+        C.noise_sigmas,
+        "faint marker: lowest threshold, noise sd above the background",
+        0.0,
+        100.0,
+        runtime=True,
+    ),
+    qos_parameter("centroid", "best_effort"),
+    qos_parameter("image", "newest"),
+)
+
 
 class TrackerNode(VsNode):
-    """Centroid of the marker in each image."""
+    """Centroid of the marker in each image (OpenCV moments, intensity-weighted)."""
 
-    RUNTIME_PARAMETERS = ("threshold", "weighting", "roi_half_size", "min_pixels")
+    PARAMETERS = PARAMETERS
+    RUNTIME_PARAMETERS = PARAMETERS.runtime
 
     def __init__(self) -> None:
         super().__init__("tracker")
+        v = PARAMETERS.declare(self)
         try:
-            self.config = TrackerConfig(
-                threshold=int(
-                    declare(self, "threshold", 20, "illuminated above, DN", 0, 254, read_only=False)
-                ),
-                weighting=str(
-                    declare(
-                        self,
-                        "weighting",
-                        "intensity",
-                        "centre-of-mass weights",
-                        choices=WEIGHTINGS,
-                        read_only=False,
-                    )
-                ),
-                roi_half_size=int(
-                    declare(
-                        self, "roi_half_size", 32, "area of interest, px", 2, 4096, read_only=False
-                    )
-                ),
-                min_pixels=int(
-                    declare(self, "min_pixels", 3, "fewest lit pixels", 1, 100000, read_only=False)
-                ),
-                peak_fraction=float(
-                    declare(
-                        self,
-                        "peak_fraction",
-                        TrackerConfig.peak_fraction,
-                        "faint marker: threshold at this fraction of its peak (0: never)",
-                        0.0,
-                        1.0,
-                    )
-                ),
-                noise_sigmas=float(
-                    declare(
-                        self,
-                        "noise_sigmas",
-                        TrackerConfig.noise_sigmas,
-                        "faint marker: lowest threshold, noise sd above the background",
-                        0.0,
-                        100.0,
-                    )
-                ),
-            )
+            self.config = TrackerConfig(**{k: v[k] for k in self.RUNTIME_PARAMETERS})
         except ValueError as exc:
             raise StartupError(str(exc)) from None
         self.tracker = CentroidTracker(self.config)
         self.add_on_set_parameters_callback(self.on_parameters)
         self.pub = self.create_publisher(
-            PointStamped, T.CENTROID.name, declare_qos(self, "centroid", "best_effort")
+            PointStamped, T.CENTROID.name, v.qos("centroid")
         )
-        self.create_subscription(
-            Image, T.IMAGE.name, self.on_image, declare_qos(self, "image", "newest")
-        )
+        self.create_subscription(Image, T.IMAGE.name, self.on_image, v.qos("image"))
         self.was_lost = False
         self.lost_count = 0
         self.faint_count = 0  # frames whose marker was thresholded below `threshold`
