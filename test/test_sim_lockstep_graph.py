@@ -81,7 +81,7 @@ def test_a_command_source_that_appears_locks_each_frame_to_its_drive(processes, 
         "sim_node",
         *("-p", "clock:=lockstep", "-p", f"frame_rate:={fs}", "-p", f"duration:={duration}"),
         *("-p", "wait_image_subscribers:=0", "-p", "wait_for:=['/actuator/encoder:1']"),
-        *("-p", "effects:=['']", "-p", "lockstep_timeout:=5.0"),  # no encoder counts
+        *("-p", "encoder_counts:=0", "-p", "lockstep_timeout:=5.0"),  # an ideal encoder
         log=log,
     )
     assert peer.spin_until(lambda: len(encoders) >= 20, 30.0), "no open-loop frames"

@@ -343,7 +343,7 @@ def _discrepancy(out: Path) -> dict[str, object]:
 
     bag = out / "ident_bag"
     shutil.rmtree(bag, ignore_errors=True)
-    sets = [f"sim.effects=['{HIDDEN}','encoder_quantization:counts=2000']", "ident.frequencies=12"]
+    sets = [f"sim.effects=['{HIDDEN}']", "ident.frequencies=12"]  # and the rig's encoder
     nodes = build_graph("ident", True, "lockstep", 100.0, 0.0, str(bag), sets)
     code, _, _ = launch_experiment(  # started through its service, as a stack would
         "ident", lambda: launch(nodes, 0.0, out / "ident_logs", quiet=True)

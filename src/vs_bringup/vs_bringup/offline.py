@@ -26,7 +26,7 @@ from vs_control.identification import SteppedSine, encoder_loop_gain
 from vs_control.servo import ServoSettings, VisualServo, build_controller, reference_schedule
 from vs_model.loop import LoopModel
 from vs_sim.render import SensorConfig
-from vs_sim.rig import SimRig
+from vs_sim.rig import RIG, SimRig, rig_model
 from vs_tracker.centroid import CentroidTracker
 
 
@@ -181,20 +181,18 @@ def write_bag(
 
 
 def sim_model(
-    frame_rate: float, effects: list[str] | tuple[str, ...] = (), interaction_gain: float = 100.0
+    frame_rate: float,
+    effects: list[str] | tuple[str, ...] = (),
+    interaction_gain: float = RIG.interaction_gain,
 ) -> LoopModel:
-    """The sim node's default physics (paper model, K_I 100 px/rad, 2000-count encoder) with
-    extra effects given as NAME:PARAM=VALUE strings."""
+    """The sim node's default physics (the paper model, the rig's K_I and encoder: vs_sim.rig)
+    with extra effects given as NAME:PARAM=VALUE strings."""
     from dataclasses import replace
 
-    from vs_model.effects import parse_effect
     from vs_model.modelfile import builtin
 
-    model = replace(builtin("paper", frame_rate), interaction_gain=interaction_gain)
-    model = model.with_effect(parse_effect("encoder_quantization:counts=2000"))
-    for spec in effects:
-        model = model.with_effect(parse_effect(spec))
-    return model
+    base = replace(builtin("paper", frame_rate), interaction_gain=interaction_gain)
+    return rig_model(base, effects)
 
 
 @dataclass

@@ -241,3 +241,32 @@ def test_a_user_effect_mapping_the_image_is_rendered():
     rig = SimRig(model(100.0, Pinhole()))
     x, _ = rig.to_pixels(np.array([0.0, 0.1, -0.2]))
     assert x - rig.centre[0] == pytest.approx(K_I * np.array([0.0, 0.100335, -0.202710]), 1e-5)
+
+
+def test_the_rigs_physics_is_built_in_one_place():
+    """The sim node and the offline rig: the model, the rig's 2000-count encoder unless the
+    model has one, then each effect added or replacing the one of its name (the sim node's
+    `effects` used to replace the encoder, so the README's two 'same experiment' commands
+    differed)."""
+    from vs_bringup.offline import sim_model
+    from vs_model.modelfile import builtin
+    from vs_sim.rig import RIG, rig_model
+
+    base = builtin("paper", 100.0)
+    names = lambda m: {e.name: repr(e) for e in m.effects}  # noqa: E731
+    with_delay = rig_model(base, ["delay:seconds=0.0013"])
+    assert names(with_delay) == {
+        "exposure": "ExposureAveraging(fraction=1)",
+        "encoder_quantization": f"EncoderQuantization(counts={RIG.encoder_counts})",
+        "delay": "TransportDelay(seconds=0.0013)",
+    }
+    assert set(names(rig_model(base, ["delay:seconds=0.0013"], encoder_counts=0))) == {
+        "exposure",
+        "delay",
+    }
+    coarse = rig_model(base, ["encoder_quantization:counts=200"])
+    assert names(coarse)["encoder_quantization"] == "EncoderQuantization(counts=200)"
+    own = base.with_effect(make_effect("encoder_quantization", counts=500))
+    assert names(rig_model(own))["encoder_quantization"] == "EncoderQuantization(counts=500)"
+    offline = sim_model(100.0, ["delay:seconds=0.0013"])
+    assert names(offline) == names(with_delay) and offline.interaction_gain == RIG.interaction_gain

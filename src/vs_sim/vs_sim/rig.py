@@ -28,11 +28,41 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vs_model.effects import RollingShutter
+from vs_model.effects import EncoderQuantization, RollingShutter, parse_effect
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
 
 from .render import Sensor, SensorConfig
+
+
+@dataclass(frozen=True)
+class RigDefaults:
+    """The simulated rig's constants where the paper gives none or its test bed's: K_I in
+    pixels per rad, K_M in rad/s per unit command, the encoder's counts per revolution (500
+    pulses read x4)."""
+
+    interaction_gain: float = 100.0
+    motor_velocity_gain: float = 1.0
+    encoder_counts: int = 2000
+
+
+RIG = RigDefaults()
+
+
+def rig_model(
+    base: LoopModel, effects: list[str] | tuple[str, ...] = (), encoder_counts: int | None = None
+) -> LoopModel:
+    """The rig's physics: `base` with the rig's encoder (`encoder_counts`, default RIG's; 0:
+    an ideal encoder) unless `base` has one, then `effects` (NAME:PARAM=VALUE strings), each
+    added or replacing the effect of its name. The sim node and the offline rig both build
+    their physics here, so the same effects give the same experiment."""
+    counts = RIG.encoder_counts if encoder_counts is None else encoder_counts
+    model = base
+    if counts > 0 and not any(e.name == EncoderQuantization.name for e in base.effects):
+        model = model.with_effect(EncoderQuantization(counts=counts))
+    for spec in filter(None, (e.strip() for e in effects)):
+        model = model.with_effect(parse_effect(spec))
+    return model
 
 
 @dataclass(frozen=True)

@@ -48,12 +48,12 @@ from vs_common.diagnostics import GridSlots, StatusPublisher
 from vs_common.node import StartupError, VsNode, from_stamp, run, to_stamp
 from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
 from vs_common.qos import profile
-from vs_model.effects import ExposureAveraging, parse_effect
+from vs_model.effects import ExposureAveraging
 from vs_model.errors import ModelError
 from vs_model.modelfile import load
 
 from .render import SensorConfig
-from .rig import Frame, SimRig
+from .rig import RIG, Frame, SimRig, rig_model
 
 RESEND_AFTER = 0.2  # lockstep: wall s without the frame's command before the frame is resent
 CONNECT_SETTLE = 1.0  # realtime: wall s from the graph looking connected to frame 0; lockstep:
@@ -67,11 +67,22 @@ PARAMETERS = ParameterSchema(
     Parameter("model", "paper", "physics: model file or built-in name"),
     Parameter(
         "effects",
-        ["encoder_quantization:counts=2000"],
-        "extra effects, NAME:PARAM=VALUE strings (default: the paper's 500-pulse x4 encoder)",
+        [""],
+        "effects added to the model, NAME:PARAM=VALUE strings (one of a name the model has"
+        " replaces it)",
     ),
-    Parameter("motor_velocity_gain", 1.0, "K_M, rad/s per unit command", 1e-9, 1e9),
-    Parameter("interaction_gain", 100.0, "K_I, pixels per rad", 1e-9, 1e9),
+    Parameter(
+        "encoder_counts",
+        RIG.encoder_counts,
+        "the encoder's counts per revolution, unless the model has an encoder_quantization"
+        " (0: an ideal encoder)",
+        0,
+        1_000_000_000,
+    ),
+    Parameter(
+        "motor_velocity_gain", RIG.motor_velocity_gain, "K_M, rad/s per unit command", 1e-9, 1e9
+    ),
+    Parameter("interaction_gain", RIG.interaction_gain, "K_I, pixels per rad", 1e-9, 1e9),
     Parameter("exposure_time", 0.0, "exposure, s (0: the whole frame)", 0.0, 1.0),
     Parameter("clock", "realtime", "realtime or lockstep", choices=("realtime", "lockstep")),
     Parameter("lockstep_timeout", 0.5, "lockstep: wall s to wait", 1e-3, 60.0),
@@ -142,8 +153,7 @@ class SimNode(VsNode):
         try:
             model = load(model_name, fs)
             model = replace(model, motor_velocity_gain=k_m, interaction_gain=k_i)
-            for spec in filter(None, (e.strip() for e in effects)):
-                model = model.with_effect(parse_effect(spec))
+            model = rig_model(model, effects, v.integer("encoder_counts"))
             if exposure > 0.0:
                 model = model.with_effect(ExposureAveraging(fraction=exposure * fs))
         except ModelError as exc:
