@@ -21,7 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from .reproduction import equations, hardware, identification, linear, rotational, table
+from .reproduction import camera, equations, hardware, identification, linear, rotational, table
 from .reproduction.claim import Claim
 from .reproduction.rigs import PAPER_MAX_FRAME_RATE, metrics
 
@@ -36,10 +36,25 @@ class Section:
     run: Callable[[Path, bool], tuple[Claim, ...]]
 
 
+EQUATIONS = (
+    camera.eq1,
+    camera.centroid_2d,
+    equations.eq2,
+    camera.att20,
+    camera.attenuation_speed,
+    equations.eq3,
+    equations.eq3_ramp_error,
+    equations.pole_zero_compensation,
+    equations.eq4,
+    equations.deadbeat_samples,
+    camera.half_frame_delay,
+    camera.delay_correction,
+    equations.deadbeat_fastest,
+)
 SECTIONS = (
     Section(
         "equations (1) and (2) from the exposure integral and the ZOH",
-        lambda out, quick: tuple(f() for f in equations.CLAIMS),
+        lambda out, quick: tuple(f() for f in EQUATIONS),
     ),
     Section(
         "Fig. 6: identification at 100 and 200 frames/s (rendered images, tracker, encoder loop)",

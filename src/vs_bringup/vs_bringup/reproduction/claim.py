@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from vs_control.servo import ServoSettings
 from vs_model.loop import LoopModel
 
@@ -89,3 +91,8 @@ def hunt_parameters(extra: dict[str, str]) -> dict[str, str]:
         "step": f"+10 px held {HOLD[0]:g} s, the last {HOLD[1]:g} s watched",
         **extra,
     }
+
+
+def numbers(values: np.ndarray) -> str:
+    """Numbers, comma-separated, to 4 significant digits (-0 written 0)."""
+    return ", ".join(f"{v:.4g}" for v in np.round(values, 6) + 0.0)

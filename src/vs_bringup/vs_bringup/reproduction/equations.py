@@ -1,9 +1,8 @@
-"""The claims computed from the model alone: eq. (1) to (4), the camera's attenuation and phase,
-the stated delay's phase, deadbeat's settling and commands."""
+"""Section IV-B: the controllers, computed from the model alone: eq. (2) to (4), what the
+design compensates, deadbeat's ramp error, settling and commands."""
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 
 import numpy as np
@@ -12,32 +11,16 @@ from vs_control.design import settling_samples
 from vs_control.loop_simulation import ControlLaw, simulate
 from vs_control.paper import printed_eq3, printed_eq4
 from vs_control.servo import ServoSettings, build_controller
-from vs_model.effects import TransportDelay
-from vs_model.loop import LoopModel
+from vs_control.synthesis import factor
 from vs_model.modelfile import builtin
+from vs_model.transfer import pmul, z_roots
 
 from . import claim
-from .claim import Claim
-from .rigs import EQ3, STATED_DELAY, true_plant
+from .claim import Claim, numbers
+from .rigs import EQ3, true_plant
 
 PEAK_STEP = 10.0  # px: the step whose peak command deadbeat_fastest compares
-
-
-def eq1() -> Claim:
-    """Eq. (1) from the exposure integral."""
-    cam = builtin("paper", 100.0).camera()
-    return Claim(
-        "eq1",
-        "The camera is the averaging filter S(z) = (1 + z^-1)/2 (exposure over the frame).",
-        "(1 + z^-1)/2",
-        f"camera() from the exposure integral: num {np.round(cam.num, 12).tolist()}, "
-        f"den {np.round(cam.den, 12).tolist()}",
-        np.allclose(cam.num, [0.5, 0.5]) and np.allclose(cam.den, [1.0]),
-        "derived exactly (vs_model.discretize) for motion that is linear within a frame: "
-        "piecewise-constant velocity commands. A true sinusoid gives sinc(f T) instead "
-        "(-0.58 dB at 20 Hz, 100 frames/s, not -1.84 dB): eq. (1) is exact for the ZOH "
-        "loop, an approximation for smooth motion",
-    )
+RAMP_SAMPLES = 12  # eq3_ramp_error: a unit ramp (1 px per sample) this long
 
 
 def eq2() -> Claim:
@@ -52,21 +35,6 @@ def eq2() -> Claim:
         np.allclose(mot.num, [0.0, 0.01]) and np.allclose(mot.den, [1.0, -1.0]),
         "ZOH discretisation of a velocity-controlled actuator (T = 0.01 s, K_M = 1)",
         {"K_M": f"{model.motor_velocity_gain:g} (the form holds for any K)"},
-    )
-
-
-def att20() -> Claim:
-    """Eq. (1)'s attenuation at 20 Hz, 100 frames/s."""
-    g20 = float(builtin("paper", 100.0).camera().bode([20.0])[0][0])
-    f25 = 100.0 / math.pi * math.acos(10 ** (-25 / 20))
-    return Claim(
-        "att20",
-        "At 100 frames/s a 20 Hz component is attenuated by at least 25 dB.",
-        ">= 25 dB",
-        f"{-g20:.2f} dB",
-        -g20 >= 25.0,
-        f"|S| = |cos(pi f T)| = cos(0.2 pi) = 0.809, i.e. {g20:.2f} dB; 25 dB needs "
-        f"f = {f25:.1f} Hz (0.48 fs), next to Nyquist",
     )
 
 
@@ -86,6 +54,76 @@ def eq3() -> Claim:
         "sign of the U[k-1] term: with +1/4 S contains (1 - z^-1) and the loop is deadbeat "
         "(all poles at 0); with -1/4 a pole sits at -1 (the arm oscillates at fs/2; the "
         "camera's zero at -1 hides it from the image)",
+        claim.design(EQ3),
+    )
+
+
+def ramp_error(law: ControlLaw) -> np.ndarray:
+    """The error of eq. (3)'s linear loop (the real plant) following r[k] = k px."""
+    plant = true_plant(EQ3).plant()
+    return simulate(plant, law, np.arange(float(RAMP_SAMPLES))).error
+
+
+def _z_poly(coefs: np.ndarray, first: int = 0) -> str:
+    """sum c_i z^-(first + i), the unit coefficients and zero terms left out."""
+    terms = [
+        ("" if abs(c - 1.0) < 1e-9 else f"{c:.4g} ") + f"z^-{first + i}"
+        for i, c in enumerate(coefs)
+        if abs(c) > 1e-9
+    ]
+    return " + ".join(terms).replace("+ -", "- ")
+
+
+def eq3_ramp_error() -> Claim:
+    """Eq. (3) tracks a ramp: its error z^-1 + 0.75 z^-2."""
+    plant, k = true_plant(EQ3).plant(), true_plant(EQ3).loop_gain
+    derived = build_controller(EQ3)
+    # E/R = A S (the deadbeat's A S + B R = 1) and R = z^-1 / (1 - z^-1)^2 for r[k] = k
+    a_s = pmul(plant.den, derived.s)
+    e_poly = np.polydiv(a_s[::-1], np.array([1.0, -2.0, 1.0])[::-1])[0][::-1]
+    e = ramp_error(ControlLaw(derived))
+    printed = ramp_error(ControlLaw(printed_eq3(k, plant.dt)))
+    zero_from = int(np.flatnonzero(np.abs(e) > 1e-9)[-1]) + 1
+    return Claim(
+        "eq3_ramp_error",
+        "Eq. (3)'s deadbeat tracks a first-order reference (a ramp) after a finite number of "
+        "samples.",
+        "tracks a ramp",
+        f"error to r[k] = k px, k = 0 to {RAMP_SAMPLES - 1}: derived eq. (3) {numbers(e)} (E(z) = "
+        f"{_z_poly(e_poly, 1)}: zero from k = {zero_from}); the printed law {numbers(printed[:5])}"
+        f" ... {numbers(printed[-1:])} (a constant lag of {printed[-1]:.2f} px per px/sample)",
+        bool(np.all(np.abs(e[zero_from:]) < 1e-9)) and zero_from == 3,
+        "with A S + B R = 1 the error is E = A S R: (1 - z^-1)^2 (1 + 0.75 z^-1) over a ramp's "
+        "(1 - z^-1)^2 leaves z^-1 + 0.75 z^-2, two samples of error. The printed sign has no "
+        "integrator (S(1) = 0.5), so only the plant's integrator acts: a step is followed, a "
+        "ramp with a constant lag",
+        claim.design(EQ3),
+    )
+
+
+def pole_zero_compensation() -> Claim:
+    """What the design can compensate: the plant's poles and zeros against the unit circle."""
+    plant = true_plant(EQ3).plant()
+    f = factor(plant)
+    poles, zeros = z_roots(plant.den), z_roots(plant.num)
+    printed_s = z_roots(printed_eq3(1.0, plant.dt).s)
+    return Claim(
+        "pole_zero_compensation",
+        "The RST design, as the deadbeat, is based on pole-zero compensation of the system "
+        "poles and zeros, which are stable.",
+        "stable poles and zeros, compensated",
+        f"plant with the camera (eq. 1 times eq. 2, {EQ3.frame_rate:g} frames/s): poles z = "
+        f"{numbers(poles.real)} (|z| {numbers(np.abs(poles))}), zeros z = "
+        f"{numbers(zeros.real)} (|z| {numbers(np.abs(zeros))}), besides the one-sample delay; "
+        f"compensated by the derived controllers: B+ = {numbers(f.b_plus)}, A+ = "
+        f"{numbers(f.a_plus)} (nothing); the printed eq. (3)'s S has roots z = "
+        f"{numbers(printed_s.real)}",
+        False,
+        "the motor's pole z = 1 and the camera's zero z = -1 lie on the unit circle: neither "
+        "is stable, so there is nothing to compensate and both stay in the loop (the "
+        "deadbeat and the RST place all poles with B- = z^-1 (1 + z^-1)/2 and A- = 1 - z^-1). "
+        "Cancelling the zero at -1 is what the printed eq. (3) does: S = (1 + z^-1)(1 - 0.75 "
+        "z^-1), a closed-loop pole at -1 that the camera hides (see 'eq3')",
         claim.design(EQ3),
     )
 
@@ -135,58 +173,6 @@ def deadbeat_samples() -> Claim:
     )
 
 
-def half_frame_delay() -> Claim:
-    """A half-frame delay against S(z): same phase, and on ZOH motion the same gain."""
-    cam100 = builtin("paper", 100.0)
-    half = LoopModel(100.0, effects=(TransportDelay(seconds=0.005),), name="half-frame delay")
-    (g_s,), (p_s,) = cam100.camera().bode([20.0])
-    (g_d,), (p_d,) = half.camera().bode([20.0])
-    ideal = math.degrees(-2 * math.pi * 20.0 * 0.005)  # e^{-j w T/2}: 0 dB at any f
-    return Claim(
-        "half_frame_delay",
-        "A delay of T/2 has the same phase as S(z) but no gain loss: the camera is not a delay.",
-        "same phase, no attenuation",
-        f"at 20 Hz, 100 frames/s: S(z) {g_s:.2f} dB, {p_s:.1f} deg; an ideal half-frame "
-        f"delay e^(-j w T/2) 0.00 dB, {ideal:.1f} deg; but a 5 ms transport delay on this "
-        f"rig's motion (velocity held over each frame) {g_d:.2f} dB, {p_d:.1f} deg",
-        abs(p_s - ideal) < 0.05 and g_s < -1.0,
-        "true of the ideal delay (S(e^{jwT}) = cos(wT/2) e^{-jwT/2}: its phase times a real "
-        "gain below 1). On the loop's own signals it is not a contrast: with the velocity "
-        "held over each frame the position is piecewise linear, so a sample half a frame "
-        "late is the mean of two samples, exactly S(z). Exposure and delay are then "
-        "indistinguishable (only d/T + a/2 is seen); smooth motion or a motor lag "
-        "separates them",
-    )
-
-
-def phase_of_delay(fs: float, f: float) -> float:
-    """deg the stated delay adds to the camera's phase at f (piecewise-linear motion)."""
-    cam = builtin("paper", 100.0).with_frame_rate(fs)
-    delayed = cam.with_effect(TransportDelay(seconds=STATED_DELAY))
-    return float(delayed.camera().bode([f])[1][0] - cam.camera().bode([f])[1][0])
-
-
-def delay_correction() -> Claim:
-    """The stated ~1 ms correction against the two frame rates' fits."""
-    lag = {fs: phase_of_delay(fs, f) for fs, f in ((100.0, 20.0), (200.0, 40.0))}
-    return Claim(
-        "delay_correction",
-        "The measured Bode needed about 1 ms of internal delay compensated; at 100 "
-        "frames/s it deviates at high frequency while at 200 frames/s it fits very well.",
-        "~1 ms compensated; 200 frames/s fits better",
-        "an uncorrected 1 ms lowers the phase by 360 f x 1 ms: -7.2 deg at 20 Hz (100 "
-        "frames/s, top of its range), -14.4 deg at 40 Hz (200 frames/s); on the loop's "
-        f"piecewise-linear motion {lag[100.0]:.1f} and {lag[200.0]:.1f} deg",
-        False,
-        "a fixed delay moves the phase by the same angle at a given frequency whatever the "
-        "frame rate, so over each rate's range (to 0.2 fs) it deviates twice as much at "
-        "200 frames/s: a 1 ms delay cannot be why 100 frames/s fits worse. Something "
-        "scaling with the frame period would (an exposure not lasting the whole frame, "
-        "a delay of a fixed fraction of a frame); the paper does not say which",
-        {"delay": f"{STATED_DELAY * 1e3:g} ms (the paper's 'about 1 ms')"},
-    )
-
-
 def peak_command(s: ServoSettings, step: float = PEAK_STEP) -> float:
     """max |u| of the linear loop (the real plant) for a step of `step` px."""
     reference = np.r_[np.zeros(5), np.full(95, step)]
@@ -214,16 +200,3 @@ def deadbeat_fastest() -> Claim:
         "limit of the RST family",
         {**claim.design(EQ3), "step": f"{PEAK_STEP:g} px"},
     )
-
-
-CLAIMS = (
-    eq1,
-    eq2,
-    att20,
-    eq3,
-    eq4,
-    deadbeat_samples,
-    half_frame_delay,
-    delay_correction,
-    deadbeat_fastest,
-)

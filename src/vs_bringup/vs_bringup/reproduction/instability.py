@@ -7,28 +7,39 @@ import math
 from dataclasses import replace
 from pathlib import Path
 
-from vs_control.servo import ServoSettings
+import numpy as np
 
+from vs_control.design import settling_samples
+from vs_control.loop_simulation import closed_loop_response
+from vs_control.servo import ServoSettings, build_controller
+
+from ..offline import ServoRun, simulate_servo
 from . import claim
 from .claim import Claim, rotational_parameters
+from .equations import peak_command
 from .figures import plot_runs
 from .rigs import (
     DEADBEAT_500,
+    DURATION,
     FIG10,
     FIG11,
     FIG12,
     FIG12_NO_CAMERA,
+    HOLD,
     LIMITS_500,
     STATED_DELAY,
+    STEPS,
     fmt_steps,
     metrics,
     radius,
     rotational,
     servo,
     settled,
+    true_plant,
 )
 
 SATURATIONS = (20.0, 5.0, 2.0, 1.0)  # units: deadbeat500's drive saturations
+RESPONSE_RATES = (100.0, 500.0)  # frames/s: response_time_T
 
 
 def rst_no_camera(m12n: list[dict]) -> Claim:
@@ -94,6 +105,32 @@ def rst_no_camera_literal() -> Claim:
     )
 
 
+def rst_period_2pi() -> Claim:
+    """The third reading: natural period 2 pi / omega_n = 10 T."""
+    wn_t = 2 * math.pi / 10.0
+    s = replace(FIG12, natural_period=1.0 / wn_t)
+    y = closed_loop_response(build_controller(s), true_plant(s).plant(), 200)
+    n = int(np.flatnonzero(np.abs(y - 1.0) > 0.02)[-1]) + 1
+    m = metrics(servo(rotational(FIG12.frame_rate), s))
+    rad = radius(replace(FIG12_NO_CAMERA, natural_period=1.0 / wn_t))
+    return Claim(
+        "rst_period_2pi",
+        "Fig. 12 settles in about 0.1 s and the RST without the camera model is unstable "
+        "(the natural period read as 2 pi / omega_n = 10 T).",
+        "about 0.1 s; unstable without the camera model",
+        f"omega_n T = 2 pi / 10 = {wn_t:.3f}: the linear loop settles (2 %) in {n} samples "
+        f"({n * 1e3 / FIG12.frame_rate:.0f} ms, overshoot {100 * (y.max() - 1):.1f} %); Fig. 12's "
+        f"run {fmt_steps(m)}; designed without the camera, pole radius {rad:.3f} on the real "
+        "plant",
+        settled(m, 0.15) and min(r["settling_s"] for r in m) > 0.05 and rad > 1.0,
+        "a third reading, beside 'rst_no_camera' (N = 1/(omega_n T) = 10 samples) and "
+        "'rst_no_camera_literal' (omega_n = 10/T): 'higher is slower' holds (a longer period), "
+        "but Fig. 12 settles five times faster than the paper's 0.1 s and the RST without "
+        "the camera model is stable. It makes neither claim hold",
+        claim.design(FIG12),
+    )
+
+
 def omega_n_t() -> Claim:
     """omega_n T = 10 read literally against 'higher is slower'."""
     wn_literal = 10.0 * FIG12.frame_rate  # omega_n T = 10 literally
@@ -113,36 +150,106 @@ def omega_n_t() -> Claim:
     )
 
 
+def saturated(limit: float, anti_windup: bool, held: bool = False) -> ServoRun:
+    """Eq. (3)'s deadbeat at 500 Hz on the rotational rig with its drive saturated at `limit`:
+    the two steps, or one +10 px step held HOLD[0] s; with anti-windup the law bounds its
+    command to the limit and remembers the bounded one (ControlLaw's `limit`)."""
+    rig = rotational(500.0, (f"saturation:limit={limit}",))
+    steps, duration = ([0.2, 10.0], HOLD[0]) if held else (STEPS, DURATION)
+    limit_law = limit if anti_windup else math.inf
+    return simulate_servo(rig, DEADBEAT_500, steps, duration, command_limit=limit_law)
+
+
+def _slowest(rows: list[dict]) -> float | None:
+    """The slowest step's settling time (s), None if one does not settle."""
+    times = [r["settling_s"] for r in rows]
+    return None if None in times else max(times)
+
+
+def _settles(t: float | None) -> str:
+    return "does not settle" if t is None else f"settles in {t:.3f} s"
+
+
 def deadbeat500(out: Path) -> Claim:
-    """Eq. (3)'s deadbeat at 500 Hz behind a drive saturation; draws deadbeat500.png."""
-    rows, runs = [], []
-    for limit in SATURATIONS:
-        r = servo(rotational(500.0, (f"saturation:limit={limit}",)), DEADBEAT_500)
-        rows.append((limit, settled(metrics(r), 0.3)))
-        runs.append((f"deadbeat at 500 Hz, rotational rig, drive saturated at {limit:g}", r))
-    plot_runs(out / "deadbeat500.png", runs[1:3])
-    unstable_below = [lim for lim, ok in rows if not ok]
+    """Eq. (3)'s deadbeat at 500 Hz behind a drive saturation, without and with anti-windup;
+    draws deadbeat500.png."""
+    plain = {lim: saturated(lim, False) for lim in SATURATIONS}
+    guarded = {lim: saturated(lim, True) for lim in SATURATIONS}
+    ok = {lim: settled(metrics(r), 0.3) for lim, r in plain.items()}
+    held = {lim: _slowest(metrics(saturated(lim, False, True))) for lim, v in ok.items() if not v}
+    plot_runs(
+        out / "deadbeat500.png",
+        [
+            (f"deadbeat at 500 Hz, drive saturated at {lim:g}", plain[lim])
+            for lim in SATURATIONS[1:3]
+        ]
+        + [(f"the same at {SATURATIONS[2]:g}, with anti-windup", guarded[SATURATIONS[2]])],
+    )
+    unstable_below = [lim for lim, v in ok.items() if not v]
+    k, peak = true_plant(DEADBEAT_500).loop_gain, peak_command(DEADBEAT_500)
     return Claim(
         "deadbeat500",
         "Deadbeat at 500 Hz is unstable with the rotational motor, due to saturation.",
         "unstable (saturation)",
-        "with a drive saturation of "
-        + ", ".join(f"{lim:g}: {'settles' if ok else 'does not settle'}" for lim, ok in rows)
-        + " (10 px steps)",
+        "10 px steps 0.5 s apart, without anti-windup (the drive clips, the law remembers "
+        "what it computed), with a drive saturation of "
+        + ", ".join(f"{lim:g}: {_settles(_slowest(metrics(r)))}" for lim, r in plain.items())
+        + "; one step held "
+        + f"{HOLD[0]:g} s: "
+        + ", ".join(f"{_settles(t)} at {lim:g}" for lim, t in held.items())
+        + ". With anti-windup (the law's memory holds the saturated command): "
+        + ", ".join(f"{lim:g}: {_settles(_slowest(metrics(r)))}" for lim, r in guarded.items())
+        + f". Peak command of the linear loop for a 10 px step: {peak:.1f} units (K = {k:.2g})",
         bool(unstable_below),
-        "linear deadbeat at 500 Hz is stable; with its large commands (tens of units for a "
-        "10 px step in 3 frames) and an integrator, saturation makes it wind up"
+        "windup, not divergence: linear deadbeat at 500 Hz is stable, but a 10 px step asks "
+        f"for {peak:.0f} units (2.5 e/K) and the clipped drive leaves the integrator and the "
+        "law's memory wound up"
         + (
-            f": unstable for limits <= {max(unstable_below):g}"
+            f": for limits <= {max(unstable_below):g} the oscillation outlasts the 0.5 s "
+            "between the steps and decays only when the step is held"
             if unstable_below
             else ": not reproduced at these limits"
         )
-        + ". A second cause the paper states: its ~1 ms internal delay alone makes this deadbeat "
-        f"unstable (radius {radius(DEADBEAT_500, STATED_DELAY):.3f}, see 'stated_delay'); the "
-        "data cannot tell which of the two (or both) acted",
+        + ". The paper's 'unstable due to saturation' matches this law without anti-windup "
+        "(eq. 3 recurses on its own U[k-1], U[k-2]); with it the loop settles at every "
+        "limit, as fast as the saturated speed allows. A second cause the paper states: its "
+        "~1 ms internal delay alone makes this deadbeat unstable (radius "
+        f"{radius(DEADBEAT_500, STATED_DELAY):.3f}, see 'stated_delay'); the data cannot tell "
+        "which of the two (or both) acted",
         rotational_parameters(
-            {"saturation": ", ".join(f"{lim:g}" for lim in SATURATIONS) + " units"}
+            {
+                "saturation": ", ".join(f"{lim:g}" for lim in SATURATIONS) + " units",
+                "anti-windup": "none (the rig's drive clips), or the law's command limit",
+            }
         ),
+    )
+
+
+def response_time_t() -> Claim:
+    """Deadbeat's response time and commands against the frame period."""
+    rows = []
+    for fs in RESPONSE_RATES:
+        s = replace(DEADBEAT_500, frame_rate=fs)
+        n = settling_samples(build_controller(s), true_plant(s))
+        rows.append((fs, n, n * 1e3 / fs, peak_command(s), true_plant(s).loop_gain))
+    ratio = rows[-1][3] / rows[0][3]
+    return Claim(
+        "response_time_T",
+        "The response time of the deadbeat controller decreases with the sampling period T "
+        "(hence the saturation at 500 Hz).",
+        "faster at a shorter T",
+        "eq. (3) derived, a 10 px step on the linear loop: "
+        + "; ".join(
+            f"{fs:g} Hz: {n} samples = {ms:.0f} ms, peak command {pk:.1f} (K = {k:.2g})"
+            for fs, n, ms, pk, k in rows
+        )
+        + f"; commands {ratio:.1f} times larger at {rows[-1][0]:g} Hz",
+        rows[-1][2] < rows[0][2] and ratio > 1.0,
+        "deadbeat settles in a fixed number of samples (3 for the ramp target), so its "
+        "response time is 3 T; the same error is removed in a fifth of the time, so with K = "
+        "K_M K_I T the command, 2.5 e/K at its peak, is five times larger: the 'saturation "
+        "issues' of 'deadbeat500'",
+        {**claim.design(DEADBEAT_500), "step": "10 px"},
     )
 
 

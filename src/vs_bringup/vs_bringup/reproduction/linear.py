@@ -3,11 +3,16 @@ integrator, and the controllers designed without the camera model."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from vs_control.design import settling_samples
+from vs_control.loop_simulation import closed_loop_response
 from vs_control.servo import build_controller
+from vs_model.effects import ComputeDelay
 
 from . import claim
 from .claim import Claim
@@ -18,6 +23,7 @@ from .rigs import (
     FIG14,
     FORWARD_GAIN,
     LIMITS_500,
+    STATED_DELAY,
     STEPS,
     fmt_steps,
     linear,
@@ -47,6 +53,61 @@ def fig13_settling(m13: list[dict]) -> Claim:
         f"{n_step} frames ({n_step * 2} ms at 500 Hz); the first (forward, gain "
         f"x{FORWARD_GAIN}) overshoots and takes longer",
         parameters(),
+    )
+
+
+def delayed_step(delay: float, designed_for: float = 0.0) -> tuple[float, float]:
+    """Settling (2 %, s) and overshoot (%) of Fig. 13's step deadbeat (the linear model, the
+    design gain: the second step) with `delay` s of compute delay in the loop, designed for
+    `designed_for` s of it."""
+    s = replace(FIG13, actuation_delay=designed_for)
+    plant = (
+        true_plant(FIG13).with_effect(ComputeDelay(seconds=delay)) if delay else true_plant(FIG13)
+    )
+    y = closed_loop_response(build_controller(s), plant.plant(), 200)
+    outside = np.flatnonzero(np.abs(y - 1.0) > 0.02)
+    n = int(outside[-1]) + 1 if outside.size else 0
+    return n / FIG13.frame_rate, 100.0 * max(float(y.max()) - 1.0, 0.0)
+
+
+def largest_delay(ok: Callable[[float, float], bool]) -> float:
+    """The largest compute delay (s, below STATED_DELAY) with which the delay-free design's
+    step still passes ok(settling s, overshoot %): bisection (both grow with the delay)."""
+    lo, hi = 0.0, STATED_DELAY
+    for _ in range(30):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if ok(*delayed_step(mid)) else (lo, mid)
+    return lo
+
+
+def fig13_delay() -> Claim:
+    """The stated ~1 ms delay against Fig. 13's flat second step under 0.01 s."""
+    free = delayed_step(0.0)
+    late = delayed_step(STATED_DELAY)
+    designed = delayed_step(STATED_DELAY, STATED_DELAY)
+    rig = metrics(servo(linear(500.0).with_effect(ComputeDelay(seconds=STATED_DELAY)), FIG13))
+    below = largest_delay(lambda t, o: t < 0.01)
+    within = largest_delay(lambda t, o: t <= 0.01 + 1e-12)
+    flat = largest_delay(lambda t, o: o < 2.0)
+    return Claim(
+        "fig13_delay",
+        "Fig. 13's second step is almost flat and settles in less than 0.01 s, in a loop with "
+        "about 1 ms of internal delay.",
+        "flat, < 0.01 s; ~1 ms internal delay",
+        f"Fig. 13's deadbeat (designed without delay), second step on the linear model: "
+        f"without delay {free[0] * 1e3:.0f} ms, {free[1]:.0f} % overshoot; with "
+        f"{STATED_DELAY * 1e3:g} ms {late[0] * 1e3:.0f} ms, {late[1]:.0f} %; on the stage "
+        f"with {STATED_DELAY * 1e3:g} ms: {fmt_steps(rig)}. Below 0.01 s needs a delay under "
+        f"{below * 1e3:.2f} ms ({within * 1e3:.2f} ms for 0.01 s exactly), an overshoot "
+        f"below 2 % one under {flat * 1e3:.2f} ms; designed for the {STATED_DELAY * 1e3:g} "
+        f"ms: {designed[0] * 1e3:.0f} ms, {designed[1]:.0f} %",
+        late[0] < 0.01 and late[1] < 5.0,
+        "a deadbeat designed without the delay and run with 1 ms (half a frame at 500 Hz) "
+        "overshoots and rings: not the flat second step of Fig. 13. The two statements agree "
+        "only if the stage's controller was designed for the delay (the project's "
+        "actuation_delay; the paper's printed laws, eq. 3 and 4, have none) or the delay "
+        "in that loop was a third of the stated one or less",
+        {**parameters(), "delay": f"{STATED_DELAY * 1e3:g} ms as a compute delay"},
     )
 
 
@@ -154,6 +215,7 @@ def fig13_14(out: Path) -> tuple[Claim, ...]:
     m13, m14 = metrics(r13), metrics(r14)
     return (
         fig13_settling(m13),
+        fig13_delay(),
         fig13_overshoot(m13),
         fig14(m14),
         linear_steady_state(m13, m14),

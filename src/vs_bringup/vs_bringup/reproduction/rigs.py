@@ -11,6 +11,7 @@ the control laws, the actuator's safety logic).
 
 from __future__ import annotations
 
+import functools
 import math
 import shutil
 import tempfile
@@ -22,11 +23,13 @@ import numpy as np
 from vs_actuator.safety import Limits
 from vs_analysis.compare import measure
 from vs_control.identification import SteppedSine
-from vs_control.loop_simulation import LoopRun, step_metrics
+from vs_control.loop_simulation import ControlLaw, LoopRun, step_metrics
 from vs_control.servo import ServoSettings, build_controller
 from vs_model.effects import ComputeDelay
 from vs_model.loop import LoopModel
 from vs_model.modelfile import builtin
+from vs_sim.rig import SimRig
+from vs_tracker.centroid import CentroidTracker
 
 from ..offline import ServoRun, sim_model, simulate_ident, simulate_servo, write_bag
 
@@ -134,17 +137,52 @@ def radius(s: ServoSettings, delay: float = 0.0) -> float:
     return float(np.max(np.abs(build_controller(s).poles(plant.plant()))))
 
 
-def hunting(fs: float, s: ServoSettings, seed: int = 0) -> tuple[float, float]:
-    """The arm's direction reversals per second and its travel (px) over the last HOLD[1] s
-    of a +10 px step held HOLD[0] s, on the rotational rig with the LIMIT_CYCLE_DEAD_ZONE: a
-    limit cycle moves the arm back and forth; a loop at rest does not move it."""
-    rig = sim_model(fs, [f"dead_zone:width={LIMIT_CYCLE_DEAD_ZONE}"])
-    run = simulate_servo(rig, s, [0.2, 10.0], HOLD[0], seed=seed)
-    x = run.position[int((HOLD[0] - HOLD[1]) * fs) :] * rig.interaction_gain
-    dx = np.diff(x)
+def reversals(x: np.ndarray) -> tuple[float, float]:
+    """The direction reversals per second and the travel (px) of the arm's positions `x` (px)
+    over the last HOLD[1] s of a HOLD[0] s run."""
+    dx = np.diff(x[int(x.size * (1.0 - HOLD[1] / HOLD[0])) :])
     moves = np.sign(dx[np.abs(dx) > 1e-9])
-    reversals = int(np.count_nonzero(moves[1:] != moves[:-1]))
-    return reversals / HOLD[1], float(np.sum(np.abs(dx)))
+    return int(np.count_nonzero(moves[1:] != moves[:-1])) / HOLD[1], float(np.sum(np.abs(dx)))
+
+
+def hunting(
+    fs: float, s: ServoSettings, seed: int = 0, dead_zone: float = LIMIT_CYCLE_DEAD_ZONE
+) -> tuple[float, float]:
+    """The arm's direction reversals per second and its travel (px) over the last HOLD[1] s
+    of a +10 px step held HOLD[0] s, on the rotational rig with this dead zone: a limit cycle
+    moves the arm back and forth; a loop at rest does not move it."""
+    rig = sim_model(fs, [f"dead_zone:width={dead_zone}"] if dead_zone else [])
+    run = simulate_servo(rig, s, [0.2, 10.0], HOLD[0], seed=seed)
+    return reversals(run.position * rig.interaction_gain)
+
+
+def dead_zone_loop(
+    s: ServoSettings, dead_zone: float, noise: float = 0.0, seed: int = 0
+) -> tuple[float, float, float]:
+    """`hunting` on the model instead of the rig: eq. (1) and (2) with the settings' K_M and
+    K_I, a pure dead zone on the command, white centroid noise of `noise` px sd (none: a
+    noise-free loop). Returns the reversals per second, the travel (px) and the last command."""
+    fs, k_i = s.frame_rate, s.interaction_gain
+    law = ControlLaw(build_controller(s), s.threshold)
+    rng = np.random.default_rng(seed)
+    n = int(round(HOLD[0] * fs))
+    x, u = np.zeros(n + 1), 0.0  # arm, rad
+    for k in range(n):
+        y = k_i * (x[k] + x[k - 1]) / 2.0 + noise * rng.standard_normal()  # x[-1] = 0: at rest
+        u = law.update(10.0 if k >= int(round(0.2 * fs)) else 0.0, y)
+        x[k + 1] = x[k] + s.motor_velocity_gain / fs * math.copysign(
+            max(abs(u) - dead_zone, 0.0), u
+        )
+    return (*reversals(x[:n] * k_i), u)
+
+
+@functools.cache
+def tracker_noise(fs: float = 100.0, frames: int = 500) -> float:
+    """The centroid's standard deviation (px) for a still marker on the rig (the tracker's
+    noise: the sensor's read noise through the centroid)."""
+    rig = SimRig(sim_model(fs))
+    tracker = CentroidTracker()
+    return float(np.std([tracker.update(rig.advance().image).x for _ in range(frames)]))
 
 
 def tracked_camera(
