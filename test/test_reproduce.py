@@ -73,6 +73,9 @@ def test_quick_reproduce_gives_the_expected_verdicts(tmp_path):
         assert bool(c["parameters"]) == (c["id"] not in NO_CHOICE), c["id"]
     assert claims["fig11"]["parameters"]["command limit"] == "40 units"
     assert claims["fig6"]["parameters"]["amplitude"] == "0.1 rad"
+    # the periods the identification measured (--quick: 4 for Fig. 6; 4 always for the cases)
+    assert claims["fig6"]["parameters"]["periods"] == "2 settling, 4 measured"
+    assert claims["ident_independent"]["parameters"]["periods"] == "2 settling, 4 measured"
     # the integrator's limit cycle and the threshold's cure (dead zone 0.5, the last 2 s)
     lc = claims["limit_cycle"]["project"]
     without = re.search(

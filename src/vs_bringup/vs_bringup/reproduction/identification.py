@@ -9,19 +9,26 @@ from vs_control.servo import ServoSettings
 from . import claim
 from .claim import Claim
 from .figures import plot_fig6
-from .rigs import camera_bode_error, deviation, rotational, tracked_camera
+from .rigs import SETTLE_PERIODS, camera_bode_error, deviation, rotational, tracked_camera
 
 FRAME_RATES = (100.0, 200.0)
 AMPLITUDE = 0.1  # rad
 BANDWIDTH = 0.5  # the encoder loop's pole at 1 - 0.5
 # (bandwidth, amplitude) of ident_independent: other P gains, then other amplitudes
 CASES = ((0.5, 0.1), (0.25, 0.1), (0.8, 0.1), (0.5, 0.03), (0.5, 0.3))
-_IDENT = {"frequencies": "0.01 to 0.2 fs", "periods": "2 settling, 5 measured"}
+# (frequencies per frame rate, measured periods) for a full run and for --quick
+FIG6_PLAN = {False: (20, 5.0), True: (5, 4.0)}
+CASES_PLAN = {False: (8, 4.0), True: (4, 4.0)}
 
 
-def _parameters(extra: dict[str, str]) -> dict[str, str]:
+def _parameters(periods: float, extra: dict[str, str]) -> dict[str, str]:
     """The rotational rig at 100 frames/s, the plan, and the row's own choices."""
-    return {**claim.rotational_rig(rotational(100.0), ServoSettings()), **_IDENT, **extra}
+    return {
+        **claim.rotational_rig(rotational(100.0), ServoSettings()),
+        "frequencies": "0.01 to 0.2 fs",
+        "periods": f"{SETTLE_PERIODS:g} settling, {periods:g} measured",
+        **extra,
+    }
 
 
 def fig6(out: Path, quick: bool) -> Claim:
@@ -29,7 +36,7 @@ def fig6(out: Path, quick: bool) -> Claim:
     draws fig6.png."""
     measured, worst_g, worst_p, count = {}, 0.0, 0.0, 0
     for fs in FRAME_RATES:
-        n, periods = (5, 4.0) if quick else (20, 5.0)
+        n, periods = FIG6_PLAN[quick]
         f, h, eq1 = tracked_camera(fs, n, AMPLITUDE, BANDWIDTH, periods)
         gain, phase = deviation(h, eq1)
         measured[fs] = (f, h)
@@ -44,14 +51,19 @@ def fig6(out: Path, quick: bool) -> Claim:
         "the sim has no internal delay; with one, `vs analyze diagnose` finds it "
         "(docs/diagnosis.md)",
         _parameters(
-            {"amplitude": f"{AMPLITUDE:g} rad", "P gain": f"encoder-loop pole at {1 - BANDWIDTH:g}"}
+            FIG6_PLAN[quick][1],
+            {
+                "amplitude": f"{AMPLITUDE:g} rad",
+                "P gain": f"encoder-loop pole at {1 - BANDWIDTH:g}",
+            },
         ),
     )
 
 
 def ident_independent(quick: bool) -> Claim:
     """The identification at other P gains and amplitudes (100 frames/s)."""
-    errs = [(b, a, *camera_bode_error(100.0, b, a, 4 if quick else 8)) for b, a in CASES]
+    n, periods = CASES_PLAN[quick]
+    errs = [(b, a, *camera_bode_error(100.0, b, a, n, periods)) for b, a in CASES]
     amplitudes = sorted({a for _, a in CASES})
     poles = sorted({1 - b for b, _ in CASES})
     return Claim(
@@ -68,9 +80,10 @@ def ident_independent(quick: bool) -> Claim:
         "(2000 counts), which weigh more at small amplitudes: within Fig. 6's 0.2 dB and 1 deg "
         "from 0.1 rad up, several times that at 0.03 rad",
         _parameters(
+            periods,
             {
                 "amplitudes": ", ".join(f"{a:g}" for a in amplitudes) + " rad",
                 "P gains": "encoder-loop poles at " + ", ".join(f"{p:g}" for p in poles),
-            }
+            },
         ),
     )

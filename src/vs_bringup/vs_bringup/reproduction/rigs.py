@@ -42,6 +42,7 @@ FORWARD_GAIN = 1.3
 LIMIT_CYCLE_DEAD_ZONE = 0.5
 HOLD = (4.0, 2.0)  # s: a +10 px step held for 4 s; the arm watched over the last 2 s
 STATED_DELAY = 1e-3  # s: the paper's "about 1 ms" of internal delay
+SETTLE_PERIODS = 2.0  # the identification's periods at each frequency before it measures
 
 # The hardware figures the rigs take from the paper (Section IV-A)
 PAPER_MAX_FRAME_RATE = 955.0  # frames/s, DALSA CAD6
@@ -193,7 +194,7 @@ def tracked_camera(
     1 - b) and measured periods: the frequencies, the tracked camera response over its
     lowest-frequency gain, and eq. (1) there."""
     freqs = tuple(float(f) for f in np.round(np.linspace(0.01, 0.2, n) * fs, 6))
-    plan = SteppedSine(fs, freqs, (amplitude,), 2.0, periods)
+    plan = SteppedSine(fs, freqs, (amplitude,), SETTLE_PERIODS, periods)
     run = simulate_ident(rotational(fs), plan, bandwidth=bandwidth, seed=int(fs))
     tmp = Path(tempfile.mkdtemp(prefix="vs-reproduce-"))
     try:
@@ -214,8 +215,10 @@ def deviation(h: np.ndarray, eq1: np.ndarray) -> tuple[float, float]:
     )
 
 
-def camera_bode_error(fs: float, bandwidth: float, amplitude: float, n: int) -> tuple:
+def camera_bode_error(
+    fs: float, bandwidth: float, amplitude: float, n: int, periods: float = 4.0
+) -> tuple:
     """The largest gain (dB) and phase (deg) deviation of the tracked camera Bode from eq. (1)
-    with this P gain and amplitude (tracked_camera)."""
-    _, h, eq1 = tracked_camera(fs, n, amplitude, bandwidth)
+    with this P gain, amplitude and measured periods (tracked_camera)."""
+    _, h, eq1 = tracked_camera(fs, n, amplitude, bandwidth, periods)
     return deviation(h, eq1)
