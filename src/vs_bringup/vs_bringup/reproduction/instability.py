@@ -60,7 +60,7 @@ def rst_no_camera(m12n: list[dict]) -> Claim:
             else "; none of these is unstable."
         )
         + " The paper's instability needs something the model lacks (e.g. latency: see the "
-        "deadbeat's 0.36 T delay margin in the README)"
+        "deadbeat's 0.36 T delay margin in docs/paper.md)"
     )
     return Claim(
         "rst_no_camera",
