@@ -1,6 +1,7 @@
 """Bulk CDR decoding gives exactly what rosbags' per-message deserialiser gives."""
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -40,7 +41,7 @@ def joints(k: int, names=("j0",), pos=None, vel=None) -> bytes:
 
 def slow_for(msgtype: str, field: str):
     def slow(raw: bytes) -> tuple[float, float]:
-        msg = STORE.deserialize_cdr(raw, msgtype)
+        msg: Any = STORE.deserialize_cdr(raw, msgtype)  # rosbags' classes: fields untyped
         st = msg.header.stamp
         obj = msg
         for part in field.split("."):

@@ -54,11 +54,11 @@ def test_a_trade_off_names_the_combination_the_data_determines():
     n = np.array([1.0, 0.001]) / math.hypot(1.0, 0.001)
     cov = 0.1**2 * np.outer(m, m) + (2.5e-6) ** 2 * np.outer(n, n)
     params = [("delay", "seconds"), ("exposure", "fraction")]
-    (t,) = Joint(model, None, 4, params, cov).trade_offs()  # type: ignore[arg-type]
+    (t,) = Joint(model, None, 4, params, cov).trade_offs()
     assert t["parameters"] == ["delay.seconds", "exposure.fraction"]
     assert t["correlation"] < -0.999
     assert t["determined"] == "delay.seconds + 0.001 x exposure.fraction"
     assert t["value"] == pytest.approx(0.0013, rel=1e-9)
     assert t["sd"] == pytest.approx(2.5e-6, rel=0.01)
     independent = np.diag([1e-10, 1e-4])
-    assert Joint(model, None, 4, params, independent).trade_offs() == []  # type: ignore[arg-type]
+    assert Joint(model, None, 4, params, independent).trade_offs() == []

@@ -10,10 +10,13 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rosbags.rosbag2 import Reader
+from rosbags.rosbag2.reader import DirectoryReader
 from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.store import Typestore
 
 from .cdr import decode
 from .mcap_scan import McapScanError, scan
@@ -36,7 +39,7 @@ class Series:
 
 
 def _value(msg: object, field: str) -> float:
-    obj = msg
+    obj: Any = msg  # a field of the message, then of that field...
     for part in field.split("."):
         if part.endswith("]"):
             name, idx = part[:-1].split("[")
@@ -44,7 +47,7 @@ def _value(msg: object, field: str) -> float:
             obj = seq[int(idx)] if len(seq) > int(idx) else float("nan")
         else:
             obj = getattr(obj, part)
-    return float(obj)  # type: ignore[arg-type]
+    return float(obj)
 
 
 def match_topics(
@@ -161,9 +164,11 @@ def read_series(
 def _scanned(reader: Reader, topics: set[str]) -> dict[str, tuple[list[bytes], list[int]]] | None:
     """The topics' raw messages by vs_analysis.mcap_scan when the bag is MCAP files; None
     (read with rosbags) for SQLite bags, another rosbags layout or a file the scan refuses."""
+    storage, root = reader.storage, reader.path
+    if not isinstance(storage, DirectoryReader) or not isinstance(root, Path):
+        return None  # a single storage file given, not a bag directory
     try:
-        storage = reader.storage  # type: ignore[attr-defined]
-        paths = [reader.path / f["path"] for f in storage.files]  # type: ignore[attr-defined]
+        paths = [root / f["path"] for f in storage.files]
         mcap = [type(x).__name__ == "McapReader" for x in storage.storages]
     except (AttributeError, KeyError, TypeError):
         return None
@@ -176,12 +181,12 @@ def _scanned(reader: Reader, topics: set[str]) -> dict[str, tuple[list[bytes], l
 
 
 def _series(
-    raws: list[bytes], times: list[int], msgtype: str, field: str, store: object, bulk: bool
+    raws: list[bytes], times: list[int], msgtype: str, field: str, store: Typestore, bulk: bool
 ) -> Series:
     """One topic's messages as a Series sorted by header stamp (stable: ties keep bag order)."""
 
     def slow(raw: bytes) -> tuple[float, float]:
-        msg = store.deserialize_cdr(raw, msgtype)  # type: ignore[attr-defined]
+        msg: Any = store.deserialize_cdr(raw, msgtype)  # rosbags' classes: fields untyped
         st = msg.header.stamp
         return st.sec + st.nanosec * 1e-9, _value(msg, field)
 

@@ -32,7 +32,7 @@ def _align(pos: int, size: int) -> int:
 
 
 def _u32(raw: bytes, pos: int) -> int:
-    return struct.unpack_from("<I", raw, pos)[0]
+    return int(struct.unpack_from("<I", raw, pos)[0])
 
 
 def layout(raw: bytes, msgtype: str, field: str) -> tuple[int, list[tuple[int, int]]] | None:
@@ -95,13 +95,13 @@ def decode(
     rest: list[int] = []
     for length in np.unique(lengths):
         idx = np.flatnonzero(lengths == length)
-        first = raws[idx[0]]
+        first = raws[int(idx[0])]
         lay = layout(first, msgtype, field)
         if lay is None:
             rest.extend(idx.tolist())
             continue
         off, checks = lay
-        rows = np.frombuffer(b"".join([raws[i] for i in idx]), np.uint8).reshape(idx.size, -1)
+        rows = np.frombuffer(b"".join([raws[int(i)] for i in idx]), np.uint8).reshape(idx.size, -1)
         ok = (rows[:, 0] == CDR_LE[0]) & (rows[:, 1] == CDR_LE[1])
         for pos, v in checks:
             ok &= rows[:, pos : pos + 4].copy().view("<u4")[:, 0] == v

@@ -12,6 +12,8 @@ about 6 deg in phase).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -20,6 +22,9 @@ from vs_model.loop import LoopModel
 from .bag import BagError, Series, read_series
 from .frequency import AnalysisError, Grid, Point, Segment, response, segments, stamp_rate
 from .predict import predict
+
+# compare's result: the JSON document `vs analyze compare --json` writes
+Comparison = dict[str, Any]
 
 TOPICS = {
     "encoder": "/actuator/encoder",
@@ -46,7 +51,7 @@ class Measurement:
 
 
 def measure(
-    bag: str, topics: dict[str, str] | None = None, centroid: Series | None = None
+    bag: str | Path, topics: dict[str, str] | None = None, centroid: Series | None = None
 ) -> Measurement:
     """Frequency responses of the camera and motor paths recorded in a bag; `centroid`, when
     given, replaces the bag's centroid topic (e.g. its images tracked offline)."""
@@ -151,7 +156,7 @@ def relative_error(h: np.ndarray, model_h: np.ndarray, fixed: bool) -> tuple[flo
     return float(np.sqrt(np.nanmean(np.abs(rel - 1.0) ** 2))), scale
 
 
-def _path(points: list[Point], model_h: np.ndarray, fixed: bool) -> tuple[dict, float]:
+def _path(points: list[Point], model_h: np.ndarray, fixed: bool) -> tuple[dict[str, Any], float]:
     h = np.array([p.h for p in points])
     err, scale = relative_error(h, model_h, fixed)
     rows = []
@@ -181,8 +186,9 @@ def _path(points: list[Point], model_h: np.ndarray, fixed: bool) -> tuple[dict, 
     return {"points": rows, "error": err, "gain_calibration": scale}, err
 
 
-def compare(m: Measurement, model: LoopModel, fixed_gains: bool = False) -> dict[str, object]:
-    """The DESIGN.md contract: per path, points (measured and model) and one error figure."""
+def compare(m: Measurement, model: LoopModel, fixed_gains: bool = False) -> Comparison:
+    """The DESIGN.md contract: per path, points (measured and model) and one error figure
+    (the JSON document `vs analyze compare --json` writes)."""
     model = model.with_frame_rate(m.fs)
     pred = predict(model, m.fs, m.camera, m.motor, (m.encoder, m.centroid, m.command, m.segments))
     camera, _ = _path(m.camera, pred.camera, fixed_gains)
@@ -199,4 +205,4 @@ def compare(m: Measurement, model: LoopModel, fixed_gains: bool = False) -> dict
     }
 
 
-__all__ = ["AnalysisError", "BagError", "Measurement", "compare", "measure"]
+__all__ = ["AnalysisError", "BagError", "Comparison", "Measurement", "compare", "measure"]

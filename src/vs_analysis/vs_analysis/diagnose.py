@@ -54,6 +54,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
@@ -113,7 +114,7 @@ class PathData:
         ph = np.radians([p.phase_sd_deg for p in points])
         nz = np.array([p.noise_rel for p in points])
         fg, fp = FLOOR_DB / (20 / math.log(10)), math.radians(FLOOR_DEG)
-        clean = lambda a: np.where(np.isfinite(a), a, 0.0)  # noqa: E731
+        clean: Callable[[np.ndarray], np.ndarray] = lambda a: np.where(np.isfinite(a), a, 0.0)  # noqa: E731
         return PathData(
             name,
             np.array([p.f_hz for p in points]),
@@ -330,7 +331,7 @@ class Diagnosis:
         k = 1
         if sd and math.isfinite(sd):
             sd *= math.sqrt(max(1.0, f.chi2 / self.dof(k)))
-        return Candidate(model.effect(cls.name), f, k, {name: sd}, self.bic(f, k), model)
+        return Candidate(_present(model, cls.name), f, k, {name: sd}, self.bic(f, k), model)
 
     def _candidate_many(
         self, base: LoopModel, proto: Effect, bounds: dict[str, tuple[float, float]]
@@ -367,7 +368,7 @@ class Diagnosis:
         k = len(names)
         var = np.diag(self.covariance(cost, x, span, f, k))
         sd = {n: float(math.sqrt(v)) if v > 0 else math.inf for n, v in zip(names, var)}
-        return Candidate(model.effect(proto.name), f, k, sd, self.bic(f, k), model)
+        return Candidate(_present(model, proto.name), f, k, sd, self.bic(f, k), model)
 
     def covariance(
         self, cost: Callable[[np.ndarray], float], x: np.ndarray, span: np.ndarray, f: Fit, k: int
@@ -407,10 +408,10 @@ class Diagnosis:
             e = model.effect(name)
             if e is None:
                 continue
-            for pname, (lo, hi) in e.fit_bounds(self.period, self.command_peak).items():
+            for pname, (low, high) in e.fit_bounds(self.period, self.command_peak).items():
                 param = next(q for q in type(e).params if q.name == pname)
-                if not param.integer and hi > lo:
-                    free.append((name, pname, lo, hi))
+                if not param.integer and high > low:
+                    free.append((name, pname, low, high))
         if not free:
             f = self.fit(model)
             return Joint(model, f, k, [], np.zeros((0, 0)))
@@ -432,11 +433,8 @@ class Diagnosis:
             except (ModelError, ValueError, np.linalg.LinAlgError):
                 return math.inf
 
-        x_now = np.clip(
-            (np.array([model.effect(q[0])[q[1]] for q in free]) - lo) / span,
-            0.0,
-            1.0,  # type: ignore[index]
-        )
+        now = np.array([_present(model, q[0])[q[1]] for q in free])
+        x_now = np.clip((now - lo) / span, 0.0, 1.0)
         starts = [x_now]
         idx = [i for i, q in enumerate(free) if q[0] == new]
         for frac in (0.5,) if new else ():
@@ -452,7 +450,7 @@ class Diagnosis:
             same_path = [
                 i
                 for i, q in enumerate(free)
-                if q[0] != new and model.effect(q[0]).path == new_effect.path  # type: ignore[union-attr]
+                if q[0] != new and _present(model, q[0]).path == new_effect.path
             ]
             for shrink in (1.0, 1.0 / 3.0) if same_path else (1.0,):
                 grid = []
@@ -527,10 +525,10 @@ class Joint:
     params: list[tuple[str, str]]
     cov: np.ndarray
 
-    def trade_offs(self) -> list[dict[str, object]]:
+    def trade_offs(self) -> list[dict[str, Any]]:
         """Pairs of parameters whose correlation exceeds TRADE_OFF, with the combination the
         data determines (the best-determined direction) and its sd."""
-        out: list[dict[str, object]] = []
+        out: list[dict[str, Any]] = []
         sd = np.sqrt(np.clip(np.diag(self.cov), 0.0, None))
         for i in range(len(self.params)):
             for j in range(i + 1, len(self.params)):
@@ -543,7 +541,7 @@ class Joint:
                 w, v = np.linalg.eigh(sub)
                 a, b = v[:, 0] / v[0, 0]  # the combination p_i + (b/a) p_j, best determined
                 names = [f"{e}.{p}" for e, p in (self.params[i], self.params[j])]
-                values = [self.model.effect(e)[p] for e, p in (self.params[i], self.params[j])]  # type: ignore[index]
+                values = [_present(self.model, e)[p] for e, p in (self.params[i], self.params[j])]
                 out.append(
                     {
                         "parameters": names,
@@ -619,7 +617,7 @@ def describe_misfit(path: str, f: np.ndarray, r: np.ndarray, points: list[Point]
     return f"{path} path: " + ", ".join(parts)
 
 
-def _effect_json(c: Candidate, d: Diagnosis) -> dict[str, object]:
+def _effect_json(c: Candidate, d: Diagnosis) -> dict[str, Any]:
     e = c.effect
     free = list(c.sd)
     return {
@@ -640,7 +638,7 @@ def _effect_json(c: Candidate, d: Diagnosis) -> dict[str, object]:
 
 def describe_misfit_after(d: Diagnosis, fit: Fit, k: int) -> str:
     """The worst path's remaining misfit in words, with how far it is from noise."""
-    worst = max(fit.path_chi2, key=fit.path_chi2.get)  # type: ignore[arg-type]
+    worst = max(fit.path_chi2, key=lambda p: fit.path_chi2[p])
     pts = d.m.camera if worst == "camera" else d.m.motor
     text = describe_misfit(worst, d.paths[worst].f, fit.residuals[worst], pts)
     return f"{text}; {far_from_noise(d, fit, k)}"
@@ -657,6 +655,14 @@ def far_from_noise(d: Diagnosis, fit: Fit, k: int) -> str:
 
 
 STAND_IN = "no named effect"
+
+
+def _present(model: LoopModel, name: str) -> Effect:
+    """The effect `name` of a model known to have it (KeyError otherwise)."""
+    e = model.effect(name)
+    if e is None:
+        raise KeyError(f"{model.name} has no effect '{name}'")
+    return e
 
 
 def _explain(e: Effect, d: Diagnosis) -> str:
@@ -805,7 +811,7 @@ def diagnose(
     model: LoopModel,
     fixed_gains: bool = False,
     progress: Callable[[str], None] | None = None,
-) -> tuple[dict[str, object], LoopModel]:
+) -> tuple[dict[str, Any], LoopModel]:
     """The DESIGN.md diagnosis JSON, and the model with every accepted effect added."""
     model = model.with_frame_rate(m.fs)
     d = Diagnosis(m, fixed_gains)
@@ -817,7 +823,7 @@ def diagnose(
     )
     explained_before = d.explained(base_fit, 0)
     ranked = [] if explained_before else d.rank(model)
-    result: dict[str, object] = {
+    result: dict[str, Any] = {
         "model": model.describe(),
         "fs": m.fs,
         "frame_drops": m.drops,
@@ -895,11 +901,11 @@ def diagnose(
             err = d.error(current)
             explanation += (
                 f". The final model also has {', '.join(beside)}: "
-                + "; ".join(_explain(current.effect(n), d) for n in beside)  # type: ignore[arg-type]
+                + "; ".join(_explain(_present(current, n), d) for n in beside)
                 + f" (error camera {err['camera']:.3g}, motor {err['motor']:.3g})"
             )
     elif final_explained:
-        parts = [_explain(current.effect(n), d) for n in accepted]  # type: ignore[arg-type]
+        parts = [_explain(_present(current, n), d) for n in accepted]
         explanation = (
             f"a combination of {len(accepted)} effects: "
             + "; ".join(parts)
@@ -924,18 +930,16 @@ def diagnose(
     )
     steps = []
     for name in accepted:
-        e = current.effect(name)
-        assert e is not None
+        e = _present(current, name)
         sd = {q: sds[f"{name}.{q}"] for q in e.values if f"{name}.{q}" in sds}
         steps.append(
             {"effect": name, "params": dict(e.values), "sd": sd, "explanation": _explain(e, d)}
         )
     trade = final_joint.trade_offs() if final_joint is not None else []
     for t in trade:
-        pair = frozenset(str(x).split(".")[0] for x in t["parameters"])  # type: ignore[union-attr]
+        pair = frozenset(str(x).split(".")[0] for x in t["parameters"])
         t["separate"] = SEPARATE_PAIRS.get(pair) or "; ".join(
-            f"{n}: {current.effect(n).separate}"  # type: ignore[union-attr]
-            for n in sorted(pair)
+            f"{n}: {_present(current, n).separate}" for n in sorted(pair)
         )
         explanation += (
             f". {t['parameters'][0]} and {t['parameters'][1]} trade off on this data"
@@ -957,7 +961,7 @@ def diagnose(
             "explained": bool(final_explained),
             "dropped": dropped,
             "trade_offs": trade,
-            "stand_ins": [n for n in accepted if current.effect(n).stand_in],  # type: ignore[union-attr]
+            "stand_ins": [n for n in accepted if _present(current, n).stand_in],
         },
     )
     if not best_explained:
@@ -967,10 +971,10 @@ def diagnose(
             else "; " + UNEXPLAINED
         )
     if not final_explained:
-        result["final"]["residual"] = describe_misfit_after(d, fit, k)  # type: ignore[index]
-    found = {n: current.effect(n) for n in accepted}
-    camera_effects = [n for n, e in found.items() if e.path == "camera"]  # type: ignore[union-attr]
-    motor_stand_ins = [n for n, e in found.items() if e.stand_in and e.path == "motor"]  # type: ignore[union-attr]
+        result["final"]["residual"] = describe_misfit_after(d, fit, k)
+    found = {n: _present(current, n) for n in accepted}
+    camera_effects = [n for n, e in found.items() if e.path == "camera"]
+    motor_stand_ins = [n for n, e in found.items() if e.stand_in and e.path == "motor"]
     why = (
         "the exposure integrates the motion within each frame, which the motor model predicts"
         " (a 3 ms motor lag at 100 frames/s moves the camera path 1.1 dB at 20 Hz)"
@@ -990,7 +994,7 @@ def diagnose(
             " modelled, diagnose again"
         )
     if caveat:
-        result["final"]["caveats"] = [caveat]  # type: ignore[index]
+        result["final"]["caveats"] = [caveat]
         result["explanation"] = f"{result['explanation']}. Caveat: {caveat}"
     improved = replace(current, name=f"{model.name}+{'+'.join(accepted)}") if accepted else current
     if d.calibrate:  # the gains the data calibrated travel with the improved model
@@ -999,6 +1003,10 @@ def diagnose(
         # motion it predicts belong to that gain)
         if not has_maps(improved, ("map_command", "map_encoder")):
             gains["motor_velocity_gain"] = improved.motor_velocity_gain * fit.scale["motor"]
-        improved = replace(improved, **gains)
+        improved = replace(
+            improved,
+            interaction_gain=gains["interaction_gain"],
+            motor_velocity_gain=gains.get("motor_velocity_gain", improved.motor_velocity_gain),
+        )
         result["calibrated"] = gains
     return result, improved

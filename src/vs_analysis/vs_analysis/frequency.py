@@ -20,10 +20,11 @@ import math
 from collections import OrderedDict
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 import numpy as np
 
-from vs_model.sine import factor, fit, phasor
+from vs_model.sine import Basis, factor, fit, phasor
 
 MAX_BLOCKS = 24  # estimates per segment for the scatter (long recordings group periods)
 
@@ -173,16 +174,19 @@ def _harmonics(x: np.ndarray, f: float, fs: float, k0: int) -> tuple[complex, fl
     return amp[1], abs(amp.get(2, 0.0)), abs(amp.get(3, 0.0))
 
 
-class ByIdentity:
+V = TypeVar("V")
+
+
+class ByIdentity(Generic[V]):
     """Results computed from arrays that are never changed (a recording's measured series),
     kept for the last `size` (array, key) pairs, found by the array's identity: a diagnosis
     predicts hundreds of models from the same measured arrays."""
 
     def __init__(self, size: int) -> None:
         self.size = size
-        self.items: OrderedDict[tuple, tuple[np.ndarray, object]] = OrderedDict()
+        self.items: OrderedDict[tuple[object, ...], tuple[np.ndarray, V]] = OrderedDict()
 
-    def get(self, x: np.ndarray, key: tuple, compute: Callable[[], object]) -> object:
+    def get(self, x: np.ndarray, key: tuple[object, ...], compute: Callable[[], V]) -> V:
         k = (id(x), *key)
         hit = self.items.get(k)
         if hit is not None and hit[0] is x:
@@ -195,12 +199,19 @@ class ByIdentity:
         return value
 
 
-_INPUTS = ByIdentity(4096)
+_INPUTS: ByIdentity[tuple[complex, float, float]] = ByIdentity(4096)
 
 
-def _input_harmonics(x: np.ndarray, a: int, b: int, f: float, fs: float) -> tuple:
+def _input_harmonics(
+    x: np.ndarray, a: int, b: int, f: float, fs: float
+) -> tuple[complex, float, float]:
     """_harmonics of x[a:b], kept while x is among the last inputs (ByIdentity)."""
-    return _INPUTS.get(x, (a, b, f, fs), lambda: _harmonics(x[a:b], f, fs, a))  # type: ignore[return-value]
+    return _INPUTS.get(x, (a, b, f, fs), lambda: _harmonics(x[a:b], f, fs, a))
+
+
+def _unit_phasors(kk: np.ndarray, f: float, fs: float) -> Basis:
+    """The basis exp(j 2 pi f k / fs) at the sample indices kk (made when first needed)."""
+    return lambda: np.exp(2j * np.pi * f * kk / fs)
 
 
 def _phasor_noise(x: np.ndarray, p: complex, f: float, fs: float, k0: int) -> float:
@@ -274,14 +285,7 @@ def response(
         r = np.array(ratios)
         seg = out[a:b]
         kk = np.arange(a, b)
-        unit = factor(  # exp(j w k) over the segment
-            "unit",
-            kk,
-            s.f_hz,
-            fs,
-            lambda kk=kk, f=s.f_hz: np.exp(2j * np.pi * f * kk / fs),
-            lambda e: e,
-        )
+        unit = factor("unit", kk, s.f_hz, fs, _unit_phasors(kk, s.f_hz, fs), lambda e: e)
         fit = np.real(po * unit)
         dev = seg - np.nanmean(seg)
         ok = np.isfinite(dev)

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from scipy import stats
@@ -36,7 +37,7 @@ class Layout:
     starts: tuple[int, ...]
 
     @staticmethod
-    def from_metadata(meta: dict) -> Layout:
+    def from_metadata(meta: dict[str, Any]) -> Layout:
         """The layout a recording of this project states (vs_control.multisine metadata)."""
         n, p, t = int(meta["period_frames"]), int(meta["periods"]), int(meta["transient_frames"])
         starts = tuple(r * (t + p * n) + t for r in range(int(meta["realisations"])))
@@ -208,4 +209,4 @@ def _stretches(same: np.ndarray, n: int) -> tuple[tuple[int, ...], int]:
     periods = min(p for _, p in runs)
     if periods < 2:
         raise AnalysisError("fewer than two equal periods per realisation: record more")
-    return tuple(int(end - periods * n) for end, _ in runs), periods
+    return tuple(int(end - periods * n) for end, _ in runs), int(periods)

@@ -29,15 +29,15 @@ def has_maps(model: LoopModel, methods: tuple[str, ...]) -> bool:
     return any(e.overrides(m) for e in model.effects for m in methods)
 
 
-_FILLED = ByIdentity(4)
+_FILLED: ByIdentity[np.ndarray] = ByIdentity(4)
 
 
 def _filled(x: np.ndarray) -> np.ndarray:
     """Missing samples held at the last value (what a ZOH driver does with a lost command);
     read-only, kept while x is among the last few arrays (ByIdentity)."""
     out = _FILLED.get(x, (), lambda: _hold_last(x))
-    out.flags.writeable = False  # type: ignore[attr-defined]
-    return out  # type: ignore[return-value]
+    out.flags.writeable = False
+    return out
 
 
 def _hold_last(x: np.ndarray) -> np.ndarray:

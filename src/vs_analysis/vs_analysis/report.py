@@ -12,16 +12,22 @@ import html
 import json
 import textwrap
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from vs_model.loop import LoopModel
 
-from .compare import Measurement, compare
+from .compare import Comparison, Measurement, compare
 from .predict import predicted_centroid, predicted_motion
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 
-def pyplot():  # noqa: ANN201
+
+def pyplot() -> ModuleType:
     """matplotlib.pyplot on the file-only Agg backend."""
     import matplotlib
 
@@ -31,7 +37,7 @@ def pyplot():  # noqa: ANN201
     return plt
 
 
-def _points(data: dict, path: str) -> tuple[np.ndarray, ...]:
+def _points(data: Comparison, path: str) -> tuple[np.ndarray, ...]:
     pts = data[path]["points"]
     f = np.array([p["f_hz"] for p in pts])
     mg = np.array([p["measured"]["gain_db"] for p in pts])
@@ -43,7 +49,7 @@ def _points(data: dict, path: str) -> tuple[np.ndarray, ...]:
     return f, mg, mp, np.nan_to_num(sg), np.nan_to_num(sp), og, op
 
 
-def finish_bode(fig, ag, ap, title: str, path: Path) -> None:  # noqa: ANN001
+def finish_bode(fig: Figure, ag: Axes, ap: Axes, title: str, path: Path) -> None:
     """Label a gain/phase pair of axes, save the figure to `path` and close it."""
     ag.set_title(title)
     ag.set_ylabel("gain, dB")
@@ -57,7 +63,7 @@ def finish_bode(fig, ag, ap, title: str, path: Path) -> None:  # noqa: ANN001
     pyplot().close(fig)
 
 
-def plot_bode(runs: list[tuple[str, dict]], out: Path) -> list[Path]:
+def plot_bode(runs: list[tuple[str, Comparison]], out: Path) -> list[Path]:
     """Per path: measured points with 2-sd bars and each model's response; then the error Bode."""
     plt = pyplot()
     files = []
@@ -103,7 +109,7 @@ def plot_bode(runs: list[tuple[str, dict]], out: Path) -> list[Path]:
     return files
 
 
-def overlay_figure(m: Measurement, models: list[tuple[str, LoopModel, dict]]):  # noqa: ANN201
+def overlay_figure(m: Measurement, models: list[tuple[str, LoopModel, Comparison]]) -> Figure:
     """The overlay's figure: measured encoder and centroid on the middle segment, and each
     model's prediction, each panel's legend to the right of it. The constrained layout makes
     room for the legends, so they lie inside the figure however long the models' names (long
@@ -117,6 +123,7 @@ def overlay_figure(m: Measurement, models: list[tuple[str, LoopModel, dict]]):  
     a, b = seg.crossings[0], seg.crossings[-1]
     b = min(b, a + int(round(4 * m.fs / seg.f_hz)) + 1)  # four periods
     t = np.arange(a, b) / m.fs
+    fig: Figure
     fig, (ae, ac, ar) = plt.subplots(
         3,
         1,
@@ -148,7 +155,9 @@ def overlay_figure(m: Measurement, models: list[tuple[str, LoopModel, dict]]):  
     return fig
 
 
-def plot_overlay(m: Measurement, models: list[tuple[str, LoopModel, dict]], out: Path) -> Path:
+def plot_overlay(
+    m: Measurement, models: list[tuple[str, LoopModel, Comparison]], out: Path
+) -> Path:
     """DIR/overlay.png: `overlay_figure` saved (bbox_inches='tight' trims, never cuts)."""
     fig = overlay_figure(m, models)
     path = out / "overlay.png"
@@ -177,7 +186,7 @@ def _table(headers: list[str], rows: list[list[str]]) -> str:
     return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
 
 
-def _fmt_params(params: dict) -> str:
+def _fmt_params(params: dict[str, float]) -> str:
     return ", ".join(f"{k}={v:.4g}" for k, v in params.items())
 
 
@@ -187,7 +196,7 @@ def write_report(
     m: Measurement,
     before: LoopModel,
     after: LoopModel | None = None,
-    diagnosis: dict | None = None,
+    diagnosis: dict[str, Any] | None = None,
 ) -> Path:
     """Figures and DIR/report.html for a comparison (and a diagnosis, if given)."""
     out.mkdir(parents=True, exist_ok=True)

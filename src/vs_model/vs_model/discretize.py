@@ -40,6 +40,7 @@ exposure a < 1 and d = 0: c_0 = 1 - a/2, c_1 = a/2 (less averaging, less lag).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -85,6 +86,14 @@ class ContinuousMotion:
         e = linalg.expm(m * s)
         return e[:n, :n], e[:n, n : 2 * n], e[:n, 2 * n :]
 
+    @functools.cached_property
+    def _eig(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """(eigenvalues, eigenvectors, their inverse) of A, or None when its eigenvectors are
+        ill-conditioned (A not diagonalisable); computed once per motion."""
+        lam, v = np.linalg.eig(self.a)
+        ok = np.linalg.cond(v) < 1e8
+        return (lam, v, np.linalg.inv(v)) if ok else None
+
     def propagate(
         self, x0: np.ndarray, u: float, taus: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -95,11 +104,7 @@ class ContinuousMotion:
         """
         taus = np.atleast_1d(np.asarray(taus, dtype=float))
         n = self.order
-        if not hasattr(self, "_eig"):
-            lam, v = np.linalg.eig(self.a)
-            ok = np.linalg.cond(v) < 1e8
-            object.__setattr__(self, "_eig", (lam, v, np.linalg.inv(v)) if ok else None)
-        eig = self._eig  # type: ignore[attr-defined]
+        eig = self._eig
         bu = (self.b * u).ravel()
         if eig is not None:
             lam, v, vi = eig

@@ -34,7 +34,7 @@ class Param:
     def check(self, effect: str, value: object) -> float:
         """The value as a float, or a ModelError naming the problem."""
         try:
-            v = float(value)  # type: ignore[arg-type]
+            v = float(value)  # type: ignore[arg-type]  # any input: float() is the check
         except (TypeError, ValueError):
             raise ModelError(f"{effect}.{self.name} must be a number, got {value!r}") from None
         if not math.isfinite(v):
@@ -111,7 +111,7 @@ class Effect:
         return f"{type(self).__name__}({args})"
 
     def __eq__(self, other: object) -> bool:
-        return type(other) is type(self) and other.values == self.values  # type: ignore[attr-defined]
+        return type(other) is type(self) and other.values == self.values
 
     def __hash__(self) -> int:
         return hash((self.name, tuple(self.values.items())))
@@ -434,7 +434,8 @@ class DeadZone(Effect):
 
     def map_command(self, u: np.ndarray) -> np.ndarray:
         w = self["width"]
-        return np.sign(u) * np.maximum(np.abs(u) - w, 0.0)
+        drive: np.ndarray = np.sign(u) * np.maximum(np.abs(u) - w, 0.0)
+        return drive
 
 
 class AsymmetricGain(Effect):
@@ -479,7 +480,8 @@ class Saturation(Effect):
         return f"the drive is clipped at +/-{self['limit']:.3g}: large commands lose gain"
 
     def map_command(self, u: np.ndarray) -> np.ndarray:
-        return np.clip(u, -self["limit"], self["limit"])
+        drive: np.ndarray = np.clip(u, -self["limit"], self["limit"])
+        return drive
 
 
 class EncoderQuantization(Effect):
@@ -525,10 +527,12 @@ class Projection(Effect):
         return self["radius"]
 
     def map_image(self, position: np.ndarray, interaction_gain: float) -> np.ndarray:
-        return self["radius"] * np.sin(position)
+        x: np.ndarray = self["radius"] * np.sin(position)
+        return x
 
     def map_image_row(self, position: np.ndarray) -> np.ndarray:
-        return self["radius"] * (1.0 - np.cos(position))
+        y: np.ndarray = self["radius"] * (1.0 - np.cos(position))
+        return y
 
 
 EFFECTS: dict[str, type[Effect]] = {

@@ -9,19 +9,30 @@ later fit is a matrix-vector product.
 from __future__ import annotations
 
 from collections import OrderedDict
+from collections.abc import Callable
 
 import numpy as np
 
 BASIS_CACHE_BYTES = 512 * 2**20
-_CACHE: OrderedDict[tuple, np.ndarray] = OrderedDict()
+_CACHE: OrderedDict[tuple[object, ...], np.ndarray] = OrderedDict()
 _cached_bytes = 0
 
 
-def factor(kind: str, kk: np.ndarray, f_hz: float, fs: float, build, make=np.linalg.pinv):  # noqa: ANN001, ANN201
+Basis = Callable[[], np.ndarray]
+
+
+def factor(
+    kind: str,
+    kk: np.ndarray,
+    f_hz: float,
+    fs: float,
+    build: Basis,
+    make: Callable[[np.ndarray], np.ndarray] = np.linalg.pinv,
+) -> np.ndarray:
     """make(build()): a factorisation of basis `kind` at sample indices kk, cached (a run of
     consecutive indices is keyed by its ends; one with gaps also by its indices' hash)."""
     global _cached_bytes
-    key: tuple = (kind, f_hz, fs, kk.size, int(kk[0]), int(kk[-1]))
+    key: tuple[object, ...] = (kind, f_hz, fs, kk.size, int(kk[0]), int(kk[-1]))
     if int(kk[-1]) - int(kk[0]) + 1 != kk.size:
         key += (hash(kk.tobytes()),)
     hit = _CACHE.get(key)
@@ -37,10 +48,13 @@ def factor(kind: str, kk: np.ndarray, f_hz: float, fs: float, build, make=np.lin
     return p
 
 
-def fit(kind: str, x: np.ndarray, kk: np.ndarray, f_hz: float, fs: float, build) -> np.ndarray:  # noqa: ANN001
+def fit(
+    kind: str, x: np.ndarray, kk: np.ndarray, f_hz: float, fs: float, build: Basis
+) -> np.ndarray:
     """Least-squares coefficients of x (finite, at sample indices kk) on the basis that
     `build()` makes for (kind, kk, f_hz, fs): the same bases give the same factorisation."""
-    return factor(kind, kk, f_hz, fs, build) @ x
+    coef: np.ndarray = factor(kind, kk, f_hz, fs, build) @ x
+    return coef
 
 
 def phasor(x: np.ndarray, f_hz: float, fs: float, t0_index: int = 0) -> complex:

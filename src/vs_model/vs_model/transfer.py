@@ -197,15 +197,16 @@ class DiscreteTransfer:
             gain_db = 20.0 * np.log10(np.abs(h))
         return gain_db, np.degrees(np.unwrap(np.angle(h)))
 
-    def to_scipy(self) -> signal.dlti:
-        """The same system as a ``scipy.signal.dlti`` (descending powers of z)."""
+    def to_scipy(self) -> signal.TransferFunction:
+        """The same system as a discrete ``scipy.signal.TransferFunction`` (a ``dlti``,
+        descending powers of z)."""
         n = max(self.num.size, self.den.size)
         num, den = np.zeros(n), np.zeros(n)
         num[: self.num.size] = self.num
         den[: self.den.size] = self.den
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", signal.BadCoefficients)  # leading zeros are delays
-            return signal.dlti(num, den, dt=self.dt)
+            return signal.TransferFunction(num, den, dt=self.dt)
 
     def filter(self, x: ArrayLike) -> np.ndarray:
         """Response to the input sequence x from rest."""
