@@ -32,6 +32,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
@@ -47,7 +48,7 @@ from vs_common.node import (
     run,
     to_stamp,
 )
-from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
+from vs_common.parameters import Parameter, ParameterSchema, ParameterValues, qos_parameter
 from vs_common.qos import profile
 
 from .drivers import Driver, DriverError, NullDriver, SerialDriver, SimDriver
@@ -163,7 +164,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             raise StartupError(str(exc)) from None
         self.autostart = v.flag("autostart")
         self.safety = ActuatorSafety(limits)
-        self.schedule = ActuationSchedule(delay)
+        self.schedule: ActuationSchedule[tuple[Decision, float]] = ActuationSchedule(delay)
         # gaps beyond the watchdog's window are pauses: the watchdog stops the motor then
         self.rate_check = FrameRateCheck(fs, max_gap_periods=limits.watchdog_periods)
         self.arrival = LatencyWindow()  # image stamp to the command's arrival here, s
@@ -172,7 +173,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.driver_name = "null"
         self.configured = False
         self.active = False
-        self.encoder_sub = None
+        self.encoder_sub: Subscription | None = None
         self.counts: dict[str, int] = {}
         self.pub_state = self.create_publisher(
             DiagnosticStatus, T.ACTUATOR_STATE.name, profile("latched")
@@ -226,16 +227,18 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
     def limits_from(self, changes: dict[str, object]) -> Limits:
         """Limits from the parameters with `changes` over them (ValueError if invalid). An
         unset position limit (NaN) is none."""
-        v = {n: changes.get(n, self.get_parameter(n).value) for n in LIMIT_PARAMETERS}
-        lo, hi = float(v["position_min"]), float(v["position_max"])
+        v = ParameterValues(
+            {n: changes.get(n, self.get_parameter(n).value) for n in LIMIT_PARAMETERS}
+        )
+        lo, hi = v.number("position_min"), v.number("position_max")
         return Limits(
-            command_limit=float(v["command_limit"]),
-            rate_limit=float(v["rate_limit"]),
+            command_limit=v.number("command_limit"),
+            rate_limit=v.number("rate_limit"),
             position_min=-math.inf if math.isnan(lo) else lo,
             position_max=math.inf if math.isnan(hi) else hi,
             frame_period=self.frame_period,
-            watchdog_periods=int(v["watchdog_periods"]),
-            max_command_age=float(v["max_command_age"]),
+            watchdog_periods=v.integer("watchdog_periods"),
+            max_command_age=v.number("max_command_age"),
         )
 
     def on_parameters(self, params: list) -> SetParametersResult:

@@ -15,18 +15,21 @@ import heapq
 import itertools
 import math
 from dataclasses import dataclass, field
+from typing import Generic, TypeVar
+
+Item = TypeVar("Item")
 
 
 @dataclass
-class ActuationSchedule:
+class ActuationSchedule(Generic[Item]):
     """The apply instant of each command, lateness statistics, and the commands waiting."""
 
     delay: float  # s, from the image's stamp to the command taking effect
     on_time: int = 0
     late: int = 0
     late_max: float = 0.0  # s, the latest a command arrived after its instant
-    _heap: list[tuple[float, int, object]] = field(default_factory=list)
-    _order: itertools.count = field(default_factory=itertools.count)
+    _heap: list[tuple[float, int, Item]] = field(default_factory=list)
+    _order: itertools.count[int] = field(default_factory=itertools.count)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.delay) and self.delay >= 0.0):
@@ -43,7 +46,7 @@ class ActuationSchedule:
             self.on_time += 1
         return at, late
 
-    def push(self, at: float, item: object) -> None:
+    def push(self, at: float, item: Item) -> None:
         """Hold `item` until `at` (s)."""
         heapq.heappush(self._heap, (at, next(self._order), item))
 
@@ -51,9 +54,9 @@ class ActuationSchedule:
         """The earliest instant held (inf when nothing waits)."""
         return self._heap[0][0] if self._heap else math.inf
 
-    def due(self, now: float) -> list[tuple[float, object]]:
+    def due(self, now: float) -> list[tuple[float, Item]]:
         """Remove and return, in time order, every (instant, item) due at `now`."""
-        out = []
+        out: list[tuple[float, Item]] = []
         while self._heap and self._heap[0][0] <= now:
             at, _, item = heapq.heappop(self._heap)
             out.append((at, item))

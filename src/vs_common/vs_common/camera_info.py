@@ -10,12 +10,17 @@ message's documentation asks for an uncalibrated camera; a calibration tool fill
 from __future__ import annotations
 
 import functools
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from sensor_msgs.msg import CameraInfo
+    from std_msgs.msg import Header
 
 OPTICAL_FRAME = "camera_optical_frame"
 
 
 @functools.lru_cache(maxsize=4)
-def _uncalibrated(width: int, height: int) -> object:
+def _uncalibrated(width: int, height: int) -> CameraInfo:
     from sensor_msgs.msg import CameraInfo
 
     info = CameraInfo()
@@ -24,10 +29,10 @@ def _uncalibrated(width: int, height: int) -> object:
     return info
 
 
-def camera_info(header: object, width: int, height: int) -> object:
+def camera_info(header: Header, width: int, height: int) -> CameraInfo:
     """An uncalibrated CameraInfo for an image of `width` x `height` pixels with `header`:
     one message per size, built once and given each image's header (publish it before the
     next call; the per-frame path allocates nothing)."""
     info = _uncalibrated(int(width), int(height))
-    info.header = header  # type: ignore[attr-defined]
+    info.header = header
     return info

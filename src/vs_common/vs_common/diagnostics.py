@@ -6,8 +6,14 @@ from __future__ import annotations
 import math
 from collections import deque
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:  # ROS is imported where a message is made (this module is also used without)
+    from builtin_interfaces.msg import Time
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.node import Node
 
 
 class StampGaps:
@@ -149,8 +155,12 @@ class LatencyWindow:
 
 
 def diagnostic_array(
-    name: str, message: str, values: dict[str, object], level: str = "ok", stamp: object = None
-) -> object:
+    name: str,
+    message: str,
+    values: dict[str, object],
+    level: str = "ok",
+    stamp: Time | None = None,
+) -> DiagnosticArray:
     """A DiagnosticArray with one status `name` (the node's fully qualified name)."""
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 
@@ -175,7 +185,7 @@ class StatusPublisher:
 
     def __init__(
         self,
-        node: object,
+        node: Node,
         status: Callable[[], tuple[str, str, dict[str, object]]],
         period: float = 1.0,
         hardware_id: Callable[[], str] | None = None,
@@ -187,19 +197,19 @@ class StatusPublisher:
         self.node = node
         self.status = status
         self.hardware_id = hardware_id
-        self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)  # type: ignore[attr-defined]
-        node.create_timer(period, self.publish)  # type: ignore[attr-defined]
+        self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
+        node.create_timer(period, self.publish)
 
     def publish(self) -> None:
         level, message, values = self.status()
         node = self.node
         arr = diagnostic_array(
-            node.get_fully_qualified_name(),  # type: ignore[attr-defined]
+            node.get_fully_qualified_name(),
             message,
             values,
             level=level,
-            stamp=node.get_clock().now().to_msg(),  # type: ignore[attr-defined]
+            stamp=node.get_clock().now().to_msg(),
         )
         if self.hardware_id is not None:
-            arr.status[0].hardware_id = self.hardware_id()  # type: ignore[attr-defined]
+            arr.status[0].hardware_id = self.hardware_id()
         self.pub.publish(arr)

@@ -6,8 +6,9 @@ generated from it (`python -m vs_bringup.parameter_docs`)."""
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from typing import Any
 
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -16,6 +17,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.node import Node
+from rclpy.qos import QoSProfile
 
 from .qos import PROFILES, profile
 
@@ -24,7 +26,41 @@ class StartupError(Exception):
     """A node cannot start (bad parameter, missing device); main() prints it and exits 2."""
 
 
-Default = object | Callable[[Mapping[str, object]], object]
+class ParameterValues(dict[str, object]):
+    """The declared values by name, with typed reads (TypeError for a value of another kind:
+    a parameter read as what it was not declared as)."""
+
+    def number(self, name: str) -> float:
+        value = self[name]
+        if not isinstance(value, int | float | str):
+            raise TypeError(f"parameter '{name}' is not a number: {value!r}")
+        return float(value)
+
+    def integer(self, name: str) -> int:
+        value = self[name]
+        if not isinstance(value, int | float | str):
+            raise TypeError(f"parameter '{name}' is not an integer: {value!r}")
+        return int(value)
+
+    def text(self, name: str) -> str:
+        return str(self[name])
+
+    def flag(self, name: str) -> bool:
+        return bool(self[name])
+
+    def sequence(self, name: str) -> list[Any]:
+        """An array parameter's items (rclpy's arrays hold bool, int, float or str)."""
+        value = self[name]
+        if not isinstance(value, Iterable):
+            raise TypeError(f"parameter '{name}' is not an array: {value!r}")
+        return list(value)
+
+    def qos(self, key: str) -> QoSProfile:
+        """The QoSProfile the `qos.<key>` parameter names."""
+        return profile(self.text(f"qos.{key}"))
+
+
+Default = object | Callable[[ParameterValues], object]
 
 
 @dataclass(frozen=True)
@@ -42,7 +78,7 @@ class Parameter:
     runtime: bool = False
     shown: str = ""
 
-    def default_for(self, before: Mapping[str, object]) -> object:
+    def default_for(self, before: ParameterValues) -> object:
         """The default, given the values declared before this parameter."""
         return self.default(before) if callable(self.default) else self.default
 
@@ -83,29 +119,6 @@ class Parameter:
 def qos_parameter(key: str, default: str) -> Parameter:
     """The `qos.<key>` parameter naming the QoS profile of one of the node's topics."""
     return Parameter(f"qos.{key}", default, f"QoS profile of the {key} topic", choices=PROFILES)
-
-
-class ParameterValues(dict[str, object]):
-    """The declared values by name, with typed reads."""
-
-    def number(self, name: str) -> float:
-        return float(self[name])  # type: ignore[arg-type]
-
-    def integer(self, name: str) -> int:
-        return int(self[name])  # type: ignore[call-overload]
-
-    def text(self, name: str) -> str:
-        return str(self[name])
-
-    def flag(self, name: str) -> bool:
-        return bool(self[name])
-
-    def sequence(self, name: str) -> list:
-        return list(self[name])  # type: ignore[call-overload]
-
-    def qos(self, key: str) -> object:
-        """The QoSProfile the `qos.<key>` parameter names."""
-        return profile(self.text(f"qos.{key}"))
 
 
 class ParameterSchema:
@@ -191,7 +204,7 @@ def declare(
     return ParameterSchema(p).declare(node)[name]
 
 
-def declare_qos(node: Node, key: str, default: str) -> object:
+def declare_qos(node: Node, key: str, default: str) -> QoSProfile:
     """Declare the `qos.<key>` parameter outside a schema; the QoSProfile it names."""
     return profile(str(ParameterSchema(qos_parameter(key, default)).declare(node)[f"qos.{key}"]))
 

@@ -102,6 +102,7 @@ def closed_loop(settings: ServoSettings, missing: set[int], bridge: bool, n: int
     in `missing` the servo sees no frame and the plant gets the last command again (what the
     actuator holds). Returns centroids and commands."""
     c = build_controller(settings)
+    assert c.plant is not None  # a synthesised controller keeps its design plant
     servo = VisualServo(c)
     a, b = np.asarray(c.plant.den), np.asarray(c.plant.num)
     y, u, last = np.zeros(n), np.zeros(n), None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -68,11 +69,12 @@ def design_json(
     model: LoopModel,
     request: DesignRequest,
     evaluate_on: LoopModel | None = None,
-) -> dict[str, object]:
-    """The DESIGN.md contract: S, R, T ascending in z^-1, closed-loop poles, and context."""
+) -> dict[str, Any]:
+    """The DESIGN.md contract: S, R, T ascending in z^-1, closed-loop poles, and context (the
+    JSON document `vs design --json` writes)."""
     k = model.loop_gain
     poles = controller.poles()
-    out: dict[str, object] = {
+    out: dict[str, Any] = {
         "controller": request.kind,
         "model": model.describe(),
         "fs": model.frame_rate,

@@ -24,6 +24,7 @@ from __future__ import annotations
 import json
 import math
 import time
+from collections.abc import Mapping
 from pathlib import Path
 
 import numpy as np
@@ -31,8 +32,9 @@ import yaml
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
-from std_msgs.msg import String
+from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 
 from vs_common import topics as T
@@ -77,7 +79,7 @@ class EncoderLoopNode(VsNode):
         self.pub = self.create_publisher(JointState, T.COMMAND.name, v.qos("command"))
         self.answer = CommandAnswer(self.pub)
         self.encoder_qos = v.qos("encoder")
-        self.encoder_sub = None  # made at the start
+        self.encoder_sub: Subscription | None = None  # made at the start
         # a record of the experiment, not a loop input: a lagging tracker's burst is kept
         centroid_qos = deep(v.qos("centroid"), CENTROID_QUEUE)
         self.create_subscription(PointStamped, T.CENTROID.name, self.on_centroid, centroid_qos)
@@ -189,8 +191,8 @@ class EncoderLoopNode(VsNode):
     def check_done(self) -> None:
         """After the last frame: done once the tracker's centroids reached it (the encoder
         loop can run ahead of the tracker), or CENTROID_WAIT_S s after it."""
-        if self.ended_at is None or self.finished:
-            return
+        if self.ended_at is None or self.last_frame is None or self.finished:
+            return  # (the last frame is announced before the experiment can end)
         reached = bool(self.centroids) and max(self.centroids) >= self.last_frame
         if reached or time.monotonic() - self.ended_at >= CENTROID_WAIT_S:
             self.done()
@@ -199,7 +201,7 @@ class EncoderLoopNode(VsNode):
         """Publish the result and finish."""
         raise NotImplementedError
 
-    def publish_result(self, result: dict[str, object]) -> None:
+    def publish_result(self, result: Mapping[str, object]) -> None:
         """The result, latched on `<name>/result` as JSON."""
         self.pub_result.publish(String(data=json.dumps(result)))
 
@@ -217,7 +219,7 @@ class EncoderLoopNode(VsNode):
             self.on_encoder(pending)  # the first frame: its centroid is in
         self.check_done()
 
-    def command(self, header: object, u: float) -> None:
+    def command(self, header: Header, u: float) -> None:
         out = JointState()
         out.header = header
         out.name = ["arm"]
@@ -358,7 +360,7 @@ class CalibrateNode(EncoderLoopNode):
         self.by_frame[frame] = (msg.position[0], u)  # aligned by stamp: a lost message is a gap
 
     def done(self) -> None:
-        frames = np.arange(min(self.by_frame), max(self.by_frame) + 1)
+        frames = range(min(self.by_frame), max(self.by_frame) + 1)
         enc = np.array([self.by_frame.get(k, (np.nan, np.nan))[0] for k in frames])
         u = np.array([self.by_frame.get(k, (np.nan, np.nan))[1] for k in frames])
         cen = np.array([self.centroids.get(k, np.nan) for k in frames])
@@ -368,7 +370,7 @@ class CalibrateNode(EncoderLoopNode):
             seen = int(np.count_nonzero(np.isfinite(cen)))
             span = float(np.nanmax(enc) - np.nanmin(enc)) if np.isfinite(enc).any() else 0.0
             self.get_logger().error(
-                f"calibration failed: {exc} ({frames.size} frames, {seen} with a centroid of"
+                f"calibration failed: {exc} ({len(frames)} frames, {seen} with a centroid of"
                 f" the {len(self.centroids)} received, encoder range {span:.4g} rad)"
             )
             self.publish_result({"ok": False, "error": str(exc)})

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -50,10 +51,11 @@ class SteppedSine:
             raise ModelError("need settle_periods >= 0 and measure_periods >= 1")
 
     @staticmethod
-    def default(fs: float, **kw: object) -> SteppedSine:
-        """The paper's range: 0.01 to 0.2 of the frame rate (1 to 20 Hz at 100 frames/s)."""
+    def default(fs: float, **kw: Any) -> SteppedSine:
+        """The paper's range: 0.01 to 0.2 of the frame rate (1 to 20 Hz at 100 frames/s); `kw`:
+        the other fields."""
         freqs = tuple(float(x) for x in np.round(np.linspace(0.01, 0.2, 20) * fs, 6))
-        return SteppedSine(fs, freqs, **kw)  # type: ignore[arg-type]
+        return SteppedSine(fs, freqs, **kw)
 
     def segments(self) -> list[Segment]:
         """The plan, in order."""
@@ -89,7 +91,7 @@ def encoder_loop_gain(model_loop_gain_per_rad: float, bandwidth_fraction: float 
     return bandwidth_fraction / model_loop_gain_per_rad
 
 
-def format_result(graph: str, r: dict) -> str:
+def format_result(graph: str, r: dict[str, Any]) -> str:
     """An encoder-loop experiment's result (its JSON on <graph>/result: `ident` or
     `calibrate`) as the node logs it and the terminal shows it."""
     if not r.get("ok"):

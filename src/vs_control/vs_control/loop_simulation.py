@@ -159,7 +159,8 @@ class LoopRun:
     @property
     def error(self) -> np.ndarray:
         """r - y."""
-        return self.reference - self.output
+        e: np.ndarray = self.reference - self.output
+        return e
 
 
 def simulate(

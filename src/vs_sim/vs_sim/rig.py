@@ -110,7 +110,7 @@ class SimRig:
         self._b, self._c = float(m.b.ravel()[0]), float(m.c.ravel()[0])
         self.k_i = model.interaction_gain
         rolling = model.effect("rolling_shutter")
-        self.rolling: RollingShutter | None = rolling  # type: ignore[assignment]
+        self.rolling = rolling if isinstance(rolling, RollingShutter) else None
         self._row_lag0 = float(self.rolling.row_lag(0.0)) if self.rolling is not None else 0.0
         base = model.without_effect("rolling_shutter").exposure_window()
         self.end_lag, self.duration = base.end_lag, base.duration
@@ -374,9 +374,10 @@ class SimRig:
             image = self.sensor.render(xs, ys, w)
         enc = p_k
         if self._encoder_maps:
-            enc = np.asarray(p_k)
+            reading = np.asarray(p_k)
             for e in self._encoder_maps:
-                enc = e.map_encoder(enc)
+                reading = e.map_encoder(reading)
+            enc = float(reading)
         image = self._deliver(k, image)
         self._prune(t_k)
         return Frame(k, t_k, image, float(enc), float(p_k), (px, py), mean_px)

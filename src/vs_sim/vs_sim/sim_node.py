@@ -39,6 +39,7 @@ from dataclasses import replace
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
+from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
@@ -218,7 +219,7 @@ class SimNode(VsNode):
             self.connected_at: float | None = None  # the whole loop, command source too
             self.inputs_at: float | None = None  # image subscribers and wait_for
             self.waiting_since = math.inf
-            self.open_timer = None  # open loop: the timer that steps the frames
+            self.open_timer: Timer | None = None  # open loop: the timer that steps the frames
             self.open_loop_frames = 0
             self.create_timer(min(self.timeout / 4, 0.05), self.on_lockstep_timer)
         else:

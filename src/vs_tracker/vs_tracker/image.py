@@ -3,6 +3,9 @@ node and the offline tracking of a recorded bag use the same conversion."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+from typing import Protocol
+
 import cv2
 import numpy as np
 
@@ -16,10 +19,27 @@ _COLOUR = {
 }
 
 
-def image_to_mono8(msg: object) -> np.ndarray:
+class ImageMessage(Protocol):
+    """The fields of a sensor_msgs/Image that the conversion reads."""
+
+    @property
+    def height(self) -> int: ...
+    @property
+    def width(self) -> int: ...
+    @property
+    def step(self) -> int: ...
+    @property
+    def encoding(self) -> str: ...
+    @property
+    def is_bigendian(self) -> int: ...
+    @property
+    def data(self) -> Sequence[int] | bytes | np.ndarray: ...
+
+
+def image_to_mono8(msg: ImageMessage) -> np.ndarray:
     """A sensor_msgs/Image's pixels (an rclpy message or a rosbags one: the same fields) as a
     2-D uint8 array, or ImageError saying what is wrong."""
-    h, w, step = int(msg.height), int(msg.width), int(msg.step)  # type: ignore[attr-defined]
+    h, w, step = int(msg.height), int(msg.width), int(msg.step)
     if h == 0 or w == 0:
         raise ImageError(f"empty image ({w}x{h})")
     enc = msg.encoding.lower()

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from typing import Any
 
 from geometry_msgs.msg import PointStamped
 from rcl_interfaces.msg import SetParametersResult
@@ -66,7 +67,8 @@ class TrackerNode(VsNode):
         super().__init__("tracker")
         v = PARAMETERS.declare(self)
         try:
-            self.config = TrackerConfig(**{k: v[k] for k in self.RUNTIME_PARAMETERS})
+            values: dict[str, Any] = {k: v[k] for k in self.RUNTIME_PARAMETERS}  # checked here
+            self.config = TrackerConfig(**values)
         except ValueError as exc:
             raise StartupError(str(exc)) from None
         self.tracker = CentroidTracker(self.config)
