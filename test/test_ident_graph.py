@@ -92,7 +92,7 @@ def test_calibrate_holds_still_until_the_camera_is_seen(ros_domain):
     try:
         node = CalibrateNode()
         sent: list[float] = []
-        node.command = lambda header, u: sent.append(u)  # type: ignore[method-assign]
+        node.command = lambda header, u: sent.append(u)
         for frame in range(30):
             m = JointState()
             m.header.stamp = Time(sec=0, nanosec=frame * 10_000_000)
@@ -126,7 +126,7 @@ def test_calibrate_waits_for_the_trackers_centroids_before_it_estimates(ros_doma
     try:
         node = CalibrateNode()
         sent: list[float] = []
-        node.command = lambda header, u: sent.append(u)  # type: ignore[method-assign]
+        node.command = lambda header, u: sent.append(u)
         pos, frame = 0.0, 0
 
         def encoder() -> None:
@@ -247,7 +247,9 @@ def test_lockstep_ident_starts_at_the_same_frame_whichever_message_comes_first(r
         sent: list[tuple[float, float]] = []
         announced: list[float] = []
         node.command = lambda header, u: sent.append((from_stamp(header.stamp), u))  # type: ignore[method-assign]
-        node.pub_last = SimpleNamespace(publish=lambda t: announced.append(from_stamp(t)))
+        node.pub_last = SimpleNamespace(  # type: ignore[assignment]
+            publish=lambda t: announced.append(from_stamp(t))
+        )
         pos = 0.0
 
         def encoder(frame: int) -> None:

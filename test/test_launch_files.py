@@ -136,7 +136,8 @@ def runtime_declared(module: Path) -> tuple[set[str], set[str]]:
 
     def names(value: ast.AST) -> set[str]:
         if isinstance(value, ast.Tuple):
-            return {e.value for e in value.elts if isinstance(e, ast.Constant)}
+            constants = [e.value for e in value.elts if isinstance(e, ast.Constant)]
+            return {c for c in constants if isinstance(c, str)}
         if isinstance(value, ast.Name):
             return names(consts[value.id])
         if isinstance(value, ast.BinOp):
@@ -151,8 +152,8 @@ def runtime_declared(module: Path) -> tuple[set[str], set[str]]:
             flag = kw.get("read_only")
             star = [k.value for k in node.keywords if k.arg is None]  # **runtime
             off = (isinstance(flag, ast.Constant) and flag.value is False) or star
-            first = node.args[1] if node.func.id == "declare" else (node.args or [None])[0]
-            if off and isinstance(first, ast.Constant):
+            first = node.args[1] if node.func.id == "declare" else next(iter(node.args), None)
+            if off and isinstance(first, ast.Constant) and isinstance(first.value, str):
                 writable.add(first.value)
         if isinstance(node, ast.Assign) and any(
             isinstance(t, ast.Name) and t.id == "RUNTIME_PARAMETERS" for t in node.targets

@@ -8,7 +8,7 @@ import subprocess
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
-MAKE = shutil.which("make")
+MAKE = shutil.which("make") or "make"
 
 
 def browser(tmp_path: Path, **env: str) -> subprocess.CompletedProcess:
@@ -16,7 +16,7 @@ def browser(tmp_path: Path, **env: str) -> subprocess.CompletedProcess:
     bin_ = tmp_path / "bin"
     bin_.mkdir(exist_ok=True)
     for tool in ("sh", "bash", "id"):
-        (bin_ / tool).symlink_to(shutil.which(tool))
+        (bin_ / tool).symlink_to(shutil.which(tool) or tool)
     return subprocess.run(
         [MAKE, "-s", "-C", str(REPO), "browser", "BROWSERS=no-such-browser"],
         env={"PATH": str(bin_), **env},

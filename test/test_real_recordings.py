@@ -112,7 +112,7 @@ def test_the_amplitude_changing_between_frequencies_changes_no_gain(tmp_path):
 
 
 def run_and_measure(rig, p, bag):  # noqa: ANN001, ANN201
-    write_bag(simulate_ident(rig, p, seed=3), bag)  # type: ignore[arg-type]
+    write_bag(simulate_ident(rig, p, seed=3), bag)
     return measure(bag)
 
 

@@ -62,7 +62,9 @@ def timing_faults(rep: dict) -> dict[str, float]:
         ("tracker", ("images_missing",)),
         ("actuator", ("commands_late",)),
     ):
-        values = next((v for k, v in rep["status"].items() if k.endswith(node)), {})
+        values: dict[str, str] = next(
+            (v for k, v in rep["status"].items() if k.endswith(node)), {}
+        )
         for key in keys:
             if float(values.get(key, 0)) > 0:
                 faults[f"{node}.{key}"] = float(values[key])
@@ -196,17 +198,18 @@ def launch_file_nodes(launch_file: Path, **args: str) -> list[tuple[str, list[st
 
     root = ET.parse(launch_file).getroot()
     for a in root.iter("arg"):
-        values[a.get("name")] = args.get(a.get("name"), sub(a.get("default", "")))
+        name = a.attrib["name"]
+        values[name] = args.get(name, sub(a.get("default", "")))
     nodes = []
     for n in root.iter("node"):
         ros = ["-r", f"__node:={n.get('name')}"]
         for p in n.iter("param"):
             if p.get("from"):
-                ros += ["--params-file", sub(p.get("from"))]
+                ros += ["--params-file", sub(p.attrib["from"])]
             else:
-                ros += ["-p", f"{p.get('name')}:={sub(p.get('value'))}"]
-        env = {e.get("name"): sub(e.get("value")) for e in n.iter("env")}
-        nodes.append((n.get("exec"), ros, env))
+                ros += ["-p", f"{p.get('name')}:={sub(p.attrib['value'])}"]
+        env = {e.attrib["name"]: sub(e.attrib["value"]) for e in n.iter("env")}
+        nodes.append((n.attrib["exec"], ros, env))
     return nodes
 
 

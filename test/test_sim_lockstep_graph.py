@@ -19,7 +19,10 @@ OPEN_LOOP = "running open loop at full speed"
 
 def log_time(line: str) -> float:
     """The wall time (s) of a ROS log line."""
-    return float(re.search(r"\[(\d+\.\d+)\]", line).group(1))
+    m = re.search(r"\[(\d+\.\d+)\]", line)
+    if m is None:
+        raise ValueError(f"no time in the log line {line!r}")
+    return float(m.group(1))
 
 
 def test_standalone_lockstep_sim_and_tracker_run_open_loop_at_full_speed(processes, peer, tmp_path):

@@ -213,6 +213,7 @@ def deadbeat_exposures(step: float, fs: float = 100.0, n: int = 24) -> tuple[np.
     (px) at the start and end of each frame's exposure, and the loop's predicted centroid."""
     s = ServoSettings(kind="deadbeat", frame_rate=fs, actuation_delay=1.0 / fs)
     controller = build_controller(s)
+    assert controller.plant is not None  # a synthesised controller keeps its design plant
     run = simulate(
         controller.plant, ControlLaw(controller, limit=100.0), steps(n, [(2, step), (n // 2, 0.0)])
     )

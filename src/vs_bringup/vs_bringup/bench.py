@@ -46,7 +46,11 @@ def bench_tracker() -> dict[str, float]:
     tracker.update(img)
     follow = _per_call(lambda: tracker.update(img), 2000)
     full = CentroidTracker()
-    whole = _per_call(lambda: (full.reset(), full.update(img)), 1000)
+    def from_scratch() -> None:
+        full.reset()
+        full.update(img)
+
+    whole = _per_call(from_scratch, 1000)
     ys, xg = np.indices(img.shape)
 
     def numpy_com() -> tuple[float, float]:
@@ -268,17 +272,19 @@ def bench_live(
         for layout, runs in loops.items():
             p = layouts[layout][1]
             keys = [k for k in runs[0] if k != "settling_s"]
-            loop = {k: med(runs, k) for k in keys}
-            loop["settling_s"] = [run.get("settling_s") for run in runs]
-            loop["rt_priority"] = p
-            loop["floor"] = floor_of[p]
-            loop["p99_vs_floor"] = loop.get("command_p99_ms", math.nan) / floor_of[p]["p99_ms"]
-            row[layout] = loop
+            medians = {k: med(runs, k) for k in keys}
+            row[layout] = {
+                **medians,
+                "settling_s": [run.get("settling_s") for run in runs],
+                "rt_priority": p,
+                "floor": floor_of[p],
+                "p99_vs_floor": medians.get("command_p99_ms", math.nan) / floor_of[p]["p99_ms"],
+            }
         out[f"{fs:g}"] = row
     return out
 
 
-def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float]:
+def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float | str]:
     """`vs analyze compare` and `diagnose` on a long recording without images.
 
     The recording is the encoder-loop identification of a rig with a hidden 0.4 ms delay,

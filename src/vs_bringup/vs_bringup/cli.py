@@ -7,6 +7,7 @@ import json
 import sys
 from collections.abc import Sequence
 from pathlib import Path
+from typing import NoReturn
 
 import numpy as np
 
@@ -24,7 +25,7 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # type: ignore[override]
+    def error(self, message: str) -> NoReturn:
         raise UsageError(message)
 
 
@@ -102,15 +103,15 @@ def cmd_design(args: argparse.Namespace) -> int:
         print(f"  R = {np.round(controller.r, 6).tolist()}")
         print(f"  T = {np.round(controller.t, 6).tolist()}")
         print(f"  {data['difference_equation']}")
-        radii = ", ".join(f"{p['abs']:.4g}" for p in data["poles"])  # type: ignore[union-attr]
+        radii = ", ".join(f"{p['abs']:.4g}" for p in data["poles"])
         print(f"  closed-loop pole radii: {radii or 'none'}  stable: {data['stable']}")
         if data["settling_samples"] is not None:
-            n = int(data["settling_samples"])  # type: ignore[arg-type]
+            n = int(data["settling_samples"])
             print(f"  step settles in {n} samples ({n / model.frame_rate * 1e3:.1f} ms)")
         if other is not None:
             ev = data["evaluated_on"]
-            radii = ", ".join(f"{p['abs']:.4g}" for p in ev["poles"])  # type: ignore[index]
-            print(f"  on {other.describe()}: pole radii {radii}  stable: {ev['stable']}")  # type: ignore[index]
+            radii = ", ".join(f"{p['abs']:.4g}" for p in ev["poles"])
+            print(f"  on {other.describe()}: pole radii {radii}  stable: {ev['stable']}")
     write_json(data, args.json)
     return 0
 
@@ -454,7 +455,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
 
     claims = reproduce(Path(args.out), args.quick)
-    bad = [c["id"] for c in claims if not c["agrees"]]
+    bad = [str(c["id"]) for c in claims if not c["agrees"]]
     print(
         f"{len(claims)} claims: {len(claims) - len(bad)} agree, {len(bad)} disagree "
         f"({', '.join(bad)}): see {args.out}/claims.md for why"

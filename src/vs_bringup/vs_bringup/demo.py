@@ -17,15 +17,24 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from vs_common import topics as T
 from vs_control.design import DesignRequest, design, poles_json
-from vs_control.loop_simulation import ControlLaw, simulate, step_metrics, steps
+from vs_control.loop_simulation import ControlLaw, LoopRun, simulate, step_metrics, steps
 from vs_control.paper import printed_eq3
 from vs_model.effects import ExposureAveraging, TransportDelay
 from vs_model.modelfile import builtin
+
+if TYPE_CHECKING:  # matplotlib and the bag reading are imported where they are used
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
+
+    from vs_analysis.bag import Series
+
+    from .servo_report import ServoReport
 
 STEPS_PX = [(0.1, 20.0), (0.6, -10.0)]  # two steps in the image: (time s, pixels)
 
@@ -77,7 +86,7 @@ def _plot_bode(path: Path) -> None:
     plt.close(fig)
 
 
-def _loops() -> tuple[list[dict[str, object]], list[tuple[str, object]]]:
+def _loops() -> tuple[list[dict[str, Any]], list[tuple[str, LoopRun]]]:
     """Simulated image-space step responses of the paper's controllers."""
     cases = []
     cam100 = builtin("paper", 100.0).with_loop_gain(1.0)
@@ -151,7 +160,7 @@ def _clip_note(lo: float, hi: float, series: dict[str, np.ndarray], diverges: bo
     return f"clipped at {where}: " + ("diverges, " if diverges else "") + ", ".join(out)
 
 
-def _steps_figure(runs: list[tuple[str, object]], stable: list[bool] | None = None):  # noqa: ANN201
+def _steps_figure(runs: list[tuple[str, LoopRun]], stable: list[bool] | None = None) -> Figure:
     """One panel per loop: reference, centroid and arm position (px), each panel with its own
     legend (to its right: the constrained layout keeps it in the figure) and, where a signal
     leaves the +-STEP_YLIM range, the title saying so ('diverges' for an unstable loop)."""
@@ -192,7 +201,7 @@ def _steps_figure(runs: list[tuple[str, object]], stable: list[bool] | None = No
 
 
 def _plot_steps(
-    path: Path, runs: list[tuple[str, object]], stable: list[bool] | None = None
+    path: Path, runs: list[tuple[str, LoopRun]], stable: list[bool] | None = None
 ) -> None:
     import matplotlib.pyplot as plt
 
@@ -201,7 +210,7 @@ def _plot_steps(
     plt.close(fig)
 
 
-def _servo_title(label: str, rep: object, clipped: str = "") -> str:
+def _servo_title(label: str, rep: ServoReport, clipped: str = "") -> str:
     """A servo panel's title: the run; each step named ('step 1: 127.5 -> 137.5 px, settles
     in 30 ms; step 2: ...'); on live runs the image-to-command hop at the actuator; and what
     the y-range clips, if anything."""
@@ -217,7 +226,7 @@ def _servo_title(label: str, rep: object, clipped: str = "") -> str:
     return "\n".join(lines)
 
 
-def _servo_panel(ax, label: str, rep: object, c: object, r: object) -> None:  # noqa: ANN001
+def _servo_panel(ax: Axes, label: str, rep: ServoReport, c: Series, r: Series) -> None:
     """One run of servo_steps.png: the reference in force and the tracked centroid (Series
     from the bag), 25 px around the reference's range, with its own legend and title."""
     t0 = c.stamp[0]
@@ -276,7 +285,7 @@ SERVO_RUNS = [  # (label, frame rate, clock, --set)
 SERVO_DURATION = 1.2  # s of each run
 
 
-def _servo_graph(out: Path) -> list[dict[str, object]]:
+def _servo_graph(out: Path) -> list[dict[str, Any]]:
     """Run the simulated loop as a node graph, lockstep and live, and measure each run from
     its bag."""
     import os
@@ -329,7 +338,7 @@ def _servo_graph(out: Path) -> list[dict[str, object]]:
 HIDDEN = "delay:seconds=0.0013"  # switched on in the sim; the analysis is not told
 
 
-def _discrepancy(out: Path) -> dict[str, object]:
+def _discrepancy(out: Path) -> dict[str, Any]:
     """Identification on the graph with a hidden effect, then compare, diagnose, improve."""
     import shutil
 
@@ -376,7 +385,7 @@ def _discrepancy(out: Path) -> dict[str, object]:
     }
 
 
-def run_demo(out: Path) -> dict[str, object]:
+def run_demo(out: Path) -> dict[str, Any]:
     """Run the demo, print its tables and write its files; returns the summary."""
     out.mkdir(parents=True, exist_ok=True)
     print("Camera model S(z) = (1 + z^-1)/2 (eq. 1), derived from the exposure window")
@@ -397,7 +406,7 @@ def run_demo(out: Path) -> dict[str, object]:
     )
     print(f"{'case':55s} {'stable':>6s} {'|p|max':>7s}  settling (s)")
     for r in rows:
-        settle = ", ".join("-" if s is None else f"{s:.3f}" for s in r["settling_s"])  # type: ignore[union-attr]
+        settle = ", ".join("-" if s is None else f"{s:.3f}" for s in r["settling_s"])
         print(f"{r['case']:55s} {str(r['stable']):>6s} {r['max_pole_radius']:7.3f}  {settle}")
     _plot_steps(out / "step_responses.png", runs, [bool(r["stable"]) for r in rows])
     print("\nThe visual loop as a ROS 2 node graph (sim, tracker, controller, actuator, recorder):")

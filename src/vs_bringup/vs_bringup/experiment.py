@@ -11,6 +11,10 @@ import os
 import threading
 import time
 from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from std_msgs.msg import String
 
 
 class ExperimentClient:
@@ -44,9 +48,9 @@ class ExperimentClient:
         self.thread = threading.Thread(target=self.run, daemon=True)
         self.thread.start()
 
-    def on_result(self, msg: object) -> None:
+    def on_result(self, msg: String) -> None:
         try:
-            self.result = json.loads(msg.data)  # type: ignore[attr-defined]
+            self.result = json.loads(msg.data)
         except ValueError:
             self.result = {"ok": False, "error": "the result was not JSON"}
 

@@ -20,11 +20,14 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from vs_common.scheduling import RT_PRIORITY_ENV, realtime_priority
+
+if TYPE_CHECKING:  # rclpy is imported where a node is made
+    from rclpy.executors import Executor
 
 IMAGE, POINT, JOINTS = "/floor/image", "/floor/point", "/floor/joints"
 SIZE = 256
@@ -74,6 +77,7 @@ def ros_node(name: str) -> tuple[Any, Any, Any]:
     ctx = rclpy.Context()
     rclpy.init(context=ctx, signal_handler_options=SignalHandlerOptions.NO)
     node = rclpy.create_node(name, context=ctx)
+    ex: Executor
     if os.environ.get(EXECUTOR_ENV, "events") == "single":
         from rclpy.executors import SingleThreadedExecutor
 

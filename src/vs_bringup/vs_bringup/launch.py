@@ -307,7 +307,7 @@ def compose(nodes: list[NodeSpec], names: list[str], log_dir: Path) -> list[Node
     if len(inside) < 2:
         return nodes
     last = max(i for i, n in enumerate(nodes) if n.name in names)
-    ends = [x for x in ("ident", "calibrate") if x in names]
+    ends: list[str] = [x for x in ("ident", "calibrate") if x in names]
     if not ends and last == len(nodes) - 1:
         ends = [nodes[-1].name]
     log_dir.mkdir(parents=True, exist_ok=True)

@@ -14,6 +14,7 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rosbags.rosbag2 import StoragePlugin, Writer
@@ -61,7 +62,7 @@ def simulate_ident(
     kp = encoder_loop_gain(rig_model.motor_velocity_gain / plan.fs, bandwidth)
     ref = plan.reference()
     n = ref.size
-    out = IdentRun(*(np.empty(n) for _ in range(5)))
+    out = IdentRun(np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n))
     out.images = [] if keep_images else None
     for k in range(n):
         frame = rig.advance()
@@ -113,7 +114,7 @@ def write_bag(
     stamp_t = t["builtin_interfaces/msg/Time"]
     empty = np.zeros(0)
 
-    def joint(h: object, position: float | None, velocity: float | None) -> object:
+    def joint(h: Any, position: float | None, velocity: float | None) -> object:
         return t["sensor_msgs/msg/JointState"](
             header=h,
             name=["arm"],
@@ -138,7 +139,8 @@ def write_bag(
         for k in range(run.stamp.size):
             s = origin + float(run.stamp[k])
             sec = int(np.floor(s))
-            h = header(stamp=stamp_t(sec=sec, nanosec=int(round((s - sec) * 1e9))), frame_id="")
+            stamp = stamp_t(sec=sec, nanosec=int(round((s - sec) * 1e9)))
+            h: Any = header(stamp=stamp, frame_id="")
             ns = int(round(s * 1e9))
             msgs = {
                 "reference": joint(h, float(run.reference[k]), None),
@@ -230,7 +232,10 @@ def simulate_servo(
     servo = VisualServo(build_controller(settings), settings.threshold, limit=command_limit)
     safety = ActuatorSafety(limits or Limits(frame_period=1.0 / settings.frame_rate))
     n = int(round(duration * settings.frame_rate))
-    out = ServoRun(settings.frame_rate, *(np.full(n, np.nan) for _ in range(6)), {})
+    def unset() -> np.ndarray:
+        return np.full(n, np.nan)
+
+    out = ServoRun(settings.frame_rate, unset(), unset(), unset(), unset(), unset(), unset(), {})
     origin = math.nan
     for k in range(n):
         frame = rig.advance()

@@ -24,9 +24,12 @@ import struct
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 from rosbags.interfaces import (
+    Connection,
     Qos,
     QosDurability,
     QosHistory,
@@ -177,9 +180,9 @@ class RecorderNode(VsNode):
         self.counts: dict[str, int] = {}
         self.inbox: queue.SimpleQueue = queue.SimpleQueue()  # (topic, receive ns, data)
         self.writer_thread = threading.Thread(target=self.write_loop, name="writer", daemon=True)
-        self.connections: dict[str, object] = {}  # added at each topic's first message
+        self.connections: dict[str, Connection] = {}  # added at each topic's first message
         self.types: dict[str, str] = {}
-        self.subscriptions_by_topic: dict[str, object] = {}
+        self.subscriptions_by_topic: dict[str, Subscription] = {}
         self.pending: list[str] = []  # not in the table: subscribed once the graph has them
         self.names = {t: self.resolve_topic_name(t) for t in topics}  # as the bag holds them
         self.gaps = {t: StampGaps() for t in topics if T.relative(t) in FRAME_TOPICS}
@@ -200,7 +203,7 @@ class RecorderNode(VsNode):
         missing = [t for t in self.required if t not in self.subscriptions_by_topic]
         if missing:
             raise StartupError(f"ready_when_matched names {missing[0]}, which is not recorded")
-        self.ready = None
+        self.ready: Subscription | None = None
         if self.required:
             self.ready_timer = self.create_timer(0.02, self.check_ready)
         self.started = time.monotonic()
@@ -238,7 +241,7 @@ class RecorderNode(VsNode):
         if not ns:
             return True
         try:
-            msg = self.typestore.deserialize_cdr(data, DIAGNOSTICS_TYPE)
+            msg: Any = self.typestore.deserialize_cdr(data, DIAGNOSTICS_TYPE)
         except Exception:  # noqa: BLE001 - not ours to judge: keep it
             return True
         return any(st.name.startswith(ns + "/") for st in msg.status)

@@ -7,6 +7,7 @@ recorded. Works on any bag with these topics, a user's own included."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -131,15 +132,17 @@ class ServoReport:
         actuator's counts are not used here: its last status may be up to half a second
         older than the end."""
         sim = next((v for k, v in self.status.items() if k.rsplit("/", 1)[-1] == "sim"), None)
+        if sim is None:
+            return {}
         try:
-            late = float(sim["drives_late"])  # type: ignore[index]
-            if "drive_instants" in sim:  # type: ignore[operator]
-                instants = float(sim["drive_instants"])  # type: ignore[index]
-                drives = instants - float(sim["drive_instants_missing"])  # type: ignore[index]
+            late = float(sim["drives_late"])
+            if "drive_instants" in sim:
+                instants = float(sim["drive_instants"])
+                drives = instants - float(sim["drive_instants_missing"])
             else:
-                instants = float(sim["frames"]) + float(sim["frames_dropped"])  # type: ignore[index]
-                instants -= float(sim.get("frames_before_loop_closed", 0))  # type: ignore[union-attr]
-                drives = float(sim["drives"])  # type: ignore[index]
+                instants = float(sim["frames"]) + float(sim["frames_dropped"])
+                instants -= float(sim.get("frames_before_loop_closed", 0))
+                drives = float(sim["drives"])
         except (TypeError, KeyError, ValueError):
             return {}
         if instants <= 0:
@@ -198,7 +201,8 @@ def last_status(bag: str) -> dict[str, dict[str, str]]:
         with Reader(bag) as reader:
             conns = [c for c in reader.connections if c.topic == T.DIAGNOSTICS]
             for conn, _, raw in reader.messages(connections=conns) if conns else ():
-                for st in store.deserialize_cdr(raw, conn.msgtype).status:
+                msg: Any = store.deserialize_cdr(raw, conn.msgtype)  # rosbags': fields untyped
+                for st in msg.status:
                     out[st.name] = {kv.key: kv.value for kv in st.values}
     except Exception as exc:  # rosbags raises several types for broken bags
         raise BagError(f"cannot read /diagnostics of {bag}: {str(exc).splitlines()[0]}") from None

@@ -13,6 +13,7 @@ import fcntl
 import os
 import re
 from pathlib import Path
+from typing import BinaryIO
 
 SHM = Path("/dev/shm")
 _NAME = re.compile(r"^fastrtps_(?:port\d{1,5}|[0-9a-z]{16})$")
@@ -30,9 +31,9 @@ def _mapped() -> set[str]:
     return names
 
 
-def _lock_all(paths: list[Path]) -> list | None:
+def _lock_all(paths: list[Path]) -> list[BinaryIO] | None:
     """Open files holding an exclusive lock on every path, or None if one is locked."""
-    held = []
+    held: list[BinaryIO] = []
     for path in paths:
         f = open(path, "ab")  # noqa: SIM115 - kept open: the lock lasts while it is
         try:

@@ -277,6 +277,8 @@ def _end(p: subprocess.Popen, sig: int, grace: float = 3.0) -> None:
 
 def _read_line(p: subprocess.Popen, timeout: float) -> str:
     """One line of a child's stdout, or "" after `timeout` s."""
+    if p.stdout is None:
+        raise ValueError("the child's stdout is not a pipe")
     ready, _, _ = select.select([p.stdout], [], [], timeout)
     return p.stdout.readline().strip() if ready else ""
 
@@ -374,7 +376,7 @@ def run_config(
         return [*LAUNCH_PREFIX.get(role, []), sys.executable, "-m", "vs_bringup.stalls", role]
 
     life = str(seconds + 30.0)
-    quiet = {"stdin": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
+    quiet: dict[str, Any] = {"stdin": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
     steady: list[subprocess.Popen] = []
     pub: subprocess.Popen | None = None
     hung: dict[str, Any] | None = None
@@ -429,13 +431,13 @@ def run_config(
         try:
             pub.wait(timeout=HANG_S + 1.0)
         except subprocess.TimeoutExpired:
-            hung = _diagnose_hang(pub, tmp, time.monotonic() - progress[0], progress[1])
+            hung = _diagnose_hang(pub, tmp, time.monotonic() - progress[0], int(progress[1]))
     finally:
         for _, q, _ in churn:
             _end(q, signal.SIGINT)
-        for p in (pub, *steady):
-            if p is not None:
-                _end(p, signal.SIGINT, 5.0)
+        for proc in (pub, *steady):
+            if proc is not None:
+                _end(proc, signal.SIGINT, 5.0)
         if pub is not None:
             pub_err.close()
         remove_stale()

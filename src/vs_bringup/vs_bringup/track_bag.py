@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from rosbags.typesys import Stores, get_typestore
@@ -38,7 +39,7 @@ def track_images(
             raise BagError(f"the bag has no {image_topic} images to track")
         msgs = []
         for conn, t_ns, raw in reader.messages(connections=conns):
-            msg = store.deserialize_cdr(raw, conn.msgtype)
+            msg: Any = store.deserialize_cdr(raw, conn.msgtype)  # rosbags': fields untyped
             st = msg.header.stamp
             msgs.append((st.sec + st.nanosec * 1e-9, t_ns * 1e-9, msg))
         msgs.sort(key=lambda m: m[0])  # the tracker follows the marker frame to frame
