@@ -12,7 +12,7 @@ DEMO_OUT ?= demo_out
 # DDS stays on this host unless the user says otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: all setup demo test lint bench clean browser smoke
+.PHONY: all setup demo test lint typecheck bench clean browser smoke
 
 all: demo
 
@@ -34,6 +34,14 @@ demo: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check src test
 
+# mypy as pyproject.toml's [tool.mypy] sets it (strict on the pure modules; cache in
+# .mypy_cache): the packages, test/ and conftest.py, then each package's tests on their own
+# (their modules are test.<file>, and two packages may have a test file of one name).
+typecheck: $(STAMP)
+	$(BIN)/python -m mypy
+	@status=0; for t in src/vs_*/test; do \
+	  $(BIN)/python -m mypy $$t/*.py || status=1; done; exit $$status
+
 # Headless Chromium renders the HTML report in one test (only `make test` needs it, never the
 # demo): found on PATH under its usual names or as $CHROMIUM; installed through apt only where
 # apt exists and we are root or may sudo without a password; otherwise one line says how.
@@ -48,7 +56,7 @@ browser:
 	  echo "make test needs a headless Chromium for the report test: install it (apt install chromium, dnf install chromium, brew install --cask chromium) or set CHROMIUM=/path/to/chromium"; exit 1; \
 	fi
 
-test: $(STAMP) lint browser
+test: $(STAMP) lint typecheck browser
 	$(BIN)/python -m pytest -q src test
 
 # A smoke run on another Python (CI runs it on 3.12 and 3.13 beside the full suite on the
@@ -64,5 +72,6 @@ smoke: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m vs_bringup.bench
 
+# src/*/build: the copies setuptools leaves beside each package when it is installed
 clean:
-	rm -rf $(VENV) .venv-3.* $(DEMO_OUT) build install log .pytest_cache
+	rm -rf $(VENV) .venv-3.* $(DEMO_OUT) build install log .pytest_cache .mypy_cache src/*/build
