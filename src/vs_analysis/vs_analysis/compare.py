@@ -19,6 +19,7 @@ import numpy as np
 
 from vs_model.loop import LoopModel
 
+from . import multisine
 from .bag import BagError, Series, read_series
 from .frequency import AnalysisError, Grid, Point, Segment, response, segments, stamp_rate
 from .predict import predict
@@ -48,6 +49,7 @@ class Measurement:
     command: np.ndarray
     segments: list[Segment]
     warnings: list[str] = field(default_factory=list)
+    nonlinearity: dict[str, dict[str, object]] = field(default_factory=dict)  # multisine
 
 
 def measure(
@@ -107,6 +109,22 @@ def measure(
         excitation, x = t["reference"], grid.place(ref.stamp, ref.value, n)
     else:
         excitation, x = t["encoder"], e
+    layout = multisine_layout(x) if len(ref) else None
+    if layout is not None:
+        camera, motor = (multisine.bla(a, b, layout, grid.fs) for a, b in ((e, c), (u, e)))
+        return Measurement(
+            grid.fs,
+            grid.drops,
+            multisine.points(camera, layout),
+            multisine.points(motor, layout),
+            "multisine",
+            e,
+            c,
+            u,
+            [],
+            warnings,
+            {"camera": camera.nonlinearity(), "motor": motor.nonlinearity()},
+        )
     segs = segments(x, grid.fs)
     return Measurement(
         grid.fs,
@@ -120,6 +138,18 @@ def measure(
         segs,
         warnings,
     )
+
+
+def multisine_layout(reference: np.ndarray) -> multisine.Layout | None:
+    """The multisine layout of a recorded reference, or None when it is no multisine (a
+    stepped sine's frequency changes, so it repeats for less than a quarter of the record)."""
+    finite = reference[np.isfinite(reference)]
+    if finite.size != reference.size:
+        return None
+    try:
+        return multisine.find_layout(reference)
+    except AnalysisError:
+        return None
 
 
 def _same_rate(a: np.ndarray, b: np.ndarray) -> bool:
@@ -202,7 +232,7 @@ def compare(m: Measurement, model: LoopModel, fixed_gains: bool = False) -> Comp
         "excitation": m.excitation,
         "camera": camera,
         "motor": motor,
-    }
+    } | ({"nonlinearity": m.nonlinearity} if m.nonlinearity else {})
 
 
 __all__ = ["AnalysisError", "BagError", "Comparison", "Measurement", "compare", "measure"]

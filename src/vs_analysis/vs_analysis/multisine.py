@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 from scipy import stats
 
-from .frequency import AnalysisError
+from .frequency import AnalysisError, Point
 
 SIGNIFICANCE = 1e-3  # a detection-line level above noise at this false-alarm rate is distortion
 
@@ -92,6 +92,29 @@ class PathBLA:
         }
 
 
+def points(path: PathBLA, layout: Layout) -> list[Point]:
+    """The BLA at each excited line as the frequency module's points (sd: the noise and the
+    nonlinear distortion together, from the realisations)."""
+    out = []
+    for f, h, sd, noise in zip(path.f_hz, path.frf, path.sd_total, path.sd_noise):
+        rel = float(sd / abs(h))
+        out.append(
+            Point(
+                float(f),
+                complex(h),
+                20.0 * math.log10(1.0 + rel),
+                math.degrees(rel),
+                layout.periods * len(layout.starts),
+                1.0,
+                0.0,
+                0.0,
+                math.nan,
+                float(noise / abs(h)),
+            )
+        )
+    return out
+
+
 def _db(power: float) -> float:
     return 10.0 * math.log10(power) if power > 0 else -math.inf
 
@@ -158,7 +181,8 @@ def find_layout(x: np.ndarray, min_period: int = 8) -> Layout:
     """The layout of a multisine reference recorded without its metadata: the period from the
     autocorrelation, the realisations where the periodicity breaks, the lines from the
     spectrum of a period (excited: above 1e-4 of the strongest line's power; detection: the
-    odd lines between them left out)."""
+    odd lines between them left out). A multisine repeats over most of its record (at least
+    70 %), every realisation on the same lines, two or more of them, all odd."""
     x = np.asarray(x, float)
     x = x - np.mean(x)
     n = _period(x, min_period)
@@ -166,13 +190,22 @@ def find_layout(x: np.ndarray, min_period: int = 8) -> Layout:
     scale = np.max(np.abs(x))
     same = np.abs(x[n:] - x[:-n]) <= 1e-3 * scale
     starts, periods = _stretches(same, n)
-    first = x[starts[0] : starts[0] + n]
-    power = np.abs(np.fft.rfft(first)) ** 2
-    lines = tuple(int(k) for k in np.nonzero(power > 1e-4 * power.max())[0] if k > 0)
-    if not lines or any(k % 2 == 0 for k in lines):
+    if periods * n * len(starts) < 0.7 * x.size:
+        raise AnalysisError("the excitation repeats over too little of the record: no multisine")
+    excited = {_lines(x[s : s + n]) for s in starts}
+    if len(excited) > 1:
+        raise AnalysisError("the realisations excite different lines: not one multisine")
+    lines = excited.pop()
+    if len(lines) < 2 or any(k % 2 == 0 for k in lines):
         raise AnalysisError("the excitation is not an odd multisine (even lines excited)")
     detection = tuple(k for k in range(min(lines), max(lines), 2) if k not in lines)
     return Layout(n, lines, detection, periods, starts)
+
+
+def _lines(period: np.ndarray) -> tuple[int, ...]:
+    """The bins of one period's spectrum above 1e-4 of its strongest line's power."""
+    power = np.abs(np.fft.rfft(period)) ** 2
+    return tuple(int(k) for k in np.nonzero(power > 1e-4 * power.max())[0] if k > 0)
 
 
 def _period(x: np.ndarray, min_period: int, tolerance: float = 1e-6) -> int:

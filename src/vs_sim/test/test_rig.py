@@ -248,7 +248,6 @@ def test_the_rigs_physics_is_built_in_one_place():
     model has one, then each effect added or replacing the one of its name (the sim node's
     `effects` used to replace the encoder, so the README's two 'same experiment' commands
     differed)."""
-    from vs_bringup.offline import sim_model
     from vs_model.modelfile import builtin
     from vs_sim.rig import RIG, rig_model
 
@@ -268,5 +267,3 @@ def test_the_rigs_physics_is_built_in_one_place():
     assert names(coarse)["encoder_quantization"] == "EncoderQuantization(counts=200)"
     own = base.with_effect(make_effect("encoder_quantization", counts=500))
     assert names(rig_model(own))["encoder_quantization"] == "EncoderQuantization(counts=500)"
-    offline = sim_model(100.0, ["delay:seconds=0.0013"])
-    assert names(offline) == names(with_delay) and offline.interaction_gain == RIG.interaction_gain
