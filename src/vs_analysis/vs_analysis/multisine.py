@@ -23,6 +23,7 @@ from scipy import stats
 from .frequency import AnalysisError, Point
 
 SIGNIFICANCE = 1e-3  # a detection-line level above noise at this false-alarm rate is distortion
+NEGLIGIBLE_DB = -40.0  # distortion this far below the excited lines' level is not reported
 
 
 @dataclass(frozen=True)
@@ -120,16 +121,20 @@ def _db(power: float) -> float:
 
 
 def _distorted(
-    power: np.ndarray, noise_var: np.ndarray, m: int, p: int
+    power: np.ndarray, noise_var: np.ndarray, m: int, p: int, excited: float
 ) -> tuple[float, bool]:
-    """Mean power over the mean noise variance at some lines, and whether it exceeds what
-    noise alone gives at SIGNIFICANCE: an F test, the power from M realisations (2 M dof a
-    line), the noise from their period-to-period scatter (2 M (P - 1) dof a line)."""
+    """Mean power over the mean noise variance at some lines, and whether it is distortion:
+    above what noise alone gives at SIGNIFICANCE (an F test: the power from M realisations,
+    2 M dof a line; the noise from their period-to-period scatter, 2 M (P - 1) dof a line)
+    and not NEGLIGIBLE_DB below the excited lines' power (a deterministic residue such as an
+    encoder's counts repeats exactly from period to period, so it passes any noise test)."""
     if power.size == 0 or not np.all(np.isfinite(power)):
         return math.nan, False
-    ratio = float(np.mean(power) / np.mean(noise_var))
+    level = float(np.mean(power))
+    noise = float(np.mean(noise_var))
+    ratio = level / noise if noise > 0 else math.inf
     limit = stats.f.ppf(1.0 - SIGNIFICANCE, 2 * m * power.size, 2 * m * (p - 1) * power.size)
-    return ratio, bool(ratio > limit)
+    return ratio, bool(ratio > limit and _db(level) > _db(excited) + NEGLIGIBLE_DB)
 
 
 def bla(u: np.ndarray, y: np.ndarray, layout: Layout, fs: float) -> PathBLA:
@@ -153,8 +158,9 @@ def bla(u: np.ndarray, y: np.ndarray, layout: Layout, fs: float) -> PathBLA:
     power = np.mean(np.abs(y_mean) ** 2, axis=0)  # the output's level a line
     noise_var = y_var / p  # of a realisation's period average
     odd, even = np.asarray(layout.detection, int), np.asarray(layout.even, int)
-    odd_ratio, odd_found = _distorted(power[odd], noise_var[odd], m, p)
-    even_ratio, even_found = _distorted(power[even], noise_var[even], m, p)
+    excited = float(np.mean(power[lines]))
+    odd_ratio, odd_found = _distorted(power[odd], noise_var[odd], m, p, excited)
+    even_ratio, even_found = _distorted(power[even], noise_var[even], m, p, excited)
     verdict = {
         (False, False): "linear",
         (True, False): "odd",
@@ -166,7 +172,7 @@ def bla(u: np.ndarray, y: np.ndarray, layout: Layout, fs: float) -> PathBLA:
         frf,
         sd_noise,
         sd_total,
-        _db(float(np.mean(power[lines]))),
+        _db(excited),
         _db(float(np.mean(power[odd]))) if odd.size else math.nan,
         _db(float(np.mean(power[even]))) if even.size else math.nan,
         _db(float(np.mean(noise_var[odd]))) if odd.size else math.nan,

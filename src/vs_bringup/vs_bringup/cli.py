@@ -302,6 +302,15 @@ def _measure(args: argparse.Namespace):  # noqa: ANN202
     return m
 
 
+def _nonlinearity_line(n: dict) -> str:
+    """A path's multisine distortion levels in one line."""
+    return (
+        f"  nonlinearity: {n['verdict']} (output levels a line: excited {n['excited_db']:.1f}"
+        f" dB, odd detection lines {n['odd_db']:.1f} dB, even lines {n['even_db']:.1f} dB;"
+        f" noise {n['noise_odd_db']:.1f} dB)"
+    )
+
+
 def _print_points(d: dict) -> None:
     print("   f_hz  meas_dB  model_dB  meas_deg  model_deg   err_dB  err_deg  coh")
     for p in d["points"]:
@@ -330,6 +339,8 @@ def cmd_analyze(args: argparse.Namespace) -> int:
             d = data[path]
             print(f"{path}: error {d['error']:.4f}")
             _print_points(d)
+            if path in m.nonlinearity:
+                print(_nonlinearity_line(m.nonlinearity[path]))
         if before is not None:
             print(f"\nerror         before ({before.name})   after ({model.name})   ratio")
             for path in ("camera", "motor"):
@@ -426,6 +437,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from vs_control.identification import SteppedSine
+    from vs_control.multisine import Multisine, odd_multisine
 
     from .offline import sim_model, simulate_ident, write_bag
 
@@ -433,12 +445,30 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         raise UsageError(f"{args.record} exists: choose a new bag name")
     rig = sim_model(args.fs, args.effect, args.interaction_gain)
     args.amplitude = args.amplitude or [0.1]
-    plan = SteppedSine(
-        args.fs,
-        tuple(np.round(np.linspace(args.f_min, args.f_max, args.frequencies) * args.fs, 6)),
-        tuple(args.amplitude),
-    )
-    print(f"simulating {rig.describe()}: {plan.reference().size / args.fs:.1f} s of stepped sines")
+    plan: SteppedSine | Multisine
+    if args.signal == "multisine":
+        plan = odd_multisine(
+            args.fs,
+            args.f_min * args.fs,
+            args.f_max * args.fs,
+            args.amplitude[0],
+            args.periods,
+            args.realisations,
+            seed=args.seed,
+        )
+        what = (
+            f"an odd multisine, {len(plan.lines)} lines ({len(plan.detection)} left out),"
+            f" {plan.realisations} realisations of {plan.periods} periods"
+        )
+    else:
+        plan = SteppedSine(
+            args.fs,
+            tuple(np.round(np.linspace(args.f_min, args.f_max, args.frequencies) * args.fs, 6)),
+            tuple(args.amplitude),
+        )
+        what = "stepped sines"
+    frames = plan.reference().size
+    print(f"simulating {rig.describe()}: {frames / args.fs:.1f} s ({frames} frames) of {what}")
     run = simulate_ident(
         rig,
         plan,
@@ -609,7 +639,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     si = sub.add_parser("simulate", help="run an experiment on the simulated rig, no ROS")
     si_sub = si.add_subparsers(dest="experiment", required=True, parser_class=_Parser)
-    sid = si_sub.add_parser("ident", help="the stepped-sine identification, to a bag")
+    sid = si_sub.add_parser("ident", help="the closed-loop identification, to a bag")
     sid.add_argument("--record", required=True, metavar="BAG", help="new bag to write")
     sid.add_argument("--fs", type=positive, default=100.0, help="frame rate, Hz")
     sid.add_argument(
@@ -624,7 +654,15 @@ def build_parser() -> argparse.ArgumentParser:
     sid.add_argument("--f-min", type=positive, default=0.01, help="fraction of fs")
     sid.add_argument("--f-max", type=positive, default=0.2, help="fraction of fs")
     sid.add_argument("--interaction-gain", type=positive, default=100.0, help="K_I, px/rad")
-    sid.add_argument("--seed", type=int, default=0, help="noise seed")
+    sid.add_argument("--seed", type=int, default=0, help="noise seed (and the multisine's phases)")
+    sid.add_argument(
+        "--signal",
+        choices=("stepped_sine", "multisine"),
+        default="stepped_sine",
+        help="stepped sines (the paper's), or a random-phase odd multisine on [f-min, f-max]",
+    )
+    sid.add_argument("--periods", type=int, default=2, help="multisine: measured periods")
+    sid.add_argument("--realisations", type=int, default=2, help="multisine: realisations")
     sid.set_defaults(func=cmd_simulate, amplitude=None)
 
     rp = sub.add_parser(

@@ -24,6 +24,7 @@ from vs_actuator.safety import ActuatorSafety, Limits
 from vs_common import topics as T
 from vs_common.camera_info import OPTICAL_FRAME
 from vs_control.identification import SteppedSine, encoder_loop_gain
+from vs_control.multisine import Multisine
 from vs_control.servo import ServoSettings, VisualServo, build_controller, reference_schedule
 from vs_model.loop import LoopModel
 from vs_sim.render import SensorConfig
@@ -45,14 +46,15 @@ class IdentRun:
 
 def simulate_ident(
     rig_model: LoopModel,
-    plan: SteppedSine,
+    plan: SteppedSine | Multisine,
     bandwidth: float = 0.5,
     sensor: SensorConfig | None = None,
     seed: int = 0,
     progress: Callable[[int, int], None] | None = None,
     keep_images: bool = False,
 ) -> IdentRun:
-    """Run the stepped-sine experiment on a simulated rig whose physics is `rig_model`.
+    """Run the identification (stepped sines or a multisine) on a simulated rig whose physics
+    is `rig_model`.
 
     The loop gain is designed from the nominal K_M (the experimenter does not know the hidden
     effects), as ident_node does.
