@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import json
 import re
 import subprocess
 import sys
 from pathlib import Path
 
 import numpy as np
+import pytest
 import yaml
 
 from vs_model.effects import make_effect
@@ -295,3 +297,30 @@ def test_lockstep_ident_starts_at_the_same_frame_whichever_message_comes_first(r
     assert announced_a == announced_b and np.allclose(announced_a, [(len(a) - 1) / fs])
     assert a[-1][1] == 0.0 and any(u != 0.0 for _, u in a)
     assert node_a.finished and node_a.exit_code == 0
+
+
+def test_a_multisine_identification_on_the_graph_is_read_from_its_plan(ros_domain, tmp_path):
+    """`vs launch ident --signal multisine` (lockstep, a 1.3 ms delay hidden in the sim):
+    the bag records the plan on ident/plan, compare reads the layout from it and finds what
+    the stepped sine finds (camera error 0.106 against the paper model, 0.0082 when nothing is
+    hidden), in 441 frames (the plan's 440, then the stop) against the stepped sine's 2517."""
+    bag = tmp_path / "ms"
+    p = vs(
+        *("launch", "ident", "--sim", "--clock", "lockstep", "--signal", "multisine"),
+        *("--record", str(bag), "--logs", str(tmp_path / "logs")),
+        "--set",
+        "sim.effects=['delay:seconds=0.0013']",
+    )
+    assert p.returncode == 0, p.stdout + p.stderr
+    assert "multisine: camera Bode (encoder -> centroid)" in p.stdout
+    from vs_analysis.bag import read_text, topic_counts
+    from vs_analysis.compare import compare, measure
+
+    plan = json.loads(read_text(bag, "/ident/plan")[-1])
+    assert plan["signal"] == "multisine" and plan["lines"] == [1, 3, 7, 9, 11, 15, 17, 19]
+    assert topic_counts(bag)["/actuator/encoder"] == 441
+    m = measure(bag)
+    assert m.excitation == "multisine"
+    result = compare(m, builtin("paper", 100.0))
+    assert result["camera"]["error"] == pytest.approx(0.106, abs=0.005)
+    assert result["nonlinearity"]["camera"]["verdict"] == "linear"

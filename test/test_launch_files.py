@@ -201,8 +201,12 @@ def test_the_analysis_reads_the_topics_of_the_table():
         "centroid": T.CENTROID.absolute,
         "command": T.COMMAND.absolute,
         "reference": T.IDENT_REFERENCE.absolute,
+        "plan": T.IDENT_PLAN.absolute,
     }
-    assert {k: v[0] for k, v in OFFLINE.items()} == ANALYSIS
+    # the offline rig records no plan: its multisine bags are read as a user's own are
+    assert {k: v[0] for k, v in OFFLINE.items()} == {
+        k: v for k, v in ANALYSIS.items() if k != "plan"
+    }
 
 
 @pytest.mark.parametrize("launch_file", LAUNCH, ids=lambda p: p.name)

@@ -161,6 +161,22 @@ def read_series(
     return out
 
 
+def read_text(bag: str | Path, topic: str) -> list[str]:
+    """The data of every std_msgs/String message on `topic` (any namespace), in order; [] when
+    the bag does not record it."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with reading(bag) as reader:
+        found = match_topics([c.topic for c in reader.connections], [topic])
+        conns = [c for c in reader.connections if c.topic == found.get(topic)]
+        if not conns or conns[0].msgtype != "std_msgs/msg/String":
+            return []
+        out = []
+        for conn, _, raw in reader.messages(connections=conns):
+            msg: Any = store.deserialize_cdr(raw, conn.msgtype)
+            out.append(str(msg.data))
+        return out
+
+
 def _scanned(reader: Reader, topics: set[str]) -> dict[str, tuple[list[bytes], list[int]]] | None:
     """The topics' raw messages by vs_analysis.mcap_scan when the bag is MCAP files; None
     (read with rosbags) for SQLite bags, another rosbags layout or a file the scan refuses."""

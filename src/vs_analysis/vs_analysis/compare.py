@@ -11,7 +11,8 @@ about 6 deg in phase).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import json
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -20,7 +21,7 @@ import numpy as np
 from vs_model.loop import LoopModel
 
 from . import multisine
-from .bag import BagError, Series, read_series
+from .bag import BagError, Series, read_series, read_text
 from .frequency import AnalysisError, Grid, Point, Segment, response, segments, stamp_rate
 from .predict import predict
 
@@ -32,6 +33,7 @@ TOPICS = {
     "centroid": "/tracker/centroid",
     "command": "/control/command",
     "reference": "/ident/reference",
+    "plan": "/ident/plan",
 }
 
 
@@ -109,7 +111,9 @@ def measure(
         excitation, x = t["reference"], grid.place(ref.stamp, ref.value, n)
     else:
         excitation, x = t["encoder"], e
-    layout = multisine_layout(x) if len(ref) else None
+    layout = (
+        multisine_layout(bag, t["plan"], grid.place(ref.stamp, ref.value, n)) if len(ref) else None
+    )
     if layout is not None:
         camera, motor = (multisine.bla(a, b, layout, grid.fs) for a, b in ((e, c), (u, e)))
         return Measurement(
@@ -140,16 +144,29 @@ def measure(
     )
 
 
-def multisine_layout(reference: np.ndarray) -> multisine.Layout | None:
-    """The multisine layout of a recorded reference, or None when it is no multisine (a
-    stepped sine's frequency changes, so it repeats for less than a quarter of the record)."""
-    finite = reference[np.isfinite(reference)]
-    if finite.size != reference.size:
+def multisine_layout(
+    bag: str | Path, plan_topic: str, reference: np.ndarray
+) -> multisine.Layout | None:
+    """The multisine layout of a recording: from the plan the bag records (this project's
+    ident/plan), else found from the recorded reference (frames from its first); None when
+    the excitation is no multisine (a stepped sine's frequency changes, so no lag repeats
+    over most of the record)."""
+    finite = np.nonzero(np.isfinite(reference))[0]
+    if finite.size == 0:
         return None
-    try:
-        return multisine.find_layout(reference)
-    except AnalysisError:
-        return None
+    first, last = int(finite[0]), int(finite[-1]) + 1
+    texts = read_text(bag, plan_topic)
+    plan = json.loads(texts[-1]) if texts else {}
+    if plan.get("signal") == "multisine":
+        layout = multisine.Layout.from_metadata(plan)
+    elif plan.get("signal") == "stepped_sine" or finite.size < last - first:
+        return None  # said so, or frames missing inside: the stepped sine's segmentation
+    else:
+        try:
+            layout = multisine.find_layout(reference[first:last])
+        except AnalysisError:
+            return None
+    return replace(layout, starts=tuple(s + first for s in layout.starts))
 
 
 def _same_rate(a: np.ndarray, b: np.ndarray) -> bool:

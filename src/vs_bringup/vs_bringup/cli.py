@@ -155,6 +155,10 @@ def cmd_launch(args: argparse.Namespace) -> int:
     from .servo_report import servo_report
 
     record = args.record
+    if args.signal:
+        if args.graph != "ident":
+            raise UsageError("--signal is the identification's: vs launch ident --signal ...")
+        args.set = [*args.set, f"ident.signal={args.signal}"]
     if args.report_latency and not record:
         import tempfile
 
@@ -552,6 +556,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     la.add_argument("--sim", action="store_true", help="simulated camera and motor")
     la.add_argument("--clock", default="realtime", help="realtime or lockstep (sim only)")
+    la.add_argument(
+        "--signal",
+        choices=("stepped_sine", "multisine"),
+        help="ident: stepped sines (default, the paper's) or a random-phase odd multisine",
+    )
     la.add_argument("--fs", type=positive, default=100.0, help="frame rate, Hz")
     la.add_argument("--duration", type=float, default=0.0, help="stop after s (0: Ctrl-C)")
     la.add_argument("--record", metavar="BAG", help="record the loop topics to a new MCAP bag")

@@ -47,6 +47,8 @@ TRUE_PIXEL = Topic("sim/true_pixel", "geometry_msgs/msg/PointStamped", "reliable
 EXPOSURE_MEAN = Topic("sim/exposure_mean", "geometry_msgs/msg/PointStamped", "reliable", truth=True)
 RECORDER_READY = Topic("vs/recorder_ready", "std_msgs/msg/Empty", "reliable")
 IDENT_RESULT = Topic("ident/result", "std_msgs/msg/String", "latched")
+# the identification's plan as JSON (signal, lines, periods, realisations): the analysis reads it
+IDENT_PLAN = Topic("ident/plan", "std_msgs/msg/String", "latched")
 CALIBRATE_RESULT = Topic("calibrate/result", "std_msgs/msg/String", "latched")
 # the stamp of an experiment's last frame (ident, calibrate): the sim ends the run there
 LAST_FRAME = Topic("vs/last_frame", "builtin_interfaces/msg/Time", "latched")
@@ -70,6 +72,7 @@ TOPICS: tuple[Topic, ...] = (
     EXPOSURE_MEAN,
     RECORDER_READY,
     IDENT_RESULT,
+    IDENT_PLAN,
     CALIBRATE_RESULT,
     LAST_FRAME,
 )

@@ -48,11 +48,13 @@ from vs_common.node import (
 )
 from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
 from vs_common.qos import deep, profile
+from vs_model.bla import Layout, bla
 from vs_model.errors import ModelError
 from vs_model.sine import phasor, ratio_db_deg
 
 from .calibration import calibration_commands, estimate
-from .identification import SteppedSine, encoder_loop_gain, format_result
+from .identification import Segment, SteppedSine, encoder_loop_gain, format_result
+from .multisine import Multisine, odd_multisine
 
 CENTROID_WAIT_S = 5.0  # the longest an experiment holds still for the tracker's centroids
 CENTROID_QUEUE = 2000  # centroids the subscription keeps when they come in a burst
@@ -242,12 +244,23 @@ IDENT = ENCODER_LOOP + ParameterSchema(
     Parameter("settle_periods", 2.0, "periods to settle", 0.0, 1e3),
     Parameter("measure_periods", 5.0, "periods to measure", 1.0, 1e4),
     Parameter("bandwidth", 0.5, "encoder-loop pole 1-b", 0.01, 1.9),
+    Parameter(
+        "signal",
+        "stepped_sine",
+        "stepped_sine (the paper's: one frequency at a time) or multisine (a random-phase odd"
+        " multisine on [f_min, f_max] fs, peak amplitudes[0])",
+        choices=("stepped_sine", "multisine"),
+    ),
+    Parameter("periods", 2, "multisine: measured periods per realisation", 2, 1000),
+    Parameter("realisations", 2, "multisine: realisations (new random phases)", 1, 100),
+    Parameter("seed", 0, "multisine: the phases' and detection lines' seed", 0, 2**31 - 1),
     qos_parameter("reference", "best_effort"),
 )
 
 
 class IdentNode(EncoderLoopNode):
-    """Stepped sines on a proportional encoder loop; prints the camera Bode table at the end."""
+    """Stepped sines or a multisine on a proportional encoder loop; prints the camera Bode
+    table at the end."""
 
     PARAMETERS = IDENT
 
@@ -256,7 +269,18 @@ class IdentNode(EncoderLoopNode):
         v = self.values
         lo, hi, n = v.number("f_min"), v.number("f_max"), v.integer("frequencies")
         amps = [float(a) for a in v.sequence("amplitudes")]
+        self.multisine: Multisine | None = None
         try:
+            if v.text("signal") == "multisine":
+                self.multisine = odd_multisine(
+                    self.fs,
+                    lo * self.fs,
+                    hi * self.fs,
+                    amps[0],
+                    v.integer("periods"),
+                    v.integer("realisations"),
+                    seed=v.integer("seed"),
+                )
             self.plan = SteppedSine(
                 self.fs,
                 tuple(np.round(np.linspace(lo, hi, n) * self.fs, 6)),
@@ -267,8 +291,14 @@ class IdentNode(EncoderLoopNode):
             self.kp = encoder_loop_gain(self.k_m / self.fs, v.number("bandwidth"))
         except ModelError as exc:
             raise StartupError(str(exc)) from None
-        self.segments = self.plan.segments()
-        self.reference = self.plan.reference()
+        if self.multisine is not None:
+            self.segments = self.multisine_segments(self.multisine)
+            self.reference = self.multisine.reference()
+        else:
+            self.segments = self.plan.segments()
+            self.reference = self.plan.reference()
+        self.pub_plan = self.create_publisher(String, T.IDENT_PLAN.name, profile("latched"))
+        self.pub_plan.publish(String(data=json.dumps(self.plan_metadata())))
         self.pub_ref = self.create_publisher(
             JointState, T.IDENT_REFERENCE.name, v.qos("reference")
         )
@@ -277,6 +307,26 @@ class IdentNode(EncoderLoopNode):
         self.get_logger().info(
             f"identification: {len(self.segments)} segments, {self.reference.size / self.fs:.1f} s"
         )
+
+    @staticmethod
+    def multisine_segments(plan: Multisine) -> list[Segment]:
+        """One segment a realisation, for the progress lines (frequency 0: all lines)."""
+        n = plan.realisation_frames
+        return [
+            Segment(0.0, plan.amplitude, r * n, r * n + plan.transient, (r + 1) * n)
+            for r in range(plan.realisations)
+        ]
+
+    def plan_metadata(self) -> dict[str, object]:
+        """What the bag records on ident/plan so the analysis need not guess."""
+        if self.multisine is not None:
+            return self.multisine.metadata()
+        return {
+            "signal": "stepped_sine",
+            "frame_rate": self.fs,
+            "f_hz": [s.frequency for s in self.segments],
+            "amplitudes_rad": [s.amplitude for s in self.segments],
+        }
 
     def experiment_frame(self, msg: JointState) -> None:
         if self.k >= self.reference.size:  # the last frame: the arm stops
@@ -287,9 +337,13 @@ class IdentNode(EncoderLoopNode):
         if seg != self.seg:
             self.seg = seg
             s = self.segments[seg]
+            what = (
+                f"multisine realisation, {len(self.multisine.lines)} lines"
+                if self.multisine is not None
+                else f"{s.frequency:g} Hz"
+            )
             self.get_logger().info(
-                f"[{seg + 1}/{len(self.segments)}] {s.frequency:g} Hz, "
-                f"amplitude {s.amplitude:g} rad"
+                f"[{seg + 1}/{len(self.segments)}] {what}, amplitude {s.amplitude:g} rad"
             )
         self.stamps.append(from_stamp(msg.header.stamp))
         self.encoder.append(msg.position[0])
@@ -302,6 +356,9 @@ class IdentNode(EncoderLoopNode):
 
     def done(self) -> None:
         cen, enc = self.centroid_series(), np.array(self.encoder)
+        if self.multisine is not None:
+            self.done_multisine(enc, cen, self.multisine)
+            return
         rows = []
         for s in self.segments:
             sl = slice(s.measure_start, s.stop)
@@ -327,6 +384,32 @@ class IdentNode(EncoderLoopNode):
             self.get_logger().error("no centroids matched the encoder: is the tracker running?")
             self.publish_result({"ok": False, "error": "no centroids matched the encoder"})
         self.finish(0 if rows else 1)
+
+
+    def done_multisine(self, enc: np.ndarray, cen: np.ndarray, plan: Multisine) -> None:
+        """The camera's best linear approximation at the excited lines (vs_model.bla)."""
+        layout = Layout.from_metadata(plan.metadata())
+        try:
+            camera = bla(enc, cen, layout, self.fs)
+        except ModelError as exc:
+            self.get_logger().error(f"identification failed: {exc}")
+            self.publish_result({"ok": False, "error": str(exc)})
+            self.finish(1)
+            return
+        k_i = abs(complex(camera.frf[0]))
+        result = {
+            "ok": True,
+            "signal": "multisine",
+            "interaction_gain": k_i,
+            "f_hz": [float(f) for f in camera.f_hz],
+            "amplitude_rad": [plan.amplitude] * len(camera.f_hz),
+            "gain_db": [float(20 * np.log10(abs(h) / k_i)) for h in camera.frf],
+            "phase_deg": [float(np.degrees(np.angle(h))) for h in camera.frf],
+            "nonlinearity": camera.nonlinearity(),
+        }
+        self.get_logger().info(format_result("ident", result))
+        self.publish_result(result)
+        self.finish(0)
 
 
 CALIBRATE = ENCODER_LOOP + ParameterSchema(

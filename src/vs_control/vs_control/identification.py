@@ -109,9 +109,12 @@ def format_result(graph: str, r: dict[str, Any]) -> str:
             )
             + (f"; wrote {r['model_file']}" if r.get("model_file") else "")
         )
+    nl = r.get("nonlinearity")
     lines = [
-        f"camera Bode (encoder -> centroid), K_I = {r['interaction_gain']:.4g} px/rad from "
-        f"{r['f_hz'][0]:g} Hz:",
+        ("multisine: " if r.get("signal") == "multisine" else "")
+        + f"camera Bode (encoder -> centroid), K_I = {r['interaction_gain']:.4g} px/rad from "
+        f"{r['f_hz'][0]:g} Hz"
+        + (f", nonlinearity {nl['verdict']}:" if nl else ":"),
         "   f_hz  amp_rad   gain_db  phase_deg",
     ]
     for f, a, g, p in zip(r["f_hz"], r["amplitude_rad"], r["gain_db"], r["phase_deg"]):
