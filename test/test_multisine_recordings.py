@@ -86,3 +86,29 @@ def test_the_detection_lines_name_the_rigs_nonlinearity_on_both_paths(tmp_path, 
     _, bag = multisine_bag(tmp_path, 200.0, effect)
     nl = measure(bag).nonlinearity
     assert (nl["camera"]["verdict"], nl["motor"]["verdict"]) == (verdict, verdict), nl
+
+
+@pytest.mark.parametrize(
+    ("effect", "name", "param", "value", "tol"),
+    [
+        ("delay:seconds=0.0013", "delay", "seconds", 0.0013, 0.0001),
+        ("dead_zone:width=1.0", "dead_zone", "width", 1.0, 0.02),
+        ("asymmetric_gain:ratio=0.7", "asymmetric_gain", "ratio", 0.7, 0.01),
+    ],
+)
+def test_the_diagnosis_names_what_a_multisine_recording_hides(
+    tmp_path, effect, name, param, value, tol
+):
+    """At 200 frames/s: the delay as from the stepped sine (1.327 ms; 1.323 from the stepped
+    sine), the dead zone (1.001), and the asymmetric gain (0.700), which the stepped sine's
+    encoder loop hides (its encoder 2nd harmonic stays at noise level) and the multisine's
+    even lines show; each explained."""
+    from vs_analysis.compare import measure
+    from vs_analysis.diagnose import diagnose
+    from vs_model.modelfile import builtin
+
+    _, bag = multisine_bag(tmp_path, 200.0, effect)
+    result, _ = diagnose(measure(bag), builtin("paper", 200.0))
+    best = result["candidates"][0]
+    assert best["effect"] == name and best["params"][param] == pytest.approx(value, abs=tol)
+    assert result["final"]["explained"], result["final"]

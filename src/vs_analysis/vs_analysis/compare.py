@@ -52,6 +52,7 @@ class Measurement:
     segments: list[Segment]
     warnings: list[str] = field(default_factory=list)
     nonlinearity: dict[str, dict[str, object]] = field(default_factory=dict)  # multisine
+    layout: multisine.Layout | None = None  # a multisine's: the segments are its realisations
 
 
 def measure(
@@ -116,6 +117,7 @@ def measure(
     )
     if layout is not None:
         camera, motor = (multisine.bla(a, b, layout, grid.fs) for a, b in ((e, c), (u, e)))
+        span = layout.periods * layout.period
         return Measurement(
             grid.fs,
             grid.drops,
@@ -125,9 +127,10 @@ def measure(
             e,
             c,
             u,
-            [],
+            [Segment(grid.fs / layout.period, (s, s + span)) for s in layout.starts],
             warnings,
             {"camera": camera.nonlinearity(), "motor": motor.nonlinearity()},
+            layout,
         )
     segs = segments(x, grid.fs)
     return Measurement(
@@ -237,7 +240,8 @@ def compare(m: Measurement, model: LoopModel, fixed_gains: bool = False) -> Comp
     """The DESIGN.md contract: per path, points (measured and model) and one error figure
     (the JSON document `vs analyze compare --json` writes)."""
     model = model.with_frame_rate(m.fs)
-    pred = predict(model, m.fs, m.camera, m.motor, (m.encoder, m.centroid, m.command, m.segments))
+    series = (m.encoder, m.centroid, m.command, m.segments)
+    pred = predict(model, m.fs, m.camera, m.motor, series, m.layout)
     camera, _ = _path(m.camera, pred.camera, fixed_gains)
     motor, _ = _path(m.motor, pred.motor, fixed_gains)
     camera["interaction_gain"] = camera.pop("gain_calibration")

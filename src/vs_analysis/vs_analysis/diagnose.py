@@ -195,7 +195,12 @@ class Diagnosis:
     def predict(self, model: LoopModel) -> Prediction:
         m = self.m
         return predict(
-            model, m.fs, m.camera, m.motor, (m.encoder, m.centroid, m.command, m.segments)
+            model,
+            m.fs,
+            m.camera,
+            m.motor,
+            (m.encoder, m.centroid, m.command, m.segments),
+            m.layout,
         )
 
     def fit(self, model: LoopModel) -> Fit:
@@ -256,6 +261,8 @@ class Diagnosis:
     def noise(self) -> NoiseCalibration:
         """The bootstrap of the recording's own noise (computed once)."""
         m = self.m
+        if m.layout is not None:  # the sds are the realisations' scatter: noise and distortion
+            return NoiseCalibration({"camera": 1.0, "motor": 1.0}, 0, {"camera": (), "motor": ()})
         paths = {"camera": (m.encoder, m.centroid), "motor": (m.command, m.encoder)}
         return calibrate(m.fs, paths, m.segments, self._noise_chi2)
 

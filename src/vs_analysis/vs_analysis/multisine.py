@@ -25,23 +25,29 @@ def bla(u: np.ndarray, y: np.ndarray, layout: Layout, fs: float) -> PathBLA:
 
 
 def points(path: PathBLA, layout: Layout) -> list[Point]:
-    """The BLA at each excited line as the frequency module's points (sd: the noise and the
-    nonlinear distortion together, from the realisations)."""
+    """The BLA at each excited line as the frequency module's points: the sd relative to |H|
+    is the noise's (the period-to-period scatter), pooled over the lines, the same at every
+    line; `start` is the line's bin. Not the realisations' scatter: a model is measured on
+    the same realisations' inputs (vs_analysis.predict), so a model with the rig's
+    nonlinearity reproduces their distortion, and one without it is told apart from it (the
+    distortion's level is the path's `nonlinearity`)."""
+    # pooled over the lines: each line's own sd has few degrees of freedom
+    noise_rel = float(np.sqrt(np.mean((path.sd_noise / np.abs(path.frf)) ** 2)))
     out = []
-    for f, h, sd, noise in zip(path.f_hz, path.frf, path.sd_total, path.sd_noise):
-        rel = float(sd / abs(h))
+    for k, f, h in zip(layout.lines, path.f_hz, path.frf):
         out.append(
             Point(
                 float(f),
                 complex(h),
-                20.0 * math.log10(1.0 + rel),
-                math.degrees(rel),
+                20.0 * math.log10(1.0 + noise_rel),
+                math.degrees(noise_rel),
                 layout.periods * len(layout.starts),
                 1.0,
                 0.0,
                 0.0,
                 math.nan,
-                float(noise / abs(h)),
+                noise_rel,
+                start=int(k),  # identifies the point, as a stepped sine's segment start does
             )
         )
     return out

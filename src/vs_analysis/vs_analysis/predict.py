@@ -22,6 +22,7 @@ from vs_model.loop import LoopModel
 from vs_model.transfer import DiscreteTransfer
 
 from .frequency import ByIdentity, Point, Segment, response
+from .multisine import Layout, bla, points
 
 
 def has_maps(model: LoopModel, methods: tuple[str, ...]) -> bool:
@@ -133,9 +134,17 @@ def predict(
     camera: list[Point],
     motor: list[Point],
     series: tuple[np.ndarray, np.ndarray, np.ndarray, list[Segment]] | None = None,
+    layout: Layout | None = None,
 ) -> Prediction:
     """Model responses at the measured points; `series` = (encoder, centroid, command,
-    segments) is needed when the model has static maps."""
+    segments) is needed when the model has static maps, and a multisine's `layout` (its
+    realisations are then the segments) to measure the prediction as the data was."""
+
+    def measured(u: np.ndarray, y: np.ndarray, segs: list[Segment]) -> list[Point]:
+        if layout is not None:
+            return points(bla(u, y, layout, fs), layout)
+        return response(u, y, segs, fs, uncertainty=False)
+
     model = model.with_frame_rate(fs)
     cam = model.camera().frequency_response([p.f_hz for p in camera])
     mot = model.motor().frequency_response([p.f_hz for p in motor])
@@ -145,11 +154,11 @@ def predict(
         enc, _, cmd, segs = series
         if has_maps(model, ("map_command", "map_encoder")):
             x, img = predicted_motion(model, cmd, enc, segs)
-            mot, mot_h = _match(motor, response(cmd, x, segs, fs, uncertainty=False))
+            mot, mot_h = _match(motor, measured(cmd, x, segs))
             if has_maps(model, ("map_encoder",)):  # the encoder is no longer the true motion
-                cam, cam_h = _match(camera, response(x, img, segs, fs, uncertainty=False))
+                cam, cam_h = _match(camera, measured(x, img, segs))
         if has_maps(model, ("map_image",)):
             c = predicted_centroid(model, enc)
-            cam, cam_h = _match(camera, response(enc, c, segs, fs, uncertainty=False))
+            cam, cam_h = _match(camera, measured(enc, c, segs))
             cam = cam / model.small_signal_interaction()
     return Prediction(np.asarray(cam), np.asarray(mot), cam_h, mot_h)
