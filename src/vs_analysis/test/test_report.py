@@ -99,3 +99,45 @@ def test_the_overlay_figure_itself_holds_its_legends():
             assert box.x0 >= ax.get_window_extent(renderer).x1  # beside the data, not on it
     finally:
         plt.close(fig)
+
+
+def test_a_multisine_report_draws_the_distortion_levels(tmp_path):
+    """The report of a multisine recording adds distortion.png: per path the output's power
+    at the excited, odd detection and even lines against the noise (as FdiTools draws it)."""
+    import numpy as np
+    from scipy import signal
+
+    from vs_analysis.compare import Measurement
+    from vs_analysis.multisine import Layout, bla, points
+    from vs_analysis.report import distortion_figure
+
+    n, lines = 100, (1, 3, 7, 9)
+    layout = Layout(n, lines, (5,), 2, (20, 240))
+    rng = np.random.default_rng(0)
+    spectrum = np.zeros(n // 2 + 1, complex)
+    spectrum[list(lines)] = np.exp(2j * np.pi * rng.uniform(size=len(lines)))
+    x = np.fft.irfft(spectrum, n)
+    u = np.concatenate([x[80:], x, x, x[80:], x, x])
+    y = signal.lfilter([0.0, 0.5], [1.0, -0.5], u)
+    y = y + 20.0 * y**2 + 1e-4 * rng.standard_normal(y.size)
+    path = bla(u, y, layout, 100.0)
+    m = Measurement(
+        100.0,
+        0,
+        points(path, layout),
+        points(path, layout),
+        "multisine",
+        u,
+        y,
+        u,
+        [],
+        [],
+        {},
+        layout,
+        {"camera": path, "motor": path},
+    )
+    fig = distortion_figure(m)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert titles == ["camera: output spectrum, even", "motor: output spectrum, even"]
+    labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    assert labels[:2] == ["noise", "excited lines"] and "40 dB below" in labels[-1]

@@ -53,6 +53,7 @@ class Measurement:
     warnings: list[str] = field(default_factory=list)
     nonlinearity: dict[str, dict[str, object]] = field(default_factory=dict)  # multisine
     layout: multisine.Layout | None = None  # a multisine's: the segments are its realisations
+    bla: dict[str, multisine.PathBLA] = field(default_factory=dict)  # a multisine's, per path
 
 
 def measure(
@@ -131,6 +132,7 @@ def measure(
             warnings,
             {"camera": camera.nonlinearity(), "motor": motor.nonlinearity()},
             layout,
+            {"camera": camera, "motor": motor},
         )
     segs = segments(x, grid.fs)
     return Measurement(

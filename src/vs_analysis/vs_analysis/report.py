@@ -144,7 +144,11 @@ def overlay_figure(m: Measurement, models: list[tuple[str, LoopModel, Comparison
         c = c - np.mean(c)
         ac.plot(t, c, "-", color=color, label=wrap(f"{label}: from the measured encoder"))
         ar.plot(t, cen - c, ".-", color=color, label=wrap(label))
-    ae.set_title(f"time domain at {seg.f_hz:.3g} Hz")
+    ae.set_title(
+        "time domain: a multisine realisation"
+        if m.layout is not None
+        else f"time domain at {seg.f_hz:.3g} Hz"
+    )
     ae.set_ylabel("encoder, rad")
     ac.set_ylabel("centroid - mean, px")
     ar.set_ylabel("measured - model, px")
@@ -171,6 +175,54 @@ _CHECK = (
     "<script>window.addEventListener('load',()=>{document.body.setAttribute('data-images-ok',"
     "[...document.images].filter(i=>i.complete&&i.naturalWidth>0).length)})</script>"
 )
+
+
+def distortion_figure(m: Measurement) -> Figure:
+    """A multisine's output spectrum on each path, as FdiTools plots it: the excited lines,
+    the odd detection lines and the even lines, the noise level at every line, and the level
+    below which distortion is not reported (vs_model.bla.NEGLIGIBLE_DB)."""
+    from vs_model.bla import NEGLIGIBLE_DB
+
+    assert m.layout is not None
+    plt = pyplot()
+    fig: Figure
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), layout="constrained")
+    f0 = m.fs / m.layout.period
+    top = max(m.layout.lines) + 2
+    for ax, (path, b) in zip(axes, m.bla.items()):
+        db = 10 * np.log10(np.maximum(b.power, 1e-30))
+        noise = 10 * np.log10(np.maximum(b.noise_power, 1e-30))
+        k = np.arange(1, top)
+        ax.plot(k * f0, noise[k], color="0.6", label="noise")
+        for which, style, label in (
+            (m.layout.lines, "ko", "excited lines"),
+            (m.layout.detection, "rx", "odd lines left out (odd distortion)"),
+            (m.layout.even, "b+", "even lines (even distortion)"),
+        ):
+            bins = np.asarray(which, int)
+            ax.plot(bins * f0, db[bins], style, ms=6, label=label)
+        ax.axhline(
+            b.level_excited_db + NEGLIGIBLE_DB,
+            color="0.3",
+            ls="--",
+            lw=0.8,
+            label=f"{-NEGLIGIBLE_DB:g} dB below the excited lines",
+        )
+        ax.set_title(f"{path}: output spectrum, {b.verdict}")
+        ax.set_xlabel("frequency, Hz")
+        ax.set_ylabel("power a line, dB")
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7, loc="lower left")
+    return fig
+
+
+def plot_distortion(m: Measurement, out: Path) -> Path:
+    """DIR/distortion.png: `distortion_figure` saved."""
+    path = out / "distortion.png"
+    fig = distortion_figure(m)
+    fig.savefig(path, dpi=90, bbox_inches="tight", pad_inches=0.1)
+    pyplot().close(fig)
+    return path
 
 
 def _img(path: Path) -> str:
@@ -205,6 +257,8 @@ def write_report(
         models.append(("after: " + after.name, after, compare(m, after)))
     figs = plot_bode([(lab, data) for lab, _, data in models], out)
     figs.append(plot_overlay(m, models, out))
+    if m.bla:
+        figs.append(plot_distortion(m, out))
     rows = [
         [
             lab,

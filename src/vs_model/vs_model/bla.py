@@ -78,6 +78,8 @@ class PathBLA:
     odd_ratio: float  # mean power at the odd detection lines over the noise's there
     even_ratio: float
     verdict: str  # linear, odd, even, odd and even
+    power: np.ndarray  # the output's power at every bin 0 .. N/2 (mean over realisations)
+    noise_power: np.ndarray  # the noise's at every bin, of a realisation's period average
 
     def nonlinearity(self) -> dict[str, object]:
         """The `nonlinearity` block of `compare --json`."""
@@ -157,4 +159,6 @@ def bla(u: np.ndarray, y: np.ndarray, layout: Layout, fs: float) -> PathBLA:
         odd_ratio,
         even_ratio,
         verdict,
+        power,
+        noise_var,
     )
