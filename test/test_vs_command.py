@@ -57,3 +57,8 @@ def test_demo_writes_figures_and_summary(tmp_path):
     assert d["diagnosis"]["effect"] == "delay" and d["explained"]
     assert abs(d["diagnosis"]["params"]["seconds"] - 1.3e-3) < 0.13e-3
     assert d["error_after"]["camera"] < d["error_before"]["camera"] / 5
+    # the multisine part: the asymmetric gain on the even lines, named and fitted
+    ms = summary["multisine"]
+    assert ms["nonlinearity"]["motor"]["verdict"] == "even" and ms["frames"] == 441
+    assert ms["diagnosis"]["effect"] == "asymmetric_gain"
+    assert abs(ms["diagnosis"]["params"]["ratio"] - 0.7) < 0.01

@@ -385,6 +385,56 @@ def _discrepancy(out: Path) -> dict[str, Any]:
     }
 
 
+MULTISINE_HIDDEN = "asymmetric_gain:ratio=0.7"  # a direction-dependent gain, not told
+
+
+def _multisine(out: Path) -> dict[str, Any]:
+    """A multisine identification on the graph (200 frames/s) with an asymmetric gain hidden:
+    the distortion levels, the diagnosis, the report with the output spectrum."""
+    import shutil
+
+    from vs_analysis.compare import measure
+    from vs_analysis.diagnose import diagnose
+    from vs_analysis.report import write_report
+
+    from .experiment import launch_experiment
+    from .launch import build_graph, launch
+
+    bag = out / "multisine_bag"
+    shutil.rmtree(bag, ignore_errors=True)
+    sets = [f"sim.effects=['{MULTISINE_HIDDEN}']", "ident.signal=multisine"]
+    nodes = build_graph("ident", True, "lockstep", 200.0, 0.0, str(bag), sets)
+    code, _, _ = launch_experiment(
+        "ident", lambda: launch(nodes, 0.0, out / "multisine_logs", quiet=True)
+    )
+    if code != 0 or not bag.exists():
+        raise RuntimeError(f"the multisine graph failed (exit {code}): see {out}/multisine_logs")
+    m = measure(bag)
+    paper = builtin("paper", m.fs)
+    result, improved = diagnose(m, paper)
+    page = write_report(out / "multisine_report", str(bag), m, paper, improved, result)
+    frames = int(np.count_nonzero(np.isfinite(m.encoder)))
+    print(f"recorded {bag}: {len(m.camera)} lines, {frames} frames")
+    for path, n in m.nonlinearity.items():
+        print(
+            f"  {path}: {n['verdict']}: even lines {n['excited_db'] - n['even_db']:.1f} dB and"
+            f" odd detection lines {n['excited_db'] - n['odd_db']:.1f} dB below the excited"
+            f" lines, noise {n['excited_db'] - n['noise_even_db']:.1f} dB below"
+        )
+    best = result["candidates"][0] if result["candidates"] else None
+    if best:
+        params = ", ".join(f"{k}={v:.4g}" for k, v in best["params"].items())
+        print(f"diagnosis: {best['effect']} ({params}); explained: {result['explained']}")
+    print(f"report: {page}")
+    return {
+        "hidden": MULTISINE_HIDDEN,
+        "frames": frames,
+        "nonlinearity": m.nonlinearity,
+        "diagnosis": best,
+        "explained": result["explained"],
+    }
+
+
 def run_demo(out: Path) -> dict[str, Any]:
     """Run the demo, print its tables and write its files; returns the summary."""
     out.mkdir(parents=True, exist_ok=True)
@@ -426,18 +476,25 @@ def run_demo(out: Path) -> dict[str, Any]:
         " hidden in the sim, compared with the paper model, diagnosed, added:"
     )
     discrepancy = _discrepancy(out)
+    print(
+        "\nA multisine identification (every line at once, 200 frames/s) with a"
+        " direction-dependent gain hidden in the sim:"
+    )
+    multisine = _multisine(out)
     files = [
         "camera_bode.png",
         "step_responses.png",
         "servo_steps.png",
         "improved.yaml",
         "report/report.html",
+        "multisine_report/report.html",
     ]
     summary = {
         "camera_bode": tables,
         "loops": rows,
         "servo_graph": servo,
         "discrepancy": discrepancy,
+        "multisine": multisine,
         "files": files,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
