@@ -323,4 +323,5 @@ def test_a_multisine_identification_on_the_graph_is_read_from_its_plan(ros_domai
     assert m.excitation == "multisine"
     result = compare(m, builtin("paper", 100.0))
     assert result["camera"]["error"] == pytest.approx(0.106, abs=0.005)
-    assert result["nonlinearity"]["camera"]["verdict"] == "linear"
+    assert result["camera"]["nonlinearity"]["verdict"] == "linear"
+    assert set(result["motor"]["nonlinearity"]) >= {"odd_db", "even_db", "noise_odd_db", "verdict"}

@@ -248,6 +248,8 @@ def compare(m: Measurement, model: LoopModel, fixed_gains: bool = False) -> Comp
     motor, _ = _path(m.motor, pred.motor, fixed_gains)
     camera["interaction_gain"] = camera.pop("gain_calibration")
     motor["motor_gain_factor"] = motor.pop("gain_calibration")
+    for name, block in m.nonlinearity.items():  # a multisine's distortion levels and verdict
+        {"camera": camera, "motor": motor}[name]["nonlinearity"] = block
     return {
         "model": model.describe(),
         "fs": m.fs,
@@ -255,7 +257,7 @@ def compare(m: Measurement, model: LoopModel, fixed_gains: bool = False) -> Comp
         "excitation": m.excitation,
         "camera": camera,
         "motor": motor,
-    } | ({"nonlinearity": m.nonlinearity} if m.nonlinearity else {})
+    }
 
 
 __all__ = ["AnalysisError", "BagError", "Comparison", "Measurement", "compare", "measure"]
