@@ -415,11 +415,11 @@ def _multisine(out: Path) -> dict[str, Any]:
     page = write_report(out / "multisine_report", str(bag), m, paper, improved, result)
     frames = int(np.count_nonzero(np.isfinite(m.encoder)))
     print(f"recorded {bag}: {len(m.camera)} lines, {frames} frames")
-    for path, n in m.nonlinearity.items():
+    for path, b in m.bla.items():
         print(
-            f"  {path}: {n['verdict']}: even lines {n['excited_db'] - n['even_db']:.1f} dB and"
-            f" odd detection lines {n['excited_db'] - n['odd_db']:.1f} dB below the excited"
-            f" lines, noise {n['excited_db'] - n['noise_even_db']:.1f} dB below"
+            f"  {path}: {b.verdict}: even lines {b.level_excited_db - b.level_even_db:.1f} dB"
+            f" and odd detection lines {b.level_excited_db - b.level_odd_db:.1f} dB below the"
+            f" excited lines, noise {b.level_excited_db - b.noise_even_db:.1f} dB below"
         )
     best = result["candidates"][0] if result["candidates"] else None
     if best:
