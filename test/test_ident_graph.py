@@ -236,7 +236,7 @@ def test_lockstep_ident_starts_at_the_same_frame_whichever_message_comes_first(r
     from geometry_msgs.msg import PointStamped
     from sensor_msgs.msg import JointState
 
-    from vs_common.node import from_stamp
+    from vs_common.stamps import from_stamp
     from vs_control.encoder_loop_node import IdentNode
 
     fs = 100.0

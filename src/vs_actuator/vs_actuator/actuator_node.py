@@ -38,18 +38,20 @@ from std_msgs.msg import Bool
 from std_srvs.srv import Trigger
 
 from vs_common import topics as T
+from vs_common.callbacks import GuardedCallbacks
 from vs_common.diagnostics import LatencyWindow, StatusPublisher
 from vs_common.loop_timing import LATENCY_BUDGET, FrameRateCheck, default_actuation_delay
-from vs_common.node import (
-    GuardedCallbacks,
+from vs_common.node import run
+from vs_common.parameters import (
+    Parameter,
+    ParameterSchema,
+    ParameterValues,
     StartupError,
-    from_stamp,
+    qos_parameter,
     reject_choices,
-    run,
-    to_stamp,
 )
-from vs_common.parameters import Parameter, ParameterSchema, ParameterValues, qos_parameter
 from vs_common.qos import profile
+from vs_common.stamps import from_stamp, to_stamp
 
 from .drivers import Driver, DriverError, NullDriver, SerialDriver, SimDriver
 from .safety import DEFAULT_LIMITS, ActuatorSafety, Decision, Limits
@@ -71,9 +73,7 @@ LIMIT_PARAMETERS = (
 
 LIM = DEFAULT_LIMITS
 PARAMETERS = ParameterSchema(
-    Parameter(
-        "driver", "null", "motor driver (read at configure)", choices=DRIVERS, runtime=True
-    ),
+    Parameter("driver", "null", "motor driver (read at configure)", choices=DRIVERS, runtime=True),
     Parameter("port", "", "serial: device path (read at configure)", runtime=True),
     Parameter("expect_ack", False, "serial: wait for OK after each line", runtime=True),
     Parameter(
@@ -182,9 +182,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.pub_applied = self.create_lifecycle_publisher(
             JointState, T.APPLIED.name, v.qos("applied")
         )
-        self.pub_drive = self.create_lifecycle_publisher(
-            JointState, T.DRIVE.name, v.qos("drive")
-        )
+        self.pub_drive = self.create_lifecycle_publisher(JointState, T.DRIVE.name, v.qos("drive"))
         self.create_subscription(
             JointState,
             T.COMMAND.name,

@@ -17,7 +17,8 @@ import yaml
 
 from vs_bringup.launch import namespace_args
 from vs_common import topics as T
-from vs_common.node import StartupError, init_ros, spin_until_stopped, warn_unknown_parameters
+from vs_common.node import init_ros, spin_until_stopped
+from vs_common.parameters import StartupError, warn_unknown_parameters
 from vs_common.scheduling import RT_PRIORITY_ENV, realtime_priority
 
 CLASSES = {

@@ -43,8 +43,8 @@ from std_msgs.msg import Empty
 
 from vs_common import topics as T
 from vs_common.diagnostics import StampGaps, StatusPublisher
-from vs_common.node import StartupError, VsNode, run
-from vs_common.parameters import Parameter, ParameterSchema
+from vs_common.node import VsNode, run
+from vs_common.parameters import Parameter, ParameterSchema, StartupError
 from vs_common.qos import deep, profile
 
 # the topics recorded by default (relative: resolved in the recorder's namespace), the

@@ -16,8 +16,9 @@ from sensor_msgs.msg import CameraInfo, Image
 from vs_common import topics as T
 from vs_common.camera_info import OPTICAL_FRAME, camera_info
 from vs_common.diagnostics import StatusPublisher
-from vs_common.node import StartupError, VsNode, run, to_stamp
-from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
+from vs_common.node import VsNode, run
+from vs_common.parameters import Parameter, ParameterSchema, StartupError, qos_parameter
+from vs_common.stamps import to_stamp
 
 from .source import Capture, SourceError, open_source
 
@@ -54,12 +55,8 @@ class CameraNode(VsNode):
         if self.source.report is not None:
             for line in self.source.report.lines():
                 self.get_logger().info(line)
-        self.pub = self.create_publisher(
-            Image, T.IMAGE.name, v.qos("image")
-        )
-        self.pub_info = self.create_publisher(
-            CameraInfo, T.CAMERA_INFO.name, v.qos("camera_info")
-        )
+        self.pub = self.create_publisher(Image, T.IMAGE.name, v.qos("image"))
+        self.pub_info = self.create_publisher(CameraInfo, T.CAMERA_INFO.name, v.qos("camera_info"))
         self.published = 0
         self.started = time.monotonic()
         self.status = StatusPublisher(self, self.diagnostics)

@@ -4,8 +4,9 @@ import math
 
 import pytest
 
-from vs_common.node import GuardedCallbacks, from_stamp, to_stamp
+from vs_common.callbacks import GuardedCallbacks
 from vs_common.qos import profile
+from vs_common.stamps import from_stamp, to_stamp
 
 
 def test_stamps_round_trip():

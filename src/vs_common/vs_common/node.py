@@ -1,131 +1,22 @@
-"""Node plumbing: stamps, guarded callbacks, signals, bounded spinning, a clean `main` and
-`--help` (parameters: vs_common.parameters)."""
+"""A node's process: the node base that ends its own run, signals, bounded spinning, a clean
+`main` and `--help`. Parameters: vs_common.parameters; stamps: vs_common.stamps; callbacks:
+vs_common.callbacks."""
 
 from __future__ import annotations
 
 import gc
-import math
 import os
 import signal
 import sys
 import threading
 from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING, Any, Protocol
 
 import rclpy
-from builtin_interfaces.msg import Time
 from rclpy.node import Node
-from rclpy.publisher import Publisher
-from rclpy.service import Service
-from rclpy.subscription import Subscription
-from rclpy.timer import Timer
 
-from .parameters import (  # noqa: F401 - the nodes import these from here
-    StartupError,
-    declare,
-    declare_qos,
-    reject_choices,
-    warn_unknown_parameters,
-)
+from .callbacks import GuardedCallbacks
+from .parameters import StartupError, warn_unknown_parameters
 from .scheduling import RT_PRIORITY_ENV, realtime_priority
-
-
-def to_stamp(seconds: float) -> Time:
-    """builtin_interfaces/Time from seconds."""
-    sec = math.floor(seconds)
-    return Time(sec=int(sec), nanosec=int(round((seconds - sec) * 1e9)) % 1_000_000_000)
-
-
-def from_stamp(stamp: Time) -> float:
-    """Seconds from builtin_interfaces/Time."""
-    return stamp.sec + stamp.nanosec * 1e-9
-
-
-if TYPE_CHECKING:
-    _NodeMixin = Node  # what the mixin's super() calls reach: the node class beside it
-else:
-    _NodeMixin = object
-
-
-class GuardedCallbacks(_NodeMixin):
-    """Mixin for nodes: every subscription, timer and service callback is guarded.
-
-    An exception in a callback is logged in one line (at most once a second per text) and the
-    node keeps running. Without this, rclpy's EventsExecutor (7.1) hangs the process at full CPU
-    on a callback exception, deaf even to SIGTERM.
-    """
-
-    def _guard(
-        self, callback: Callable[..., Any], what: str, service: bool = False
-    ) -> Callable[..., Any]:
-        """`callback` (its result passed on) logging what it raises instead of raising."""
-
-        def guarded(*args: object) -> object:
-            try:
-                return callback(*args)
-            except Exception as exc:  # noqa: BLE001 - the boundary where errors become logs
-                self.report("error", f"{what} failed: {type(exc).__name__}: {exc}")
-                return args[-1] if service else None  # a service answers its default response
-
-        return guarded
-
-    def create_subscription(
-        self, msg_type: Any, topic: str, callback: Callable[..., object], *args: Any, **kw: Any
-    ) -> Subscription:
-        return super().create_subscription(
-            msg_type, topic, self._guard(callback, f"callback on {topic}"), *args, **kw
-        )
-
-    def create_timer(
-        self, timer_period_sec: float, callback: Callable[..., object], *args: Any, **kw: Any
-    ) -> Timer:
-        return super().create_timer(timer_period_sec, self._guard(callback, "timer"), *args, **kw)
-
-    def create_service(
-        self, srv_type: Any, srv_name: str, callback: Callable[..., object], *args: Any, **kw: Any
-    ) -> Service:
-        return super().create_service(
-            srv_type, srv_name, self._guard(callback, f"service {srv_name}"), *args, **kw
-        )
-
-    def report(self, level: str, text: str, period: float = 1.0, key: str | None = None) -> None:
-        """Log `text` at most once per `period` s for each distinct `key` (default: the text)."""
-        import time
-
-        last = self.__dict__.setdefault("_reported", {})
-        now = time.monotonic()
-        key = text if key is None else key
-        if now - last.get(key, -math.inf) >= period:
-            last[key] = now
-            getattr(self.get_logger(), level)(text)
-
-
-class Stamped(Protocol):
-    """A message with a std_msgs/Header (rclpy's messages are untyped: any of them fits)."""
-
-    @property
-    def header(self) -> Any: ...
-
-
-class CommandAnswer:
-    """Publishes commands stamped with their frame, and answers a frame the lockstep sim
-    resends (same stamp: its command was lost) with the command already sent for it."""
-
-    def __init__(self, publisher: Publisher) -> None:
-        self.publisher = publisher
-        self.last: Stamped | None = None
-
-    def send(self, msg: Stamped) -> None:
-        """Publish `msg` (header.stamp = its frame's) and remember it."""
-        self.publisher.publish(msg)
-        self.last = msg
-
-    def repeated(self, stamp: float) -> bool:
-        """True, and the command sent again, when `stamp` is the last command's frame."""
-        if self.last is None or from_stamp(self.last.header.stamp) != stamp:
-            return False
-        self.publisher.publish(self.last)
-        return True
 
 
 class VsNode(GuardedCallbacks, Node):

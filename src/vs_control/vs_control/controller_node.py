@@ -24,17 +24,13 @@ from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
 
 from vs_common import topics as T
+from vs_common.callbacks import CommandAnswer
 from vs_common.diagnostics import LatencyWindow, StatusPublisher
 from vs_common.loop_timing import LATENCY_BUDGET, FrameRateCheck, default_actuation_delay
-from vs_common.node import (
-    CommandAnswer,
-    StartupError,
-    VsNode,
-    from_stamp,
-    run,
-)
-from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
+from vs_common.node import VsNode, run
+from vs_common.parameters import Parameter, ParameterSchema, StartupError, qos_parameter
 from vs_common.qos import profile
+from vs_common.stamps import from_stamp
 from vs_model.errors import ModelError
 
 from .servo import (
@@ -135,9 +131,7 @@ class ControllerNode(VsNode):
             + f"{s.kind} for an actuation delay of {s.actuation_delay * 1e3:.3g} ms:"
             f" {self.controller.difference_equation()}"
         )
-        self.pub = self.create_publisher(
-            JointState, T.COMMAND.name, v.qos("command")
-        )
+        self.pub = self.create_publisher(JointState, T.COMMAND.name, v.qos("command"))
         self.answer = CommandAnswer(self.pub)
         self.pub_ref = self.create_publisher(
             PointStamped,

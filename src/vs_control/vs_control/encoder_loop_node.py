@@ -38,16 +38,11 @@ from std_msgs.msg import Header, String
 from std_srvs.srv import Trigger
 
 from vs_common import topics as T
-from vs_common.node import (
-    CommandAnswer,
-    StartupError,
-    VsNode,
-    from_stamp,
-    run,
-    to_stamp,
-)
-from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
+from vs_common.callbacks import CommandAnswer
+from vs_common.node import VsNode, run
+from vs_common.parameters import Parameter, ParameterSchema, StartupError, qos_parameter
 from vs_common.qos import deep, profile
+from vs_common.stamps import from_stamp, to_stamp
 from vs_model.bla import Layout, bla
 from vs_model.errors import ModelError
 from vs_model.sine import phasor, ratio_db_deg
@@ -299,9 +294,7 @@ class IdentNode(EncoderLoopNode):
             self.reference = self.plan.reference()
         self.pub_plan = self.create_publisher(String, T.IDENT_PLAN.name, profile("latched"))
         self.pub_plan.publish(String(data=json.dumps(self.plan_metadata())))
-        self.pub_ref = self.create_publisher(
-            JointState, T.IDENT_REFERENCE.name, v.qos("reference")
-        )
+        self.pub_ref = self.create_publisher(JointState, T.IDENT_REFERENCE.name, v.qos("reference"))
         self.seg = -1
         self.length = self.reference.size + 1  # the plan, then a stop
         self.get_logger().info(
@@ -384,7 +377,6 @@ class IdentNode(EncoderLoopNode):
             self.get_logger().error("no centroids matched the encoder: is the tracker running?")
             self.publish_result({"ok": False, "error": "no centroids matched the encoder"})
         self.finish(0 if rows else 1)
-
 
     def done_multisine(self, enc: np.ndarray, cen: np.ndarray, plan: Multisine) -> None:
         """The camera's best linear approximation at the excited lines (vs_model.bla)."""

@@ -46,9 +46,10 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from vs_common import topics as T
 from vs_common.camera_info import OPTICAL_FRAME, camera_info
 from vs_common.diagnostics import GridSlots, StatusPublisher
-from vs_common.node import StartupError, VsNode, from_stamp, run, to_stamp
-from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
+from vs_common.node import VsNode, run
+from vs_common.parameters import Parameter, ParameterSchema, StartupError, qos_parameter
 from vs_common.qos import profile
+from vs_common.stamps import from_stamp, to_stamp
 from vs_model.effects import ExposureAveraging
 from vs_model.errors import ModelError
 from vs_model.modelfile import load
@@ -171,15 +172,9 @@ class SimNode(VsNode):
         self.board_stops = 0
         self.get_logger().info(f"simulating {model.describe()}, clock {self.clock_mode}")
 
-        self.pub_image = self.create_publisher(
-            Image, T.IMAGE.name, v.qos("image")
-        )
-        self.pub_info = self.create_publisher(
-            CameraInfo, T.CAMERA_INFO.name, v.qos("camera_info")
-        )
-        self.pub_encoder = self.create_publisher(
-            JointState, T.ENCODER.name, v.qos("encoder")
-        )
+        self.pub_image = self.create_publisher(Image, T.IMAGE.name, v.qos("image"))
+        self.pub_info = self.create_publisher(CameraInfo, T.CAMERA_INFO.name, v.qos("camera_info"))
+        self.pub_encoder = self.create_publisher(JointState, T.ENCODER.name, v.qos("encoder"))
         truth_qos = v.qos("truth")
         self.pub_true = self.create_publisher(JointState, T.TRUE_POSITION.name, truth_qos)
         self.pub_true_px = self.create_publisher(PointStamped, T.TRUE_PIXEL.name, truth_qos)

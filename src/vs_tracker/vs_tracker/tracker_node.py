@@ -22,8 +22,9 @@ from sensor_msgs.msg import Image
 
 from vs_common import topics as T
 from vs_common.diagnostics import LatencyWindow, StampGaps, StatusPublisher
-from vs_common.node import StartupError, VsNode, from_stamp, run
-from vs_common.parameters import Parameter, ParameterSchema, qos_parameter
+from vs_common.node import VsNode, run
+from vs_common.parameters import Parameter, ParameterSchema, StartupError, qos_parameter
+from vs_common.stamps import from_stamp
 
 from .centroid import WEIGHTINGS, CentroidTracker, ImageError, TrackerConfig
 from .image import image_to_mono8
@@ -31,9 +32,7 @@ from .image import image_to_mono8
 C = TrackerConfig()  # the defaults
 PARAMETERS = ParameterSchema(
     Parameter("threshold", C.threshold, "illuminated above, DN", 0, 254, runtime=True),
-    Parameter(
-        "weighting", C.weighting, "centre-of-mass weights", choices=WEIGHTINGS, runtime=True
-    ),
+    Parameter("weighting", C.weighting, "centre-of-mass weights", choices=WEIGHTINGS, runtime=True),
     Parameter("roi_half_size", C.roi_half_size, "area of interest, px", 2, 4096, runtime=True),
     Parameter("min_pixels", C.min_pixels, "fewest lit pixels", 1, 100000, runtime=True),
     Parameter(
@@ -73,9 +72,7 @@ class TrackerNode(VsNode):
             raise StartupError(str(exc)) from None
         self.tracker = CentroidTracker(self.config)
         self.add_on_set_parameters_callback(self.on_parameters)
-        self.pub = self.create_publisher(
-            PointStamped, T.CENTROID.name, v.qos("centroid")
-        )
+        self.pub = self.create_publisher(PointStamped, T.CENTROID.name, v.qos("centroid"))
         self.create_subscription(Image, T.IMAGE.name, self.on_image, v.qos("image"))
         self.was_lost = False
         self.lost_count = 0
