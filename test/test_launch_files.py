@@ -13,12 +13,13 @@ from pathlib import Path
 import pytest
 import yaml
 
-from vs_bringup.composed import CLASSES, NODE_NAMES
 from vs_bringup.launch import build_graph, config_file
+from vs_bringup.nodes import CLASSES, NODE_NAMES
 from vs_common.parameters import ParameterSchema
 from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
 
 SRC = Path(__file__).resolve().parents[1] / "src"
+PACKAGES = sorted(p.name for p in SRC.glob("vs_*") if (p / "setup.py").is_file())
 LAUNCH = sorted((SRC / "vs_bringup" / "launch").glob("*.launch.xml"))
 CONFIG = SRC / "vs_bringup" / "config" / "servo.yaml"
 
@@ -248,3 +249,13 @@ def test_each_node_prints_its_parameters_on_help_without_starting(exe):
     schema = getattr(importlib.import_module(module), cls).PARAMETERS
     shown = [ln.split()[0] for ln in p.stdout.splitlines() if ln.startswith("  ")]
     assert shown == [q.name for q in schema.params]
+
+
+def test_the_node_table_and_the_packages_scripts_agree():
+    """vs_bringup.nodes is the one table; each setup.py installs exactly its scripts (and
+    vs_bringup the container that runs them in one process)."""
+    installed = {exe for pkg in PACKAGES for exe in executables(pkg)} - {"vs", "container_node"}
+    assert installed == set(CLASSES)
+    for exe, target in CLASSES.items():
+        pkg = target.split(".")[0]
+        assert exe in executables(pkg), (exe, pkg)

@@ -16,31 +16,11 @@ import rclpy
 import yaml
 
 from vs_bringup.launch import namespace_args
+from vs_bringup.nodes import CLASSES, NODE_NAMES
 from vs_common import topics as T
 from vs_common.node import init_ros, spin_until_stopped
 from vs_common.parameters import StartupError, warn_unknown_parameters
 from vs_common.scheduling import RT_PRIORITY_ENV, realtime_priority
-
-CLASSES = {
-    "sim_node": "vs_sim.sim_node:SimNode",
-    "tracker_node": "vs_tracker.tracker_node:TrackerNode",
-    "camera_node": "vs_camera.camera_node:CameraNode",
-    "controller_node": "vs_control.controller_node:ControllerNode",
-    "actuator_node": "vs_actuator.actuator_node:ActuatorNode",
-    "recorder_node": "vs_bringup.recorder_node:RecorderNode",
-    "ident_node": "vs_control.encoder_loop_node:IdentNode",
-    "calibrate_node": "vs_control.encoder_loop_node:CalibrateNode",
-}
-NODE_NAMES = {
-    "sim_node": "sim",
-    "tracker_node": "tracker",
-    "camera_node": "camera",
-    "controller_node": "controller",
-    "actuator_node": "actuator",
-    "recorder_node": "recorder",
-    "ident_node": "ident",
-    "calibrate_node": "calibrate",
-}
 
 
 def typed(value: str) -> object:

@@ -25,6 +25,7 @@ from vs_common.loop_timing import default_actuation_delay
 from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
 from vs_model.errors import ModelError
 
+from .nodes import NAMES
 from .processes import Processes, node_environment, ros_environment
 from .shm import remove_stale
 
@@ -63,16 +64,6 @@ def namespace_args(namespace: str) -> list[str]:
     return ["-r", f"__ns:={namespace}", "-r", f"/clock:={namespace}/clock"]
 
 
-NODE_NAMES = (
-    "sim",
-    "camera",
-    "tracker",
-    "controller",
-    "actuator",
-    "recorder",
-    "ident",
-    "calibrate",
-)
 COMMON_PREFIXES = ("qos",)  # dotted parameters every node declares (qos.<topic>)
 
 
@@ -85,11 +76,11 @@ def parse_sets(sets: list[str]) -> tuple[dict[str, str], dict[str, dict[str, str
         if not eq or not key:
             raise ModelError(f"--set expects NAME=VALUE or NODE.NAME=VALUE, got '{item}'")
         node, dot, name = key.partition(".")
-        if dot and node in NODE_NAMES:
+        if dot and node in NAMES:
             per.setdefault(node, {})[name] = value
         elif dot and node not in COMMON_PREFIXES:
             raise ModelError(
-                f"--set {item}: no node '{node}' (nodes: {', '.join(NODE_NAMES)}; a parameter "
+                f"--set {item}: no node '{node}' (nodes: {', '.join(NAMES)}; a parameter "
                 f"of every node: NAME=VALUE or {'/'.join(COMMON_PREFIXES)}.NAME=VALUE)"
             )
         else:

@@ -7,7 +7,7 @@ import importlib
 import sys
 from pathlib import Path
 
-from .composed import CLASSES, NODE_NAMES
+from .nodes import CLASSES, NODE_NAMES
 
 HEADER = """# Node parameters
 
