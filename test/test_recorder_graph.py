@@ -7,6 +7,7 @@ from __future__ import annotations
 import signal
 
 import numpy as np
+import pytest
 import yaml
 from rosbags.rosbag2 import Reader
 
@@ -87,3 +88,54 @@ def test_a_resent_frame_is_stored_once(processes, peer, tmp_path):
         stamps = [header_stamp(raw) for _, _, raw in r.messages()]
     assert np.allclose(stamps, [0.0, 0.01, 0.02])
     assert "actuator/encoder 3 (0 missing) (1 resent, stored once)" in log.read_text()
+
+
+@pytest.mark.parametrize(
+    ("topics", "ready"),
+    [
+        ("['/left/tracker/centroid','/left/actuator/encoder']", "['tracker/centroid']"),
+        ("['tracker/centroid','actuator/encoder']", "['/left/tracker/centroid']"),
+        ("['/left/tracker/centroid']", "['/left/tracker/centroid']"),
+    ],
+    ids=["absolute-relative", "relative-absolute", "absolute-absolute"],
+)
+def test_names_a_user_writes_are_resolved_before_they_are_compared(
+    processes, peer, tmp_path, topics, ready
+):
+    """In namespace /left, the recorded topics and ready_when_matched in any spelling: the
+    recorder resolves both the ROS way (it compared a relative name with an absolute one and
+    refused `vs launch sense --record B --set "recorder.topics=['/camera/image_raw', ...]"`),
+    and announces itself ready once the centroid's publisher is matched."""
+    from geometry_msgs.msg import PointStamped
+    from std_msgs.msg import Empty
+
+    from vs_common.qos import profile
+
+    log = tmp_path / "recorder.log"
+    processes.start(
+        "recorder_node",
+        *("-r", "__ns:=/left", "-p", f"bag:={tmp_path / 'bag'}"),
+        *("-p", f"topics:={topics}", "-p", f"ready_when_matched:={ready}"),
+        log=log,
+    )
+    node = peer.node
+    pub = node.create_publisher(PointStamped, "/left/tracker/centroid", profile("sensor_data"))
+    probe = node.create_publisher(Empty, "/left/vs/recorder_ready", 1)
+    assert peer.spin_until(lambda: probe.get_subscription_count() > 0, 30.0), log.read_text()
+    assert pub.get_subscription_count() == 1
+    assert "matched the publishers of" in log.read_text()
+
+
+def test_a_ready_name_not_recorded_is_a_one_line_refusal(processes, tmp_path):
+    rec = processes.start(
+        "recorder_node",
+        *("-p", f"bag:={tmp_path / 'bag'}", "-p", "topics:=['/tracker/centroid']"),
+        *("-p", "ready_when_matched:=['actuator/encoder']"),
+        log=tmp_path / "recorder.log",
+    )
+    assert rec.wait(timeout=30) == 2
+    said = (tmp_path / "recorder.log").read_text().strip().splitlines()
+    assert said[-1].startswith(
+        "recorder_node: error: ready_when_matched names actuator/encoder, which is not recorded"
+    )
+    assert "Traceback" not in "\n".join(said)

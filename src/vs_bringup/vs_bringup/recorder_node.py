@@ -186,24 +186,27 @@ class RecorderNode(VsNode):
         self.subscriptions_by_topic: dict[str, Subscription] = {}
         self.pending: list[str] = []  # not in the table: subscribed once the graph has them
         self.names = {t: self.resolve_topic_name(t) for t in topics}  # as the bag holds them
-        self.gaps = {t: StampGaps() for t in topics if T.relative(t) in FRAME_TOPICS}
+        # the table's relative name of each topic, however the user spelled it
+        table = {self.resolve_topic_name(t.name): t.name for t in T.TOPICS}
+        relative = {t: table.get(self.names[t], T.relative(t)) for t in topics}
+        self.gaps = {t: StampGaps() for t in topics if relative[t] in FRAME_TOPICS}
         # the last message stored of each RESENT_TOPICS topic, and the copies left out
-        self.previous: dict[str, bytes] = {t: b"" for t in topics if T.relative(t) in RESENT_TOPICS}
+        self.previous: dict[str, bytes] = {t: b"" for t in topics if relative[t] in RESENT_TOPICS}
         self.resent = dict.fromkeys(self.previous, 0)
+        # the table's topics as this node resolves them (a namespace, any spelling)
+        known_as = {self.resolve_topic_name(t.name): t for t in KNOWN_TOPICS.values()}
         for topic in topics:
             self.counts[topic] = 0
-            known = KNOWN_TOPICS.get(T.relative(topic))
+            known = known_as.get(self.names[topic])
             if topic == T.DIAGNOSTICS:
                 self.subscribe(topic, DIAGNOSTICS_TYPE, profile("reliable"))
-            elif known is not None and self.names[topic] == self.resolve_topic_name(known.name):
+            elif known is not None:
                 self.subscribe(topic, known.msgtype, profile(known.qos))
             else:
                 self.pending.append(topic)
         if self.pending:
             self.create_timer(0.1, self.find_pending)
-        missing = [t for t in self.required if t not in self.subscriptions_by_topic]
-        if missing:
-            raise StartupError(f"ready_when_matched names {missing[0]}, which is not recorded")
+        self.required = self.recorded_as(self.required)
         self.ready: Subscription | None = None
         if self.required:
             self.ready_timer = self.create_timer(0.02, self.check_ready)
@@ -214,6 +217,22 @@ class RecorderNode(VsNode):
         if self.duration > 0:
             self.create_timer(0.05, self.check_duration)
         self.get_logger().info(f"recording {len(topics)} topics to {bag}")
+
+    def recorded_as(self, names: list[str]) -> list[str]:
+        """Each of `names` as the recorded topic it resolves to (relative, absolute and
+        namespaced spellings compared the ROS way); StartupError for one not recorded."""
+        by_resolved = {self.resolve_topic_name(t): t for t in self.subscriptions_by_topic}
+        out = []
+        for name in names:
+            key = by_resolved.get(self.resolve_topic_name(name))
+            if key is None:
+                raise StartupError(
+                    f"ready_when_matched names {name}, which is not recorded (recorded: "
+                    + ", ".join(sorted(by_resolved))
+                    + ")"
+                )
+            out.append(key)
+        return out
 
     def check_ready(self) -> None:
         """Announce readiness once every required topic's publisher is matched: a lockstep sim
