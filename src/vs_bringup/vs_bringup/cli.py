@@ -504,11 +504,8 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of `vs`."""
-    p = _Parser(prog="vs", description="High-speed visual servoing toolkit.")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
-
+def _add_design(sub: argparse._SubParsersAction) -> None:
+    """The `vs design` verb's part of the parser."""
     d = sub.add_parser("design", help="design a deadbeat or RST controller from a model")
     d.add_argument("kind", choices=["deadbeat", "rst"])
     add_model_args(d)
@@ -541,12 +538,18 @@ def build_parser() -> argparse.ArgumentParser:
     d.add_argument("--json", metavar="FILE", help="write the design as JSON ('-' for stdout)")
     d.set_defaults(func=cmd_design)
 
+
+def _add_bode(sub: argparse._SubParsersAction) -> None:
+    """The `vs bode` verb's part of the parser."""
     b = sub.add_parser("bode", help="frequency responses of a model's camera and motor")
     add_model_args(b)
     b.add_argument("--freq", type=positive, nargs="+", help="frequencies, Hz")
     b.add_argument("--json", metavar="FILE", help="write JSON ('-' for stdout)")
     b.set_defaults(func=cmd_bode)
 
+
+def _add_launch(sub: argparse._SubParsersAction) -> None:
+    """The `vs launch` verb's part of the parser."""
     la = sub.add_parser("launch", help="start a node graph (servo, ident, calibrate, sense)")
     la.add_argument(
         "graph",
@@ -617,6 +620,9 @@ def build_parser() -> argparse.ArgumentParser:
     la.add_argument("--json", metavar="FILE", help="servo: write the report as JSON")
     la.set_defaults(func=cmd_launch)
 
+
+def _add_analyze(sub: argparse._SubParsersAction) -> None:
+    """The `vs analyze` verb's part of the parser."""
     an = sub.add_parser("analyze", help="analyse a recorded identification")
     an_sub = an.add_subparsers(dest="analysis", required=True, parser_class=_Parser)
     co = an_sub.add_parser("compare", help="measured frequency responses against a model")
@@ -646,6 +652,9 @@ def build_parser() -> argparse.ArgumentParser:
     dg.add_argument("--write-model", metavar="FILE", help="write the improved model file")
     dg.set_defaults(func=cmd_diagnose)
 
+
+def _add_simulate(sub: argparse._SubParsersAction) -> None:
+    """The `vs simulate` verb's part of the parser."""
     si = sub.add_parser("simulate", help="run an experiment on the simulated rig, no ROS")
     si_sub = si.add_subparsers(dest="experiment", required=True, parser_class=_Parser)
     sid = si_sub.add_parser("ident", help="the closed-loop identification, to a bag")
@@ -674,6 +683,9 @@ def build_parser() -> argparse.ArgumentParser:
     sid.add_argument("--realisations", type=int, default=2, help="multisine: realisations")
     sid.set_defaults(func=cmd_simulate, amplitude=None)
 
+
+def _add_reproduce(sub: argparse._SubParsersAction) -> None:
+    """The `vs reproduce` verb's part of the parser."""
     rp = sub.add_parser(
         "reproduce", help="the paper's experiments in the simulator, claim by claim"
     )
@@ -681,9 +693,26 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--quick", action="store_true", help="fewer frequencies (for tests)")
     rp.set_defaults(func=cmd_reproduce)
 
+
+def _add_demo(sub: argparse._SubParsersAction) -> None:
+    """The `vs demo` verb's part of the parser."""
     m = sub.add_parser("demo", help="the model and controller-design demo (figures and tables)")
     m.add_argument("--out", default="demo_out", help="output directory")
     m.set_defaults(func=cmd_demo)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of `vs`."""
+    p = _Parser(prog="vs", description="High-speed visual servoing toolkit.")
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    _add_design(sub)
+    _add_bode(sub)
+    _add_launch(sub)
+    _add_analyze(sub)
+    _add_simulate(sub)
+    _add_reproduce(sub)
+    _add_demo(sub)
     return p
 
 
@@ -709,8 +738,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("vs: interrupted", file=sys.stderr)
         return 130
-
-
 
 
 if __name__ == "__main__":
