@@ -117,7 +117,7 @@ def build_graph(
         raise ModelError(f"--clock must be realtime or lockstep, got '{clock}'")
     if clock == "lockstep" and not sim:
         raise ModelError("--clock lockstep needs --sim (real hardware runs in real time)")
-    common, per = parse_sets(sets)
+    parse_sets(sets)  # a bad --set is refused before anything else is checked
     lock = clock == "lockstep"
     time_params = {"use_sim_time": "true"} if lock else {}
     if actuation_delay is None:
@@ -125,6 +125,22 @@ def build_graph(
     if not 0.0 <= actuation_delay <= 1.0:
         raise ModelError(f"--actuation-delay must be in [0, 1] s, got {actuation_delay:g}")
     timing = {"actuation_delay": repr(float(actuation_delay))}
+    nodes = _loop_nodes(graph, sim, lock, fs, timing, time_params)
+    if record:
+        nodes.insert(0, _recorder(graph, record, lock, sim))
+    nodes.append(_frame_source(graph, sim, clock, fs, duration, record))
+    return _configured(nodes, graph, sets, params_files, rt_priority, namespace, lock)
+
+
+def _loop_nodes(
+    graph: str,
+    sim: bool,
+    lock: bool,
+    fs: float,
+    timing: dict[str, str],
+    time_params: dict[str, str],
+) -> list[NodeSpec]:
+    """The tracker, the controller or the experiment, and the actuator of a graph."""
     # live, the tracker takes the newest image; in lockstep nothing goes stale (time stands
     # still) and an encoder loop (ident, calibrate) can run ahead of it: it queues every image
     tracker_qos = {"qos.image": "reliable"} if lock else {}
@@ -164,38 +180,50 @@ def build_graph(
                 },
             )
         )
-    if record:
-        if Path(record).exists():
-            raise ModelError(f"bag {record} already exists: choose a new name")
-        loop = {
-            "servo": [
-                T.CENTROID.name,
-                T.COMMAND.name,
-                T.REFERENCE_ACTIVE.name,
-                T.ENCODER.name,
-                T.APPLIED.name,
-            ],
-            "ident": [
-                T.CENTROID.name,
-                T.COMMAND.name,
-                T.ENCODER.name,
-                T.IDENT_REFERENCE.name,
-            ],
-            "calibrate": [T.CENTROID.name, T.COMMAND.name, T.ENCODER.name],
-            "sense": [T.CENTROID.name],
-        }[graph]
-        params = {"bag": record}
-        if not lock:  # live: the ground truth would cost the loop (recorded in lockstep)
-            from .recorder_node import DEFAULT_TOPICS, TRUTH_TOPICS
+    return nodes
 
-            kept = [t for t in DEFAULT_TOPICS if t not in TRUTH_TOPICS]
-            params["topics"] = "[" + ",".join(f"'{t}'" for t in kept) + "]"
-        if sim:  # the sim waits until the recorder hears every loop topic (live runs too:
-            # under load discovery is slow, and a step published before would be missed)
-            params["ready_when_matched"] = "[" + ",".join(f"'{t}'" for t in loop) + "]"
-        nodes.insert(0, NodeSpec("recorder", "recorder_node", params))
-        if not lock:  # below the loop: it takes what the loop leaves
-            nodes[0].env[RT_PRIORITY_ENV] = "0"
+
+def _recorder(graph: str, record: str, lock: bool, sim: bool) -> NodeSpec:
+    """The recorder of a graph: the loop's topics, readiness for the sim, below the loop."""
+    if Path(record).exists():
+        raise ModelError(f"bag {record} already exists: choose a new name")
+    loop = {
+        "servo": [
+            T.CENTROID.name,
+            T.COMMAND.name,
+            T.REFERENCE_ACTIVE.name,
+            T.ENCODER.name,
+            T.APPLIED.name,
+        ],
+        "ident": [
+            T.CENTROID.name,
+            T.COMMAND.name,
+            T.ENCODER.name,
+            T.IDENT_REFERENCE.name,
+        ],
+        "calibrate": [T.CENTROID.name, T.COMMAND.name, T.ENCODER.name],
+        "sense": [T.CENTROID.name],
+    }[graph]
+    params = {"bag": record}
+    if not lock:  # live: the ground truth would cost the loop (recorded in lockstep)
+        from .recorder_node import DEFAULT_TOPICS, TRUTH_TOPICS
+
+        kept = [t for t in DEFAULT_TOPICS if t not in TRUTH_TOPICS]
+        params["topics"] = "[" + ",".join(f"'{t}'" for t in kept) + "]"
+    if sim:  # the sim waits until the recorder hears every loop topic (live runs too:
+        # under load discovery is slow, and a step published before would be missed)
+        params["ready_when_matched"] = "[" + ",".join(f"'{t}'" for t in loop) + "]"
+    rec = NodeSpec("recorder", "recorder_node", params)
+    if not lock:  # below the loop: it takes what the loop leaves
+        rec.env[RT_PRIORITY_ENV] = "0"
+    return rec
+
+
+def _frame_source(
+    graph: str, sim: bool, clock: str, fs: float, duration: float, record: str | None
+) -> NodeSpec:
+    """The sim (waiting for the graph before frame 0) or the camera."""
+    lock = clock == "lockstep"
     if sim:
         src = NodeSpec("sim", "sim_node", {"frame_rate": str(fs), "clock": clock})
         if lock:  # a frame that times out breaks determinism: wait long for each command
@@ -218,7 +246,20 @@ def build_graph(
         src = NodeSpec("camera", "camera_node", {"frame_rate": str(fs)})
         if duration > 0:
             src.params["duration"] = str(duration)
-    nodes.append(src)
+    return src
+
+
+def _configured(
+    nodes: list[NodeSpec],
+    graph: str,
+    sets: list[str],
+    params_files: list[str] | None,
+    rt_priority: int,
+    namespace: str,
+    lock: bool,
+) -> list[NodeSpec]:
+    """The nodes with the parameter files, --set values, priority and namespace."""
+    common, per = parse_sets(sets)
     for f in params_files or []:
         if not Path(f).is_file():
             raise ModelError(f"parameter file {f} not found")
