@@ -6,7 +6,7 @@ Graphs:
 With --sim the motor is simulated (vs_sim); without it, the camera node reads `camera.source`
 and the actuator uses `actuator.driver` (serial or null). DDS stays on this host unless
 ROS_AUTOMATIC_DISCOVERY_RANGE is set otherwise. Ctrl-C or --duration stops every node
-(SIGINT, then SIGKILL after 5 s); the exit status is 1 if a node died on its own with an error.
+(SIGTERM, then SIGKILL after 5 s); the exit status is 1 if a node died on its own with an error.
 """
 
 from __future__ import annotations
@@ -390,11 +390,12 @@ def launch_composed(nodes: list[NodeSpec], duration: float, log_dir: Path | None
             env=node_environment(
                 ros_environment(), {k: v for n in nodes for k, v in n.env.items()}
             ),
+            start_new_session=True,  # Ctrl-C reaches the launcher, which stops the process
         )
         try:
             p.wait(timeout=duration + 30.0 if duration > 0 else None)
         except (KeyboardInterrupt, subprocess.TimeoutExpired):
-            p.send_signal(signal.SIGINT)
+            p.send_signal(signal.SIGTERM)
             try:
                 p.wait(timeout=5.0)
             except subprocess.TimeoutExpired:

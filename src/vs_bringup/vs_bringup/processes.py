@@ -1,5 +1,11 @@
-"""Node processes with bounded lifetimes: started from the environment's bin, always stopped
-(SIGINT, then SIGKILL after a grace period), DDS kept on this host unless the caller says not."""
+"""Node processes with bounded lifetimes: started from the environment's bin in sessions of
+their own, always stopped (SIGTERM, then SIGKILL after a grace period), DDS kept on this host
+unless the caller says not.
+
+Their own session: a terminal's Ctrl-C reaches the launcher alone, which then stops every node
+with SIGTERM. A node takes SIGTERM as it takes SIGINT once started (vs_common.node), and a
+node still importing ends by the default SIGTERM action, without the KeyboardInterrupt
+traceback a SIGINT raised in its imports would print."""
 
 from __future__ import annotations
 
@@ -66,15 +72,17 @@ class Processes:
             stderr=subprocess.STDOUT,
             text=True,
             env=node_environment(self.env, env),
+            start_new_session=True,
         )
         self.procs.append(p)
         return p
 
     def stop_all(self, grace: float = 5.0) -> list[int]:
-        """SIGINT every running process, SIGKILL those still alive after `grace` s; exit codes."""
+        """SIGTERM every running process, SIGKILL those still alive after `grace` s; exit
+        codes."""
         for p in self.procs:
             if p.poll() is None:
-                p.send_signal(signal.SIGINT)
+                p.send_signal(signal.SIGTERM)
         deadline = time.monotonic() + grace
         for p in self.procs:
             try:

@@ -36,10 +36,12 @@ def missing_ros(exc: ModuleNotFoundError) -> bool:
 
 def run_main(target: str, exe: str) -> int:
     """Import `target` ('module:function', a node's main) and call it; without ROS 2, one line
-    on stderr and 2."""
+    on stderr and 2; a Ctrl-C during the imports (before the node takes SIGINT itself) ends
+    it quietly with 130."""
     module, _, function = target.partition(":")
     try:
         main = getattr(importlib.import_module(module), function)
+        return int(main())
     except ModuleNotFoundError as exc:
         if not missing_ros(exc):
             raise
@@ -49,4 +51,5 @@ def run_main(target: str, exe: str) -> int:
             file=sys.stderr,
         )
         return 2
-    return int(main())
+    except KeyboardInterrupt:  # Ctrl-C before the node took the signals (its imports)
+        return 130
