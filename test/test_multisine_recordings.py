@@ -86,6 +86,9 @@ def test_the_detection_lines_name_the_rigs_nonlinearity_on_both_paths(tmp_path, 
     _, bag = multisine_bag(tmp_path, 200.0, effect)
     nl = measure(bag).nonlinearity
     assert (nl["camera"]["verdict"], nl["motor"]["verdict"]) == (verdict, verdict), nl
+    # the realisations' scatter holds the stochastic distortion, the encoder's lattice's
+    # too (4.3 times the noise's with the delay alone): above the noise's on every rig here
+    assert nl["camera"]["sd_total_rel"] > 2 * nl["camera"]["sd_noise_rel"] > 0
 
 
 @pytest.mark.parametrize(

@@ -82,8 +82,13 @@ class PathBLA:
     noise_power: np.ndarray  # the noise's at every bin, of a realisation's period average
 
     def nonlinearity(self) -> dict[str, object]:
-        """The `nonlinearity` block of `compare --json`."""
+        """The `nonlinearity` block of `compare --json`; `sd_noise_rel` and `sd_total_rel` are
+        the BLA's sd relative to |G| over the lines (rms): from the noise alone, and from the
+        realisations (noise and the stochastic nonlinear distortion)."""
+        gain = np.abs(self.frf)
         return {
+            "sd_noise_rel": float(np.sqrt(np.mean((self.sd_noise / gain) ** 2))),
+            "sd_total_rel": float(np.sqrt(np.mean((self.sd_total / gain) ** 2))),
             "excited_db": self.level_excited_db,
             "odd_db": self.level_odd_db,
             "even_db": self.level_even_db,
