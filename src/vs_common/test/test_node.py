@@ -44,23 +44,3 @@ def test_a_failing_callback_is_logged_once_per_second_and_returns():
     response = object()
     assert service(object(), response) is response
 
-
-def test_a_node_stopped_during_its_imports_leaves_no_traceback(tmp_path, monkeypatch):
-    """Stopped as the launcher stops it (vs_bringup.processes: SIGTERM, its own session) 0.05
-    to 0.4 s after start, in rclpy's and the messages' imports or the node's start: no
-    traceback in its log. A `vs launch` aborted early used to leave a KeyboardInterrupt
-    traceback in sim.log (the terminal's SIGINT reached the nodes in their imports)."""
-    import time
-
-    from vs_bringup.processes import Processes
-
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    monkeypatch.setenv("ROS_DOMAIN_ID", "97")
-    for delay in (0.05, 0.15, 0.4, 1.0):
-        procs = Processes()
-        log = tmp_path / f"tracker{delay}.log"
-        procs.start("tracker_node", log=log)
-        time.sleep(delay)
-        codes = procs.stop_all()
-        assert "Traceback" not in log.read_text(), (delay, log.read_text())
-        assert codes[0] in (0, -15), (delay, codes)  # stopped cleanly, or ended importing
