@@ -40,13 +40,14 @@ from std_srvs.srv import Trigger
 from vs_common import topics as T
 from vs_common.callbacks import GuardedCallbacks
 from vs_common.diagnostics import LatencyWindow, StatusPublisher
-from vs_common.loop_timing import LATENCY_BUDGET, FrameRateCheck, default_actuation_delay
+from vs_common.loop_timing import FrameRateCheck
 from vs_common.node import run
 from vs_common.parameters import (
     Parameter,
     ParameterSchema,
     ParameterValues,
     StartupError,
+    actuation_delay_parameter,
     qos_parameter,
     reject_choices,
 )
@@ -85,15 +86,7 @@ PARAMETERS = ParameterSchema(
         runtime=True,
     ),
     Parameter("frame_rate", 100.0, "loop rate, Hz (watchdog unit)", 1.0, 5000.0),
-    Parameter(
-        "actuation_delay",
-        lambda v: default_actuation_delay(v.number("frame_rate")),
-        "s from a command's stamp (its image's instant) to its taking effect; the"
-        " controller's design model must hold the same",
-        0.0,
-        1.0,
-        shown=f"max(1/frame_rate, {LATENCY_BUDGET * 1e3:g} ms)",
-    ),
+    actuation_delay_parameter(),
     Parameter(
         "command_limit",
         LIM.command_limit,

@@ -26,6 +26,22 @@ class StartupError(Exception):
     """A node cannot start (bad parameter, missing device); main() prints it and exits 2."""
 
 
+def actuation_delay_parameter() -> Parameter:
+    """`actuation_delay`, the same for the actuator and the controller (one plant: the one
+    the actuator makes is the one the controller designs for); after `frame_rate`."""
+    from .loop_timing import LATENCY_BUDGET, default_actuation_delay
+
+    return Parameter(
+        "actuation_delay",
+        lambda v: default_actuation_delay(v.number("frame_rate")),
+        "s from a command's stamp (its image's instant) to its taking effect at the actuator;"
+        " the controller designs for it as a compute_delay",
+        0.0,
+        1.0,
+        shown=f"max(1/frame_rate, {LATENCY_BUDGET * 1e3:g} ms)",
+    )
+
+
 class ParameterValues(dict[str, object]):
     """The declared values by name, with typed reads (TypeError for a value of another kind:
     a parameter read as what it was not declared as)."""

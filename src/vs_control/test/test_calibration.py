@@ -13,17 +13,23 @@ from vs_sim.rig import SimRig
 from vs_tracker.centroid import CentroidTracker
 
 
-def test_recovers_km_and_ki_from_tracked_images():
-    model = replace(builtin("paper", 100.0), motor_velocity_gain=2.5, interaction_gain=80.0)
+def moves(model, u):
+    """The simulated rig driven by `u`: encoder readings and tracked centroids, per frame."""
     rig, tracker = SimRig(model, seed=3), CentroidTracker()
-    u = np.r_[calibration_commands(15, 4.0), 0.0]
     enc, cen = [], []
     for uk in u:
         f = rig.advance()
         enc.append(f.encoder)
         cen.append(tracker.update(f.image).x)
         rig.respond(uk)
-    cal = estimate(u, np.array(enc), np.array(cen), 100.0)
+    return np.array(enc), np.array(cen)
+
+
+def test_recovers_km_and_ki_from_tracked_images():
+    model = replace(builtin("paper", 100.0), motor_velocity_gain=2.5, interaction_gain=80.0)
+    u = np.r_[calibration_commands(15, 4.0), 0.0]
+    enc, cen = moves(model, u)
+    cal = estimate(u, enc, cen, 100.0)
     assert cal.motor_velocity_gain == pytest.approx(2.5, rel=1e-9)
     assert cal.interaction_gain == pytest.approx(80.0, rel=2e-3)
     assert cal.image_rms < 0.1
@@ -47,17 +53,11 @@ def test_km_is_unbiased_by_the_actuation_delay_and_the_delay_is_measured(delay):
     model = replace(builtin("paper", 100.0), motor_velocity_gain=1.0, interaction_gain=100.0)
     if delay > 0:
         model = model.with_effect(ComputeDelay(seconds=delay))
-    rig, tracker = SimRig(model, seed=3), CentroidTracker()
     u = np.r_[calibration_commands(20, 5.0), 0.0, 0.0, 0.0, 0.0]
-    enc, cen = [], []
-    for uk in u:
-        f = rig.advance()
-        enc.append(f.encoder)
-        cen.append(tracker.update(f.image).x)
-        rig.respond(uk)
-    cal = estimate(u, np.array(enc), np.array(cen), 100.0)
+    enc, cen = moves(model, u)
+    cal = estimate(u, enc, cen, 100.0)
     assert cal.motor_velocity_gain == pytest.approx(1.0, abs=1e-6)
     assert cal.actuation_delay == pytest.approx(delay, abs=1e-6)
     assert cal.interaction_gain == pytest.approx(100.0, rel=5e-3)
-    lag0 = estimate(u, np.array(enc), np.array(cen), 100.0, lags=0)
+    lag0 = estimate(u, enc, cen, 100.0, lags=0)
     assert lag0.motor_velocity_gain == pytest.approx(1.0 - delay * 100.0 / 20.0, abs=2e-3)

@@ -26,9 +26,15 @@ from sensor_msgs.msg import JointState
 from vs_common import topics as T
 from vs_common.callbacks import CommandAnswer
 from vs_common.diagnostics import LatencyWindow, StatusPublisher
-from vs_common.loop_timing import LATENCY_BUDGET, FrameRateCheck, default_actuation_delay
+from vs_common.loop_timing import FrameRateCheck
 from vs_common.node import VsNode, run
-from vs_common.parameters import Parameter, ParameterSchema, StartupError, qos_parameter
+from vs_common.parameters import (
+    Parameter,
+    ParameterSchema,
+    StartupError,
+    actuation_delay_parameter,
+    qos_parameter,
+)
 from vs_common.qos import profile
 from vs_common.stamps import from_stamp
 from vs_model.errors import ModelError
@@ -59,15 +65,7 @@ PARAMETERS = ParameterSchema(
     Parameter("integrator", False, "rst: add an integrator"),
     Parameter("threshold", 0.0, "integrate only above |e|, px", 0.0, 1e6),
     Parameter("p_gain", 0.5, "p: u = p_gain e / K", 1e-6, 2.0),
-    Parameter(
-        "actuation_delay",
-        lambda v: default_actuation_delay(v.number("frame_rate")),
-        "s from the image's instant to the command taking effect, as the actuator applies"
-        " it; designed for as a compute_delay",
-        0.0,
-        1.0,
-        shown=f"max(1/frame_rate, {LATENCY_BUDGET * 1e3:g} ms)",
-    ),
+    actuation_delay_parameter(),
     Parameter("reference", math.nan, "reference, px (NaN: use reference_steps)"),
     Parameter(
         "command_limit",
