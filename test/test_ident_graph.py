@@ -325,3 +325,55 @@ def test_a_multisine_identification_on_the_graph_is_read_from_its_plan(ros_domai
     assert result["camera"]["error"] == pytest.approx(0.106, abs=0.005)
     assert result["camera"]["nonlinearity"]["verdict"] == "linear"
     assert set(result["motor"]["nonlinearity"]) >= {"odd_db", "even_db", "noise_odd_db", "verdict"}
+
+
+def test_in_lockstep_each_frame_waits_for_its_centroid(ros_domain, monkeypatch):
+    """On sim time the encoder loop may not run ahead of the tracker: a frame is answered
+    only once its centroid is in (a demo run under CI load lost 18 of 441 images from the
+    tracker's queue of 10, and the multisine's periods were cut); a centroid that does not
+    come in CENTROID_WAIT_S s lets the frames go on, without waiting again."""
+    import time
+
+    import rclpy
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import PointStamped
+    from sensor_msgs.msg import JointState
+
+    from vs_control import encoder_loop_node
+    from vs_control.encoder_loop_node import CalibrateNode
+
+    monkeypatch.setattr(encoder_loop_node, "CENTROID_WAIT_S", 0.05)
+    rclpy.init(args=["--ros-args", "-p", "frames:=5", "-p", "use_sim_time:=true"])
+    try:
+        node = CalibrateNode()
+        sent: list[float] = []
+        node.command = lambda header, u: sent.append(u)
+
+        def stamp(k: int) -> Time:
+            return Time(sec=0, nanosec=k * 10_000_000)
+
+        def frame(k: int, seen: bool) -> None:
+            m = JointState()
+            m.header.stamp, m.position = stamp(k), [0.0]
+            node.on_encoder(m)
+            if seen:
+                c = PointStamped()
+                c.header.stamp, c.point.x = stamp(k), 128.0
+                node.on_centroid(c)
+
+        for k in range(4):
+            frame(k, seen=False)
+            assert len(sent) == k  # held: its centroid is not in
+            c = PointStamped()
+            c.header.stamp, c.point.x = stamp(k), 128.0
+            node.on_centroid(c)
+            assert len(sent) == k + 1 and node.k == k + 1  # answered once it is
+        frame(4, seen=False)  # the tracker stops
+        time.sleep(0.1)
+        node.on_wall_timer()
+        assert node.k == 5 and not node.hold_for_camera
+        frame(5, seen=False)
+        assert node.k == 6  # no more waiting
+        node.destroy_node()
+    finally:
+        rclpy.shutdown()

@@ -84,7 +84,8 @@ class EncoderLoopNode(VsNode):
         self.length = 1  # frames of the experiment, its last (a stop) included: set by the node
         self.unseen = 0  # frames held still before it, waiting for the first centroid
         self.lockstep = bool(self.get_parameter("use_sim_time").value)
-        self.pending: JointState | None = None  # lockstep: the first frame, until its centroid
+        self.pending: JointState | None = None  # lockstep: a frame, until its centroid is in
+        self.hold_for_camera = True  # lockstep: each frame waits for its centroid
         self.pending_since = math.inf  # wall (monotonic) s
         self.last_frame: int | None = None  # frame_of the experiment's last frame
         self.ended_at: float | None = None  # wall (monotonic) s its last frame was answered
@@ -144,11 +145,13 @@ class EncoderLoopNode(VsNode):
 
     def waiting(self, msg: JointState) -> bool:
         """Before the experiment: True while the camera is not seen (the tracker's side of
-        discovery can lag under load, and moves it misses cannot be identified). On sim time
-        the frame is held unanswered until its own centroid is in (`pending`; a frame the sim
-        sent instead is answered zero); live, it is answered with zero. At most
-        CENTROID_WAIT_S s (of frames, live) of waiting."""
-        if self.k > 0:
+        discovery can lag under load, and moves it misses cannot be identified); live, such a
+        frame is answered with zero, at most CENTROID_WAIT_S s of frames. On sim time every
+        frame is held unanswered until its own centroid is in (`pending`; a frame the sim sent
+        instead is answered zero): the tracker keeps up with the encoder loop, so no image is
+        lost from its queue and a multisine's periods are whole. A centroid that does not come
+        in CENTROID_WAIT_S s ends the holding for the rest of the run."""
+        if self.k > 0 and not (self.lockstep and self.hold_for_camera):
             return False
         if not self.lockstep:
             if self.centroids or self.unseen >= CENTROID_WAIT_S * self.fs:
@@ -158,12 +161,13 @@ class EncoderLoopNode(VsNode):
             return True
         frame = self.frame_of(from_stamp(msg.header.stamp))
         if frame in self.centroids or time.monotonic() - self.pending_since > CENTROID_WAIT_S:
-            self.pending = None
+            self.pending, self.pending_since = None, math.inf
             return False
         if self.pending is not None and self.pending.header.stamp != msg.header.stamp:
             self.command(self.pending.header, 0.0)  # the sim went on without it
             self.unseen += 1
-        self.pending_since = min(self.pending_since, time.monotonic())
+        if self.pending is None:  # the wait counts from the first frame held
+            self.pending_since = time.monotonic()
         self.pending = msg
         return True
 
@@ -177,11 +181,17 @@ class EncoderLoopNode(VsNode):
         if self.finished:
             return
         if self.pending is not None and time.monotonic() - self.pending_since > CENTROID_WAIT_S:
-            msg, self.pending = self.pending, None
+            msg, self.pending = self.pending, None  # waiting() sees the time out and goes on
+            frame = self.frame_of(from_stamp(msg.header.stamp))
             self.get_logger().warning(
-                f"no centroid of frame {self.frame_of(from_stamp(msg.header.stamp))} in"
-                f" {CENTROID_WAIT_S:g} s: the experiment starts without the camera"
+                f"no centroid of frame {frame} in {CENTROID_WAIT_S:g} s: "
+                + (
+                    "the experiment starts without the camera"
+                    if self.k == 0
+                    else "the frames go on without waiting for the camera"
+                )
             )
+            self.hold_for_camera = self.k == 0  # a camera seen once and lost: wait no more
             self.on_encoder(msg)
         self.check_done()
 
@@ -212,8 +222,8 @@ class EncoderLoopNode(VsNode):
             return
         pending = self.pending
         if pending is not None and frame == self.frame_of(from_stamp(pending.header.stamp)):
-            self.pending = None
-            self.on_encoder(pending)  # the first frame: its centroid is in
+            self.pending, self.pending_since = None, math.inf
+            self.on_encoder(pending)  # its centroid is in
         self.check_done()
 
     def command(self, header: Header, u: float) -> None:
