@@ -305,9 +305,14 @@ def write_report(
                 + (f"; {ratio:.3g} times what this recording's noise gives" if ratio else "")
                 + ")</p>"
             )
+        how = (
+            "the multisine's period-to-period scatter"
+            if m.layout is not None
+            else "a bootstrap of the recording, measured with the same estimator"
+        )
         parts.append(
-            "<p>x noise: a model's chi2 over what this recording's own noise gives (a bootstrap"
-            " of the recording, measured with the same estimator): 1 is noise.</p>"
+            f"<p>x noise: a model's chi2 over what this recording's own noise gives ({how}):"
+            " 1 is noise.</p>"
         )
         ranking = [
             [
