@@ -162,6 +162,9 @@ def test_calibrate_waits_for_the_trackers_centroids_before_it_estimates(ros_doma
 
 
 LOOP_TOPICS_EXCEPT = ("/diagnostics",)  # status: its values and stamps are wall-clock
+# latched lifecycle states: the recorder may join before or after a node's activation, so a bag
+# opens with the latest state or with the one before it; only the last is the experiment's
+STATE_TOPICS = ("/actuator/state",)
 
 
 def lockstep_ident_bag(tmp_path: Path, tag: str) -> tuple[dict[str, list[bytes]], str]:
@@ -211,7 +214,10 @@ def test_lockstep_identification_runs_are_identical_and_end_at_a_frame(ros_domai
     assert [len(a[t]) for t in loop] == [frames] * 3
     assert sorted(a) == sorted(b)
     for topic in a:
-        assert a[topic] == b[topic], topic
+        if topic in STATE_TOPICS:
+            assert a[topic][-1] == b[topic][-1], topic
+        else:
+            assert a[topic] == b[topic], topic
     # each frame once, in order, from frame 0; the last command stops the arm
     enc = [decode(m, "sensor_msgs/msg/JointState") for m in a["/actuator/encoder"]]
     stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in enc]

@@ -122,7 +122,13 @@ def _distorted(
 
 
 def bla(u: np.ndarray, y: np.ndarray, layout: Layout, fs: float) -> PathBLA:
-    """The best linear approximation from u to y and y's nonlinear distortion levels."""
+    """The best linear approximation from u to y and y's nonlinear distortion levels; NaN at
+    a line where u has no power (a model whose dead zone swallows the input)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _bla(u, y, layout, fs)
+
+
+def _bla(u: np.ndarray, y: np.ndarray, layout: Layout, fs: float) -> PathBLA:
     ub, yb = (np.fft.rfft(layout.blocks(x), axis=2) / layout.period for x in (u, y))
     if not (np.all(np.isfinite(ub)) and np.all(np.isfinite(yb))):
         raise ModelError("frames are missing inside the measured periods: record again")
