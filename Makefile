@@ -32,7 +32,7 @@ demo: $(STAMP)
 	$(BIN)/vs demo --out $(DEMO_OUT)
 
 lint: $(STAMP)
-	$(BIN)/ruff check src test
+	$(BIN)/ruff check src test bench
 
 # mypy as pyproject.toml's [tool.mypy] sets it (strict on the pure modules; cache in
 # .mypy_cache): the packages, test/ and conftest.py, then each package's tests on their own
@@ -70,7 +70,7 @@ smoke: $(STAMP)
 	echo "smoke passed on $$($(BIN)/python --version)"
 
 bench: $(STAMP)
-	$(BIN)/python -m vs_bringup.bench
+	$(BIN)/python -m bench
 
 # src/*/build: the copies setuptools leaves beside each package when it is installed
 clean:

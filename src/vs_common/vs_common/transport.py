@@ -1,6 +1,6 @@
 """The DDS transport every node of the project uses by default: UDPv4 on the loopback only.
 
-Measured here (`python -m vs_bringup.stalls`, README "Stalls in the DDS layer"): with the
+Measured here (`python -m bench.stalls`, README "Stalls in the DDS layer"): with the
 shared-memory transport rmw_fastrtps adds under ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, a
 synchronous publish() waits out Fast DDS's shared-memory port health checks (333 ms sleeps
 under a lock every send of the process takes) and, after a peer dies, holds for 1 to 2.3 s; with

@@ -4,7 +4,7 @@ source (256x256 mono8 Image at `rate`, absolute deadlines start + k T, stamp = t
 instant, wall clock) -> moments (cv2.moments, PointStamped) -> joints (JointState) -> receiver
 (receive time - stamp per message, frames missing). Every hop: reliable, keep last 1, on
 rclpy.experimental.EventsExecutor (VS_FLOOR_EXECUTOR=single: SingleThreadedExecutor).
-Each process is `python -m vs_bringup.floor ROLE ...`; `measure_floor` runs the chain.
+Each process is `python -m bench.floor ROLE ...`; `measure_floor` runs the chain.
 """
 
 from __future__ import annotations
@@ -36,8 +36,11 @@ SETTLE_S = 0.5  # after the source's publisher matched: reliable matching comple
 
 
 def child_env(domain: int, extra: dict[str, str] | None = None) -> dict[str, str]:
-    """os.environ plus `extra`, on `domain`, discovery always on this host only."""
+    """os.environ plus `extra`, on `domain`, discovery always on this host only, with the
+    repository's root on PYTHONPATH (the bench is not installed: `python -m bench.floor`)."""
     env = {**os.environ, **(extra or {})}
+    root = str(Path(__file__).resolve().parent.parent)
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH", "")) if p)
     env["ROS_DOMAIN_ID"] = str(domain)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     return env
@@ -252,7 +255,7 @@ def _stop(procs: list[subprocess.Popen], grace: float = 5.0) -> None:
             p.wait(timeout=5.0)
             killed = True
     if killed:
-        from .shm import remove_stale
+        from vs_bringup.shm import remove_stale
 
         remove_stale()
 
@@ -288,7 +291,7 @@ def measure_floor(
     lost, sent, received (and the source's own lateness, source_late_p99_ms / _max_ms)."""
     env = child_env(domain, env_extra)
     tmp = Path(tempfile.mkdtemp(prefix="vs-floor-"))
-    cmd = [sys.executable, "-m", "vs_bringup.floor"]
+    cmd = [sys.executable, "-m", "bench.floor"]
     max_s = str(duration_s + 60.0)
     procs: list[subprocess.Popen] = []
     src_out, rcv_out = tmp / "source.json", tmp / "receiver.json"
@@ -326,7 +329,7 @@ def measure_floor(
 
 def main(argv: list[str] | None = None) -> int:
     """A chain process (source, moments, joints, receiver), or `measure` to run the chain."""
-    ap = argparse.ArgumentParser(prog="python -m vs_bringup.floor")
+    ap = argparse.ArgumentParser(prog="python -m bench.floor")
     ap.add_argument("role", choices=["source", "moments", "joints", "receiver", "measure"])
     ap.add_argument("--rate", type=float, default=500.0)
     ap.add_argument("--duration", type=float, default=10.0)

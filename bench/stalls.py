@@ -8,11 +8,11 @@ subscriber records every frame's latency; 3 idle nodes sit in the graph. A newco
 and ended 1 s after its start, SIGKILL and SIGINT alternately. Compared: transport (shm: the
 rmw default under LOCALHOST, shared memory + UDP; udp: the fastdds_udp_loopback.xml profile),
 publication mode (RMW_FASTRTPS_PUBLICATION_MODE) and executor (VS_FLOOR_EXECUTOR, every
-process); then the floor chain (vs_bringup.floor) under each transport and mode. A publisher
+process); then the floor chain (bench.floor) under each transport and mode. A publisher
 that stops making progress is reported as hung, with its native and Python stacks (gdb,
 faulthandler), and killed.
 
-`python -m vs_bringup.stalls` prints the tables (about 2.5 minutes, domains 158 to 170 by
+`python -m bench.stalls` prints the tables (about 2.5 minutes, domains 158 to 170 by
 default); discovery stays on this host and every process is bounded in time.
 """
 
@@ -366,14 +366,14 @@ def run_config(
     """One configuration: the publisher, a steady subscriber recording latencies, `n_idle`
     idle nodes, and a newcomer started every CHURN_PERIOD_S for `seconds`, each ended
     CHURN_LIFE_S after its start (SIGKILL and SIGINT alternately)."""
-    from .shm import remove_stale
+    from vs_bringup.shm import remove_stale
 
     env = child_env(domain, {**transport_env(transport), MODE_ENV: mode, EXECUTOR_ENV: executor})
     tmp = Path(tempfile.mkdtemp(prefix="vs-stalls-"))
 
     def cmd(role: str) -> list[str]:
         """The command line of a process of the study."""
-        return [*LAUNCH_PREFIX.get(role, []), sys.executable, "-m", "vs_bringup.stalls", role]
+        return [*LAUNCH_PREFIX.get(role, []), sys.executable, "-m", "bench.stalls", role]
 
     life = str(seconds + 30.0)
     quiet: dict[str, Any] = {"stdin": subprocess.DEVNULL, "stderr": subprocess.DEVNULL, "env": env}
@@ -505,7 +505,7 @@ def study(seconds: float, floor_seconds: float, domain_base: int) -> dict[str, A
         _print_stall_row(t, m, e, r)
     print()
     print(
-        f"floor chain (vs_bringup.floor) at 500 Hz, {floor_seconds:g} s: transport mode "
+        f"floor chain (bench.floor) at 500 Hz, {floor_seconds:g} s: transport mode "
         "executor, latency p50 / p99 / max ms, lost / sent"
     )
     floors = [(t, m, "events") for m in ("SYNCHRONOUS", "ASYNCHRONOUS") for t in ("shm", "udp")]
@@ -558,7 +558,7 @@ def _print_stall_row(t: str, m: str, e: str, r: dict[str, Any]) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """The study (default), or one of its processes (pub, sub, peer)."""
-    ap = argparse.ArgumentParser(prog="python -m vs_bringup.stalls")
+    ap = argparse.ArgumentParser(prog="python -m bench.stalls")
     ap.add_argument("role", nargs="?", default="study", choices=["study", "pub", "sub", "peer"])
     ap.add_argument("--seconds", type=float, default=10.0, help="churn per configuration")
     ap.add_argument("--floor-seconds", type=float, default=5.0)

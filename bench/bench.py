@@ -109,7 +109,7 @@ def bench_graph(
     from geometry_msgs.msg import PointStamped
     from rclpy.qos import qos_profile_sensor_data
 
-    from .processes import Processes
+    from vs_bringup.processes import Processes
 
     fs = 500.0
     os.environ["ROS_DOMAIN_ID"] = str(domain)
@@ -202,9 +202,9 @@ def bench_live_loop(
     import os
     import tempfile
 
-    from .launch import build_graph, launch
-    from .launch import compose as into_container
-    from .servo_report import servo_report
+    from vs_bringup.launch import build_graph, launch
+    from vs_bringup.launch import compose as into_container
+    from vs_bringup.servo_report import servo_report
 
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     bag = Path(tempfile.mkdtemp(prefix="vs-bench-live-")) / "bag"
@@ -300,11 +300,10 @@ def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float | str]:
     from vs_analysis.bag import read_series
     from vs_analysis.compare import compare, measure
     from vs_analysis.diagnose import diagnose
+    from vs_bringup.offline import IdentRun, write_bag
     from vs_control.identification import SteppedSine, encoder_loop_gain
     from vs_model.effects import TransportDelay
     from vs_model.modelfile import builtin
-
-    from .offline import IdentRun, write_bag
 
     freqs = tuple(float(f) for f in np.linspace(0.01, 0.2, 20) * fs)
     per = minutes * 60.0 / len(freqs)
@@ -517,7 +516,7 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 "DDS stalls by transport, publication mode and executor: a newcomer joins"
                 f" every {CHURN_PERIOD_S} s and leaves {CHURN_LIFE_S} s later, beside a 500 Hz"
-                " image publisher (python -m vs_bringup.stalls)"
+                " image publisher (python -m bench.stalls)"
             )
             print(HEADER, flush=True)
             results["stalls"] = study(args.seconds, 5.0, 140)

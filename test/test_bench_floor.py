@@ -2,7 +2,7 @@
 
 import os
 
-from vs_bringup.floor import measure_floor
+from bench.floor import measure_floor
 
 
 def test_floor_chain_receives_at_least_90_percent_of_frames():
