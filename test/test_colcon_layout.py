@@ -21,7 +21,7 @@ NODES = {
     "vs_camera": "camera_node",
     "vs_control": "controller_node",
     "vs_actuator": "actuator_node",
-    "vs_bringup": "recorder_node",
+    "vs_recorder": "recorder_node",
 }
 
 

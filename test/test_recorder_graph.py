@@ -62,8 +62,8 @@ def test_a_resent_frame_is_stored_once(processes, peer, tmp_path):
     from builtin_interfaces.msg import Time
     from sensor_msgs.msg import JointState
 
-    from vs_bringup.recorder_node import header_stamp
     from vs_common.qos import profile
+    from vs_recorder.recorder_node import header_stamp
 
     log = tmp_path / "recorder.log"
     rec = processes.start(

@@ -20,6 +20,7 @@ setup(
         "setuptools",
         "vs_model",
         "vs_analysis",
+        "vs_recorder",
         "vs_control",
         "vs_sim",
         "vs_tracker",
@@ -34,12 +35,11 @@ setup(
         "opencv-python-headless",
     ],
     zip_safe=True,
-    description="The vs command, graph launcher, recorder node, parameter files.",
+    description="The vs command, the graph launcher, the composed container, parameter files.",
     license="Apache-2.0",
     entry_points={
         "console_scripts": [
             "vs = vs_bringup.cli:main",
-            "recorder_node = vs_bringup:recorder_node",
             "container_node = vs_bringup:container_node",
         ],
     },

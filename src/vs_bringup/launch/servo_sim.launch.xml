@@ -12,7 +12,7 @@
   <arg name="rt_priority" default="10"/>
   <group>
     <push_ros_namespace namespace="$(var namespace)"/>
-    <node pkg="vs_bringup" exec="recorder_node" name="recorder">
+    <node pkg="vs_recorder" exec="recorder_node" name="recorder">
       <env name="VS_RT_PRIORITY" value="0"/>
       <param from="$(var params)"/>
       <param name="bag" value="$(var bag)"/>

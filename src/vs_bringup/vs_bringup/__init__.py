@@ -1,14 +1,7 @@
-"""The vs command, graph launcher, recorder node, parameter files."""
+"""The vs command, the graph launcher, the composed container, parameter files."""
 
 # Console scripts (setup.py): the node module is imported only when the script runs, so an
 # install without ROS 2 gets one line (vs_common.entry), not a traceback.
-
-
-def recorder_node() -> int:
-    """Console script `recorder_node`."""
-    from vs_common.entry import run_main
-
-    return run_main("vs_bringup.recorder_node:main", "recorder_node")
 
 
 def container_node() -> int:

@@ -206,7 +206,7 @@ def _recorder(graph: str, record: str, lock: bool, sim: bool) -> NodeSpec:
     }[graph]
     params = {"bag": record}
     if not lock:  # live: the ground truth would cost the loop (recorded in lockstep)
-        from .recorder_node import DEFAULT_TOPICS, TRUTH_TOPICS
+        from vs_recorder.recorder_node import DEFAULT_TOPICS, TRUTH_TOPICS
 
         kept = [t for t in DEFAULT_TOPICS if t not in TRUTH_TOPICS]
         params["topics"] = "[" + ",".join(f"'{t}'" for t in kept) + "]"

@@ -10,7 +10,7 @@ NODES: tuple[tuple[str, str, str], ...] = (
     ("camera_node", "camera", "vs_camera.camera_node:CameraNode"),
     ("controller_node", "controller", "vs_control.controller_node:ControllerNode"),
     ("actuator_node", "actuator", "vs_actuator.actuator_node:ActuatorNode"),
-    ("recorder_node", "recorder", "vs_bringup.recorder_node:RecorderNode"),
+    ("recorder_node", "recorder", "vs_recorder.recorder_node:RecorderNode"),
     ("ident_node", "ident", "vs_control.encoder_loop_node:IdentNode"),
     ("calibrate_node", "calibrate", "vs_control.encoder_loop_node:CalibrateNode"),
 )

@@ -3,7 +3,7 @@
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from vs_bringup.recorder_node import header_stamp
+from vs_recorder.recorder_node import header_stamp
 
 
 @pytest.mark.parametrize("little_endian", [True, False])

@@ -240,9 +240,10 @@ class RecorderNode(VsNode):
         if self.ready is not None:
             return
         if all(self.subscriptions_by_topic[t].get_publisher_count() > 0 for t in self.required):
+            # said before it is announced: whoever sees the announcement finds the line logged
+            self.get_logger().info(f"matched the publishers of {', '.join(self.required)}")
             self.ready = self.create_subscription(Empty, READY_TOPIC, lambda _m: None, 1)
             self.destroy_timer(self.ready_timer)
-            self.get_logger().info(f"matched the publishers of {', '.join(self.required)}")
 
     def diagnostics(self) -> tuple[str, str, dict[str, object]]:
         """Level, message and values of this node's /diagnostics status."""

@@ -1,0 +1,24 @@
+from setuptools import find_packages, setup
+
+PACKAGE = "vs_recorder"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(exclude=["test"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
+        ("share/" + PACKAGE, ["package.xml"]),
+    ],
+    # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
+    # README, "Install")
+    install_requires=["setuptools", "vs_common", "rosbags"],
+    zip_safe=True,
+    description="The recorder node: the loop's topics to an MCAP bag.",
+    license="Apache-2.0",
+    entry_points={
+        "console_scripts": [
+            "recorder_node = vs_recorder:recorder_node",
+        ],
+    },
+)
