@@ -297,9 +297,9 @@ def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float | str]:
 
     from scipy.signal import lfilter
 
-    from vs_analysis.bag import read_series
     from vs_analysis.compare import compare, measure
     from vs_analysis.diagnose import diagnose
+    from vs_bags.reader import read_series
     from vs_bringup.offline import IdentRun, write_bag
     from vs_control.identification import SteppedSine, encoder_loop_gain
     from vs_model.effects import TransportDelay
@@ -335,7 +335,7 @@ def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float | str]:
         full = read_series(tmp / "bag", wanted, bulk=False)  # rosbags, message by message
         t_rosbags = time.perf_counter() - t0
         t0 = time.perf_counter()
-        fast = read_series(tmp / "bag", wanted)  # bulk CDR decoding (vs_analysis.cdr)
+        fast = read_series(tmp / "bag", wanted)  # bulk CDR decoding (vs_bags.cdr)
         t_read = time.perf_counter() - t0
         same = all(
             np.array_equal(getattr(fast[k], f), getattr(full[k], f), equal_nan=True)

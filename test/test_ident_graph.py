@@ -319,8 +319,8 @@ def test_a_multisine_identification_on_the_graph_is_read_from_its_plan(ros_domai
     )
     assert p.returncode == 0, p.stdout + p.stderr
     assert "multisine: camera Bode (encoder -> centroid)" in p.stdout
-    from vs_analysis.bag import read_text, topic_counts
     from vs_analysis.compare import compare, measure
+    from vs_bags.reader import read_text, topic_counts
 
     plan = json.loads(read_text(bag, "/ident/plan")[-1])
     assert plan["signal"] == "multisine" and plan["lines"] == [1, 3, 7, 9, 11, 15, 17, 19]

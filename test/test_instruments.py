@@ -10,7 +10,7 @@ import numpy as np
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
-from vs_analysis.bag import read_series
+from vs_bags.reader import read_series
 from vs_bringup.processes import BIN
 from vs_bringup.servo_report import last_status, servo_report
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from vs_analysis.bag import read_series
+from vs_bags.reader import read_series
 from vs_bringup.servo_report import servo_report
 
 BIN = Path(sys.executable).parent

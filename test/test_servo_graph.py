@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 
-from vs_analysis.bag import read_series
+from vs_bags.reader import read_series
 from vs_bringup.launch import build_graph
 from vs_bringup.servo_report import servo_report
 

@@ -17,7 +17,7 @@ from geometry_msgs.msg import PointStamped
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from vs_analysis.bag import read_series
+from vs_bags.reader import read_series
 from vs_control.loop_simulation import ControlLaw, simulate, steps
 from vs_control.servo import ServoSettings, build_controller, design_model
 from vs_sim.render import Sensor, SensorConfig

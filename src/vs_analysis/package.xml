@@ -8,11 +8,11 @@
   <license>Apache-2.0</license>
 
   <exec_depend>vs_model</exec_depend>
+  <exec_depend>vs_bags</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
   <test_depend>vs_control</test_depend>
 
   <export>

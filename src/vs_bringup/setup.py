@@ -21,6 +21,7 @@ setup(
         "vs_model",
         "vs_analysis",
         "vs_recorder",
+        "vs_bags",
         "vs_control",
         "vs_sim",
         "vs_tracker",

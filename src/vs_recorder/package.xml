@@ -8,6 +8,7 @@
   <license>Apache-2.0</license>
 
   <exec_depend>vs_common</exec_depend>
+  <exec_depend>vs_bags</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>

@@ -12,7 +12,7 @@ setup(
     ],
     # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
     # README, "Install")
-    install_requires=["setuptools", "vs_common", "rosbags"],
+    install_requires=["setuptools", "vs_common", "vs_bags", "rosbags"],
     zip_safe=True,
     description="The recorder node: the loop's topics to an MCAP bag.",
     license="Apache-2.0",

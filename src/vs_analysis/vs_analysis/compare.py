@@ -18,10 +18,10 @@ from typing import Any
 
 import numpy as np
 
+from vs_bags.reader import BagError, Series, read_series, read_text
 from vs_model.loop import LoopModel
 
 from . import multisine
-from .bag import BagError, Series, read_series, read_text
 from .frequency import AnalysisError, Grid, Point, Segment, response, segments, stamp_rate
 from .predict import predict
 

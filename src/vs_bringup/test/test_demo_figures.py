@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from vs_analysis.bag import Series
+from vs_bags.reader import Series
 from vs_bringup import demo
 from vs_bringup.servo_report import ServoReport, StepResult
 from vs_control.loop_simulation import LoopRun

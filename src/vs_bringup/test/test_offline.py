@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vs_analysis.bag import read_series
+from vs_bags.reader import read_series
 from vs_bringup.offline import TOPICS, sim_model, simulate_ident, simulate_servo, write_bag
 from vs_control.identification import SteppedSine
 from vs_control.servo import ServoSettings

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vs_analysis.bag import BagError, read_series, topic_counts
+from vs_bags.reader import BagError, read_series, topic_counts
 from vs_bringup.offline import sim_model, simulate_ident, write_bag
 from vs_bringup.track_bag import track_images
 from vs_control.identification import SteppedSine

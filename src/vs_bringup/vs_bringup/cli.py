@@ -11,7 +11,7 @@ from typing import NoReturn
 
 import numpy as np
 
-from vs_analysis.bag import BagError
+from vs_bags.reader import BagError
 from vs_common.entry import missing_ros
 from vs_common.scheduling import LOOP_RT_PRIORITY
 from vs_model.effects import parse_effect
@@ -266,8 +266,8 @@ def _topics(args: argparse.Namespace) -> dict[str, str]:
 
 def _offline_centroids(args: argparse.Namespace):  # noqa: ANN202
     """The bag's images tracked offline when it holds images but no centroids; else None."""
-    from vs_analysis.bag import match_topics, topic_counts
     from vs_analysis.compare import TOPICS
+    from vs_bags.reader import match_topics, topic_counts
     from vs_common import topics as T
 
     from .track_bag import track_images

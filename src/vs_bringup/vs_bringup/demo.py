@@ -32,7 +32,7 @@ if TYPE_CHECKING:  # matplotlib and the bag reading are imported where they are 
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
 
-    from vs_analysis.bag import Series
+    from vs_bags.reader import Series
 
     from .servo_report import ServoReport
 
@@ -296,7 +296,7 @@ def _servo_graph(out: Path) -> list[dict[str, Any]]:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from vs_analysis.bag import read_series
+    from vs_bags.reader import read_series
 
     from .launch import build_graph, launch
     from .servo_report import servo_report

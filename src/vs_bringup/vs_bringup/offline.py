@@ -14,13 +14,12 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
 
 from vs_actuator.safety import ActuatorSafety, Limits
+from vs_bags.typestore import typestore
+from vs_bags.writer import header, joint_state, mcap_writer, mono8, point_stamped, serialize
 from vs_common import topics as T
 from vs_common.camera_info import OPTICAL_FRAME
 from vs_control.identification import SteppedSine, encoder_loop_gain
@@ -110,76 +109,41 @@ def write_bag(
     between it and the next, linear between the two readings: an encoder faster than the
     camera)."""
     names = {role: (topics or {}).get(role, topic) for role, (topic, _) in TOPICS.items()}
-    store = get_typestore(Stores.ROS2_JAZZY)
-    t = store.types
-    header = t["std_msgs/msg/Header"]
-    stamp_t = t["builtin_interfaces/msg/Time"]
-    empty = np.zeros(0)
-
-    def joint(h: Any, position: float | None, velocity: float | None) -> object:
-        return t["sensor_msgs/msg/JointState"](
-            header=h,
-            name=["arm"],
-            position=np.array([position]) if position is not None else empty,
-            velocity=np.array([velocity]) if velocity is not None else empty,
-            effort=empty,
-        )
-
-    writer = Writer(Path(bag), version=9, storage_plugin=StoragePlugin.MCAP)
-    writer.open()
+    writer = mcap_writer(bag)
     try:
         conns = {
-            role: writer.add_connection(names[role], msgtype, typestore=store)
+            role: writer.add_connection(names[role], msgtype, typestore=typestore())
             for role, (_, msgtype) in TOPICS.items()
             if role not in leave_out
         }
         image = (
-            writer.add_connection(T.IMAGE.absolute, T.IMAGE.msgtype, typestore=store)
+            writer.add_connection(T.IMAGE.absolute, T.IMAGE.msgtype, typestore=typestore())
             if run.images is not None
             else None
         )
         for k in range(run.stamp.size):
             s = origin + float(run.stamp[k])
-            sec = int(np.floor(s))
-            stamp = stamp_t(sec=sec, nanosec=int(round((s - sec) * 1e9)))
-            h: Any = header(stamp=stamp, frame_id="")
-            ns = int(round(s * 1e9))
+            h, ns = header(s), int(round(s * 1e9))
             msgs = {
-                "reference": joint(h, float(run.reference[k]), None),
-                "encoder": joint(h, float(run.encoder[k]), None),
-                "command": joint(h, None, float(run.command[k])),
-                "centroid": t["geometry_msgs/msg/PointStamped"](
-                    header=h,
-                    point=t["geometry_msgs/msg/Point"](x=float(run.centroid[k]), y=0.0, z=0.0),
-                ),
+                "reference": joint_state(h, float(run.reference[k]), None),
+                "encoder": joint_state(h, float(run.encoder[k]), None),
+                "command": joint_state(h, None, float(run.command[k])),
+                "centroid": point_stamped(h, float(run.centroid[k])),
             }
             between = []  # the encoder's readings between this frame and the next
             for j in range(1, encoder_per_frame if k + 1 < run.stamp.size else 1):
                 x = run.encoder[k] + (run.encoder[k + 1] - run.encoder[k]) * j / encoder_per_frame
                 sj = s + (run.stamp[k + 1] - run.stamp[k]) * j / encoder_per_frame
-                sec_j = int(np.floor(sj))
-                hj = header(
-                    stamp=stamp_t(sec=sec_j, nanosec=int(round((sj - sec_j) * 1e9))), frame_id=""
-                )
-                between.append((int(round(sj * 1e9)), joint(hj, float(x), None)))
+                between.append((int(round(sj * 1e9)), joint_state(header(sj), float(x), None)))
             for role, msg in msgs.items():
                 if role in leave_out or (skip_nan and not np.isfinite(getattr(run, role)[k])):
                     continue
-                writer.write(conns[role], ns, store.serialize_cdr(msg, TOPICS[role][1]))
+                writer.write(conns[role], ns, serialize(msg, TOPICS[role][1]))
             for ns_j, msg in between:
-                writer.write(conns["encoder"], ns_j, store.serialize_cdr(msg, TOPICS["encoder"][1]))
+                writer.write(conns["encoder"], ns_j, serialize(msg, TOPICS["encoder"][1]))
             if image is not None and run.images is not None:
-                px = run.images[k]
-                img = t["sensor_msgs/msg/Image"](
-                    header=header(stamp=h.stamp, frame_id=OPTICAL_FRAME),
-                    height=px.shape[0],
-                    width=px.shape[1],
-                    encoding="mono8",
-                    is_bigendian=0,
-                    step=px.shape[1],
-                    data=np.ascontiguousarray(px, dtype=np.uint8).reshape(-1),
-                )
-                writer.write(image, ns, store.serialize_cdr(img, T.IMAGE.msgtype))
+                img = mono8(header(s, OPTICAL_FRAME), run.images[k])
+                writer.write(image, ns, serialize(img, T.IMAGE.msgtype))
     finally:
         writer.close()
 

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from vs_analysis.bag import BagError, read_series
+from vs_bags.reader import BagError, read_series
 from vs_common import topics as T
 from vs_common.diagnostics import StampGaps
 
@@ -193,9 +193,10 @@ TIMING_KEYS = (
 def last_status(bag: str) -> dict[str, dict[str, str]]:
     """The last /diagnostics status of each node in the bag ({} without the topic)."""
     from rosbags.rosbag2 import Reader
-    from rosbags.typesys import Stores, get_typestore
 
-    store = get_typestore(Stores.ROS2_JAZZY)
+    from vs_bags.typestore import typestore
+
+    store = typestore()
     out: dict[str, dict[str, str]] = {}
     try:
         with Reader(bag) as reader:

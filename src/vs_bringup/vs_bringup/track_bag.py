@@ -13,9 +13,9 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore
 
-from vs_analysis.bag import BagError, Series, match_topics, reading
+from vs_bags.reader import BagError, Series, match_topics, reading
+from vs_bags.typestore import typestore
 from vs_tracker.centroid import CentroidTracker, ImageError, TrackerConfig
 from vs_tracker.image import image_to_mono8
 
@@ -28,7 +28,7 @@ def track_images(
 ) -> tuple[Series, int]:
     """The centroid x (px) of every image on `image_topic` (NaN where the marker is lost or
     the image cannot be tracked) as a Series, and how many images could not be tracked."""
-    store = get_typestore(Stores.ROS2_JAZZY)
+    store = typestore()
     tracker = CentroidTracker(config or TrackerConfig())
     rows: list[tuple[float, float, float]] = []
     bad = 0

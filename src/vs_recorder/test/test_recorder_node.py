@@ -1,14 +1,14 @@
 """The recorder reads header stamps from raw CDR (to count frames missing from the bag)."""
 
 import pytest
-from rosbags.typesys import Stores, get_typestore
 
+from vs_bags.typestore import typestore
 from vs_recorder.recorder_node import header_stamp
 
 
 @pytest.mark.parametrize("little_endian", [True, False])
 def test_header_stamp_of_serialized_messages_of_either_byte_order(little_endian):
-    ts = get_typestore(Stores.ROS2_JAZZY)
+    ts = typestore()
     Time = ts.types["builtin_interfaces/msg/Time"]
     Header = ts.types["std_msgs/msg/Header"]
     Point = ts.types["geometry_msgs/msg/Point"]

@@ -38,9 +38,9 @@ from rosbags.interfaces import (
     QosTime,
 )
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
 from std_msgs.msg import Empty
 
+from vs_bags.typestore import typestore
 from vs_common import topics as T
 from vs_common.diagnostics import StampGaps, StatusPublisher
 from vs_common.node import VsNode, run
@@ -174,7 +174,7 @@ class RecorderNode(VsNode):
             raise StartupError("parameter 'bag' is required (the output folder)")
         if Path(bag).exists():
             raise StartupError(f"bag {bag} already exists: choose a new name")
-        self.typestore = get_typestore(Stores.ROS2_JAZZY)
+        self.typestore = typestore()
         self.bag = Path(bag)
         self.writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()

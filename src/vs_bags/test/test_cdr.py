@@ -6,12 +6,12 @@ from typing import Any
 import numpy as np
 import pytest
 from rosbags.rosbag2 import StoragePlugin, Writer
-from rosbags.typesys import Stores, get_typestore
 
-from vs_analysis.bag import read_series
-from vs_analysis.cdr import JOINT_STATE, POINT_STAMPED, decode, layout
+from vs_bags.cdr import JOINT_STATE, POINT_STAMPED, decode, layout
+from vs_bags.reader import read_series
+from vs_bags.typestore import typestore
 
-STORE = get_typestore(Stores.ROS2_JAZZY)
+STORE = typestore()
 Time = STORE.types["builtin_interfaces/msg/Time"]
 Header = STORE.types["std_msgs/msg/Header"]
 Point = STORE.types["geometry_msgs/msg/Point"]

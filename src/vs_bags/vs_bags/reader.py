@@ -15,11 +15,11 @@ from typing import Any
 import numpy as np
 from rosbags.rosbag2 import Reader
 from rosbags.rosbag2.reader import DirectoryReader
-from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
 from .cdr import decode
 from .mcap_scan import McapScanError, scan
+from .typestore import typestore
 
 
 class BagError(Exception):
@@ -124,10 +124,10 @@ def read_series(
 ) -> dict[str, Series]:
     """{topic: field} -> {topic: Series}; fields like 'position[0]' or 'point.x'. Topics are
     found in whichever namespace the bag recorded them (match_topics). From MCAP files the
-    raw messages come from one scan of the records (vs_analysis.mcap_scan), PointStamped and
-    JointState are decoded in bulk from their raw CDR (vs_analysis.cdr), other types message
+    raw messages come from one scan of the records (vs_bags.mcap_scan), PointStamped and
+    JointState are decoded in bulk from their raw CDR (vs_bags.cdr), other types message
     by message with rosbags: the same arrays as bulk=False, rosbags for every message."""
-    store = get_typestore(Stores.ROS2_JAZZY)
+    store = typestore()
     with reading(bag) as reader:
         raws: dict[str, list[bytes]] = {t: [] for t in wanted}
         times: dict[str, list[int]] = {t: [] for t in wanted}
@@ -164,7 +164,7 @@ def read_series(
 def read_text(bag: str | Path, topic: str) -> list[str]:
     """The data of every std_msgs/String message on `topic` (any namespace), in order; [] when
     the bag does not record it."""
-    store = get_typestore(Stores.ROS2_JAZZY)
+    store = typestore()
     with reading(bag) as reader:
         found = match_topics([c.topic for c in reader.connections], [topic])
         conns = [c for c in reader.connections if c.topic == found.get(topic)]
@@ -178,7 +178,7 @@ def read_text(bag: str | Path, topic: str) -> list[str]:
 
 
 def _scanned(reader: Reader, topics: set[str]) -> dict[str, tuple[list[bytes], list[int]]] | None:
-    """The topics' raw messages by vs_analysis.mcap_scan when the bag is MCAP files; None
+    """The topics' raw messages by vs_bags.mcap_scan when the bag is MCAP files; None
     (read with rosbags) for SQLite bags, another rosbags layout or a file the scan refuses."""
     storage, root = reader.storage, reader.path
     if not isinstance(storage, DirectoryReader) or not isinstance(root, Path):

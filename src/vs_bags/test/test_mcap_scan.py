@@ -5,12 +5,12 @@ from pathlib import Path
 import pytest
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode
-from rosbags.typesys import Stores, get_typestore
 
-from vs_analysis.bag import read_series
-from vs_analysis.mcap_scan import McapScanError, scan
+from vs_bags.mcap_scan import McapScanError, scan
+from vs_bags.reader import read_series
+from vs_bags.typestore import typestore
 
-STORE = get_typestore(Stores.ROS2_JAZZY)
+STORE = typestore()
 F64 = "std_msgs/msg/Float64"
 BIG = "std_msgs/msg/String"
 
