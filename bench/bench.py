@@ -204,7 +204,7 @@ def bench_live_loop(
 
     from vs_bringup.launch import build_graph, launch
     from vs_bringup.launch import compose as into_container
-    from vs_bringup.servo_report import servo_report
+    from vs_experiments.servo_report import servo_report
 
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     bag = Path(tempfile.mkdtemp(prefix="vs-bench-live-")) / "bag"
@@ -300,8 +300,8 @@ def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float | str]:
     from vs_analysis.compare import compare, measure
     from vs_analysis.diagnose import diagnose
     from vs_bags.reader import read_series
-    from vs_bringup.offline import IdentRun, write_bag
     from vs_control.identification import SteppedSine, encoder_loop_gain
+    from vs_experiments.offline import IdentRun, write_bag
     from vs_model.effects import TransportDelay
     from vs_model.modelfile import builtin
 

@@ -13,8 +13,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from vs_bringup.offline import IdentRun, sim_model, simulate_ident, write_bag
 from vs_control.identification import SteppedSine
+from vs_experiments.offline import IdentRun, sim_model, simulate_ident, write_bag
 
 BIN = Path(sys.executable).parent
 

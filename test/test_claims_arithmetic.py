@@ -1,5 +1,5 @@
 """The numbers of the claims table's second reading (issue 26), derived again here from vs_control
-and vs_model directly (not through vs_bringup.reproduction): the linear loops, in milliseconds."""
+and vs_model directly (not through the reproduction): the linear loops, in milliseconds."""
 
 from __future__ import annotations
 

@@ -20,8 +20,8 @@ import pytest
 
 from vs_analysis.compare import compare, measure
 from vs_analysis.diagnose import diagnose
-from vs_bringup.offline import sim_model, simulate_ident, write_bag
 from vs_control.identification import SteppedSine
+from vs_experiments.offline import sim_model, simulate_ident, write_bag
 from vs_model.discretize import ContinuousMotion
 from vs_model.effects import Effect, Param, parse_effect
 from vs_model.modelfile import builtin

@@ -7,10 +7,10 @@ import pytest
 
 from vs_analysis.compare import measure
 from vs_analysis.diagnose import diagnose
-from vs_bringup.offline import sim_model, simulate_ident, simulate_servo, write_bag
-from vs_bringup.reproduce import metrics
 from vs_control.identification import SteppedSine
 from vs_control.servo import ServoSettings
+from vs_experiments.offline import sim_model, simulate_ident, simulate_servo, write_bag
+from vs_experiments.reproduce import metrics
 from vs_model.modelfile import builtin, save
 
 

@@ -12,7 +12,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from vs_bags.reader import read_series
 from vs_bringup.processes import BIN
-from vs_bringup.servo_report import last_status, servo_report
+from vs_experiments.servo_report import last_status, servo_report
 
 
 def start(ns: str, tmp_path) -> subprocess.Popen:

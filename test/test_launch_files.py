@@ -194,8 +194,8 @@ def test_the_analysis_reads_the_topics_of_the_table():
     """vs_analysis runs without ROS (no vs_common import), so it keeps its own copy of the
     names; it must be the table's."""
     from vs_analysis.compare import TOPICS as ANALYSIS
-    from vs_bringup.offline import TOPICS as OFFLINE
     from vs_common import topics as T
+    from vs_experiments.offline import TOPICS as OFFLINE
 
     assert ANALYSIS == {
         "encoder": T.ENCODER.absolute,

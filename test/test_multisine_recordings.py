@@ -8,8 +8,8 @@ import pytest
 
 from vs_analysis.frequency import AnalysisError
 from vs_analysis.multisine import find_layout
-from vs_bringup.offline import sim_model
 from vs_control.identification import SteppedSine
+from vs_experiments.offline import sim_model
 from vs_sim.rig import RIG, rig_model
 
 
@@ -32,8 +32,8 @@ def test_the_offline_rig_and_the_sim_node_build_the_same_physics():
 
 def multisine_bag(tmp_path, fs: float, effect: str, amplitude: float = 0.1):
     """The offline rig's multisine identification (1 % to 20 % of fs), written to a bag."""
-    from vs_bringup.offline import simulate_ident, write_bag
     from vs_control.multisine import odd_multisine
+    from vs_experiments.offline import simulate_ident, write_bag
 
     plan = odd_multisine(fs, 0.01 * fs, 0.2 * fs, amplitude, periods=2, realisations=2)
     bag = tmp_path / effect.replace(":", "_").replace("=", "_")

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from vs_analysis.compare import compare, measure
-from vs_bringup.offline import IdentRun, sim_model, simulate_ident, write_bag
 from vs_control.identification import SteppedSine
+from vs_experiments.offline import IdentRun, sim_model, simulate_ident, write_bag
 from vs_model.modelfile import builtin
 
 FS = 100.0

@@ -20,7 +20,7 @@ import numpy as np
 import yaml
 
 from vs_bags.reader import read_series
-from vs_bringup.servo_report import servo_report
+from vs_experiments.servo_report import servo_report
 
 BIN = Path(sys.executable).parent
 

@@ -17,7 +17,7 @@ from mcap.reader import make_reader
 
 from vs_bags.reader import read_series
 from vs_bringup.launch import build_graph
-from vs_bringup.servo_report import servo_report
+from vs_experiments.servo_report import servo_report
 
 BIN = Path(sys.executable).parent
 

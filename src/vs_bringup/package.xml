@@ -16,11 +16,11 @@
   <exec_depend>vs_analysis</exec_depend>
   <exec_depend>vs_bags</exec_depend>
   <exec_depend>vs_recorder</exec_depend>
+  <exec_depend>vs_experiments</exec_depend>
   <exec_depend>vs_common</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
-  <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -9,8 +9,8 @@ import pytest
 
 from vs_bags.reader import Series
 from vs_bringup import demo
-from vs_bringup.servo_report import ServoReport, StepResult
 from vs_control.loop_simulation import LoopRun
+from vs_experiments.servo_report import ServoReport, StepResult
 
 LABELS = ["reference", "centroid (camera)", "arm position x K_I (encoder)"]
 

@@ -143,6 +143,8 @@ def cmd_bode(args: argparse.Namespace) -> int:
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
+    from vs_experiments.servo_report import servo_report
+
     from .launch import (
         CONTAINER,
         build_graph,
@@ -152,7 +154,6 @@ def cmd_launch(args: argparse.Namespace) -> int:
         launch_composed,
         node_errors,
     )
-    from .servo_report import servo_report
 
     record = args.record
     if args.signal:
@@ -269,8 +270,7 @@ def _offline_centroids(args: argparse.Namespace):  # noqa: ANN202
     from vs_analysis.compare import TOPICS
     from vs_bags.reader import match_topics, topic_counts
     from vs_common import topics as T
-
-    from .track_bag import track_images
+    from vs_experiments.track_bag import track_images
 
     counts = topic_counts(args.bag)
     present = [t for t, n in counts.items() if n > 0]
@@ -442,8 +442,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
 def cmd_simulate(args: argparse.Namespace) -> int:
     from vs_control.identification import SteppedSine
     from vs_control.multisine import Multisine, odd_multisine
-
-    from .offline import sim_model, simulate_ident, write_bag
+    from vs_experiments.offline import sim_model, simulate_ident, write_bag
 
     if Path(args.record).exists():
         raise UsageError(f"{args.record} exists: choose a new bag name")
@@ -486,7 +485,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import reproduce
+    from vs_experiments.reproduce import reproduce
 
     claims = reproduce(Path(args.out), args.quick)
     bad = [str(c["id"]) for c in claims if not c["agrees"]]

@@ -33,8 +33,7 @@ if TYPE_CHECKING:  # matplotlib and the bag reading are imported where they are 
     from matplotlib.figure import Figure
 
     from vs_bags.reader import Series
-
-    from .servo_report import ServoReport
+    from vs_experiments.servo_report import ServoReport
 
 STEPS_PX = [(0.1, 20.0), (0.6, -10.0)]  # two steps in the image: (time s, pixels)
 
@@ -297,9 +296,9 @@ def _servo_graph(out: Path) -> list[dict[str, Any]]:
     import matplotlib.pyplot as plt
 
     from vs_bags.reader import read_series
+    from vs_experiments.servo_report import servo_report
 
     from .launch import build_graph, launch
-    from .servo_report import servo_report
 
     os.environ["ROS_DOMAIN_ID"] = os.environ.get("VS_DEMO_DOMAIN", "87")
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

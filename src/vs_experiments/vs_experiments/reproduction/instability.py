@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 
-from vs_control.design import settling_samples
 from vs_control.loop_simulation import closed_loop_response
 from vs_control.servo import ServoSettings, build_controller
 
@@ -35,6 +34,7 @@ from .rigs import (
     rotational,
     servo,
     settled,
+    settling,
     true_plant,
 )
 
@@ -122,7 +122,9 @@ def rst_period_2pi() -> Claim:
         f"({n * 1e3 / FIG12.frame_rate:.0f} ms, overshoot {100 * (y.max() - 1):.1f} %); Fig. 12's "
         f"run {fmt_steps(m)}; designed without the camera, pole radius {rad:.3f} on the real "
         "plant",
-        settled(m, 0.15) and min(r["settling_s"] for r in m) > 0.05 and rad > 1.0,
+        settled(m, 0.15)
+        and min(math.inf if r["settling_s"] is None else r["settling_s"] for r in m) > 0.05
+        and rad > 1.0,
         "a third reading, beside 'rst_no_camera' (N = 1/(omega_n T) = 10 samples) and "
         "'rst_no_camera_literal' (omega_n = 10/T): 'higher is slower' holds (a longer period), "
         "but Fig. 12 settles five times faster than the paper's 0.1 s and the RST without "
@@ -230,7 +232,7 @@ def response_time_t() -> Claim:
     rows = []
     for fs in RESPONSE_RATES:
         s = replace(DEADBEAT_500, frame_rate=fs)
-        n = settling_samples(build_controller(s), true_plant(s))
+        n = settling(s)
         rows.append((fs, n, n * 1e3 / fs, peak_command(s), true_plant(s).loop_gain))
     ratio = rows[-1][3] / rows[0][3]
     return Claim(

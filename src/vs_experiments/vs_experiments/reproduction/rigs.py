@@ -5,7 +5,7 @@
 - linear: M-661-like stage without encoder and with a direction-dependent gain (1.3 times the
   design gain moving forward, the design gain backward), no dead zone.
 Both: K_M = 1 (rad or mm)/s per unit, K_I = 100 px per unit, 256 x 256 images, marker blur and read
-noise, exposure over the whole frame (vs_bringup.offline: rendered images, the centroid tracker,
+noise, exposure over the whole frame (vs_experiments.offline: rendered images, the centroid tracker,
 the control laws, the actuator's safety logic).
 """
 
@@ -22,6 +22,7 @@ import numpy as np
 
 from vs_actuator.safety import Limits
 from vs_analysis.compare import measure
+from vs_control.design import settling_samples
 from vs_control.identification import SteppedSine
 from vs_control.loop_simulation import ControlLaw, LoopRun, step_metrics
 from vs_control.servo import ServoSettings, build_controller
@@ -117,6 +118,15 @@ def fmt_steps(rows: list[dict]) -> str:
         o = "" if r["overshoot_percent"] is None else f", overshoot {r['overshoot_percent']:.0f} %"
         parts.append(f"step at {r['t']:.2f} s {s}{o}")
     return "; ".join(parts)
+
+
+def settling(s: ServoSettings) -> int:
+    """Samples the design of `s` takes to settle on its real plant (vs_control.design's
+    settling_samples); every claim's design here is stable, so an unstable one is a defect."""
+    n = settling_samples(build_controller(s), true_plant(s))
+    if n is None:
+        raise ValueError(f"the design of {s} is unstable on its plant")
+    return n
 
 
 def true_plant(s: ServoSettings) -> LoopModel:

@@ -13,9 +13,9 @@ import numpy as np
 import pytest
 
 from vs_bags.reader import BagError, read_series, topic_counts
-from vs_bringup.offline import sim_model, simulate_ident, write_bag
-from vs_bringup.track_bag import track_images
 from vs_control.identification import SteppedSine
+from vs_experiments.offline import sim_model, simulate_ident, write_bag
+from vs_experiments.track_bag import track_images
 from vs_sim.render import SensorConfig
 
 VS = str(Path(sys.executable).parent / "vs")

@@ -9,7 +9,6 @@ from pathlib import Path
 
 import numpy as np
 
-from vs_control.design import settling_samples
 from vs_control.loop_simulation import closed_loop_response
 from vs_control.servo import build_controller
 from vs_model.effects import ComputeDelay
@@ -31,6 +30,7 @@ from .rigs import (
     radius,
     servo,
     settled,
+    settling,
     true_plant,
 )
 
@@ -42,7 +42,7 @@ def parameters() -> dict[str, str]:
 
 def fig13_settling(m13: list[dict]) -> Claim:
     """Fig. 13's settling, the second step's below 0.01 s."""
-    n_step = settling_samples(build_controller(FIG13), true_plant(FIG13))
+    n_step = settling(FIG13)
     return Claim(
         "fig13_settling",
         "Linear stage, deadbeat at 500 Hz: settling below 0.1 s; the second step below 0.01 s.",

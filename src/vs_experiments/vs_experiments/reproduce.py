@@ -1,13 +1,13 @@
 """`vs reproduce --out DIR`: the paper's experiments in the simulator, and its claims checked.
 
-The rigs carry the physical effects of the paper's test beds (vs_bringup.reproduction.rigs):
+The rigs carry the physical effects of the paper's test beds (vs_experiments.reproduction.rigs):
 - rotational: USR30-like ultrasonic motor with a dead zone (0.05, the "minimum speed" of the
   paper's Section III) and the 500-pulse encoder (x4: 2000 counts per revolution);
 - linear: M-661-like stage without encoder and with a direction-dependent gain (1.3 times the
   design gain moving forward, the design gain backward), no dead zone.
 Both: K_M = 1 (rad or mm)/s per unit, K_I = 100 px per unit, 256 x 256 images, marker blur and read
 noise, exposure over the whole frame. Every run is the offline equivalent of the lockstep graph
-(vs_bringup.offline): rendered images, the centroid tracker, the control laws, the actuator's
+(vs_experiments.offline): rendered images, the centroid tracker, the control laws, the actuator's
 safety logic.
 
 Writes DIR/fig6.png, fig10_11.png, fig12.png, deadbeat500.png, fig13_14.png, claims.json and

@@ -2,7 +2,7 @@
 
 import pytest
 
-from vs_bringup.servo_report import ServoReport, StepResult
+from vs_experiments.servo_report import ServoReport, StepResult
 
 
 def report(status: dict) -> ServoReport:

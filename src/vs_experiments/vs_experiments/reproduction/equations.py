@@ -7,7 +7,6 @@ from dataclasses import replace
 
 import numpy as np
 
-from vs_control.design import settling_samples
 from vs_control.loop_simulation import ControlLaw, simulate
 from vs_control.paper import printed_eq3, printed_eq4
 from vs_control.servo import ServoSettings, build_controller
@@ -17,7 +16,7 @@ from vs_model.transfer import pmul, z_roots
 
 from . import claim
 from .claim import Claim, numbers
-from .rigs import EQ3, true_plant
+from .rigs import EQ3, settling, true_plant
 
 PEAK_STEP = 10.0  # px: the step whose peak command deadbeat_fastest compares
 RAMP_SAMPLES = 12  # eq3_ramp_error: a unit ramp (1 px per sample) this long
@@ -151,15 +150,15 @@ def eq4() -> Claim:
     )
 
 
-def ramp_samples() -> int | None:
+def ramp_samples() -> int:
     """Samples eq. (3)'s derived deadbeat takes to settle (a ramp target, an integrator)."""
-    return settling_samples(build_controller(EQ3), true_plant(EQ3))
+    return settling(EQ3)
 
 
 def deadbeat_samples() -> Claim:
     """Deadbeat's finite settling, step and ramp targets."""
     s_step = replace(EQ3, reference="step")
-    n_step = settling_samples(build_controller(s_step), true_plant(s_step))
+    n_step = settling(s_step)
     n_ramp = ramp_samples()
     return Claim(
         "deadbeat_samples",

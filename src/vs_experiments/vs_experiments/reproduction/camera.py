@@ -75,7 +75,7 @@ def centroid_2d() -> Claim:
         f"the same line from rest at constant acceleration: {accel:.2f} px; a quarter arc of "
         f"radius {ARC_RADIUS:g} px: {arc:.2f} px from its chord's midpoint, {arc_mean:.3f} px "
         "from the arc's mean position",
-        line < 0.1 and accel > 1.0 and arc > 1.0,
+        bool(line < 0.1 and accel > 1.0 and arc > 1.0),
         "the centroid of the blurred marker is the time mean of its positions over the "
         "exposure: the midpoint for a line at constant speed (what remains is the pixel "
         "grid's and the threshold's bias); a curved path or a changing speed moves it off "

@@ -1,13 +1,13 @@
-"""vs_bringup.offline: the ROS-free identification writes the graph's topics to a bag."""
+"""vs_experiments.offline: the ROS-free identification writes the graph's topics to a bag."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from vs_bags.reader import read_series
-from vs_bringup.offline import TOPICS, sim_model, simulate_ident, simulate_servo, write_bag
 from vs_control.identification import SteppedSine
 from vs_control.servo import ServoSettings
+from vs_experiments.offline import TOPICS, sim_model, simulate_ident, simulate_servo, write_bag
 
 
 def test_run_round_trips_through_the_bag(tmp_path):
