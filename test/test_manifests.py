@@ -24,6 +24,7 @@ KEYS = {
     "matplotlib": "python3-matplotlib",
     "rosbags": "python3-rosbags-pip",  # rosdep's key (a pip package; no Debian package)
     "pytest": "python3-pytest",
+    "hypothesis": "python3-hypothesis",
 }
 
 
@@ -99,6 +100,7 @@ ROSDEP_SYSTEM_KEYS = {
     "python3-opencv",
     "python3-matplotlib",
     "python3-pytest",
+    "python3-hypothesis",
     "python3-rosbags-pip",
 }
 ROS_PACKAGES = ROS_MODULES  # the ROS 2 packages a ROS-free install lacks (vs_common.entry)

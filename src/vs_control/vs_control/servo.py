@@ -2,7 +2,9 @@
 
 A lost marker (NaN centroid) never becomes a command: the servo outputs `safe_output` (zero:
 the motor stops) and, on the next valid centroid, restarts the law bumplessly from that
-measurement, so the integrator does not act on errors it did not see. The same while the
+measurement, so the integrator does not act on errors it did not see. A centroid so far out
+that the law's command overflows (not finite, e.g. 1e308 px with no command limit) is treated
+alike: safe output, status 'lost', the law restarted on the next centroid. The same while the
 actuator is stopped (`hold`): the law does not wind up against a motor that cannot move.
 
 A frame the servo never saw (skipped by a busy tracker, lost on the way) is not a frame
@@ -185,6 +187,10 @@ class VisualServo:
             self._u[:] = 0.0
             self.primed = True
         u = self.law.update(self.reference, measurement)
+        if not math.isfinite(u):  # overflowed: no command, and a law restarted from rest
+            self.lost = True
+            self.primed = False
+            return ServoOutput(self.safe_output, "lost")
         self._remember(measurement, u)
         return ServoOutput(u, status)
 
