@@ -1,6 +1,7 @@
 """The actuator's decisions: each bad command gets a defined drive and a reason."""
 
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -132,3 +133,33 @@ def test_the_defaults_are_finite_and_leave_the_papers_experiments_alone():
 def test_bad_limits():
     with pytest.raises(ValueError, match="position_min"):
         Limits(position_min=1.0, position_max=0.0)
+
+
+# Found by the properties (test_safety_properties.py): each drove the motor beyond a limit.
+
+
+def test_a_non_finite_encoder_reading_is_refused_and_the_last_finite_one_counts():
+    """Was: a NaN reading after one beyond position_max let a positive drive through."""
+    s = ActuatorSafety(LIM)
+    assert s.encoder(1.2)
+    assert not s.encoder(math.nan) and not s.encoder(math.inf)
+    assert s.command(1.0, 1.0, 1.0) == Decision(0.0, "position_limit")
+
+
+def test_the_rate_limit_does_not_delay_the_position_limits_zero():
+    """Was: 7.0 ('rate'): the motor, beyond position_max, kept being driven outwards while the
+    rate limit brought the drive down from 8."""
+    s = ActuatorSafety(LIM)
+    s.command(0.0, 1.0, 1.0)
+    assert s.command(8.0, 1.01, 1.01) == Decision(8.0, "ok")
+    s.encoder(1.2)
+    assert s.command(8.0, 1.011, 1.011) == Decision(0.0, "position_limit")
+
+
+def test_a_drive_above_a_lowered_command_limit_falls_to_it_at_once():
+    """Was: 9.0 ('rate') above the new limit of 2: the rate limit brought the drive down."""
+    s = ActuatorSafety(LIM)
+    s.command(0.0, 1.0, 1.0)
+    assert s.command(10.0, 1.01, 1.01) == Decision(10.0, "ok")
+    s.set_limits(replace(LIM, command_limit=2.0))
+    assert s.command(8.0, 1.011, 1.011) == Decision(2.0, "clipped")

@@ -2,9 +2,11 @@
 
 Every command passes, in order: emergency stop (latched), freshness after a reset (a command
 stamped before the reset is refused), validity (finite), staleness (its stamp older than
-`max_command_age` is refused), the command limit (clipped), the soft position limits (no drive
-further out of [position_min, position_max]) and the rate limit. The watchdog drives the motor
-to zero when no valid command came for `watchdog_periods` frame periods.
+`max_command_age` is refused), the command limit (clipped), the rate limit (and the command
+limit again: a drive left above a lowered limit falls to it at once) and the soft position
+limits (no drive further out of [position_min, position_max], at once: the rate limit does not
+delay that zero; the last finite encoder reading counts). The watchdog drives the motor to zero
+when no valid command came for `watchdog_periods` frame periods.
 
 The emergency stop follows machine-safety practice (IEC 60204-1, 9.2.5.3): a stop latches
 whatever its source (a `true` on the stop topic, the stop service, a driver fault); a release of
@@ -129,9 +131,13 @@ class ActuatorSafety:
         """New limits (validated by Limits itself), from the next decision on."""
         self.limits = limits
 
-    def encoder(self, position: float) -> None:
-        """The latest encoder reading, rad."""
+    def encoder(self, position: float) -> bool:
+        """The latest encoder reading, rad; False (refused, the last finite one kept) if it
+        is not finite."""
+        if not math.isfinite(position):
+            return False
         self.position = position
+        return True
 
     def command(self, u: float, stamp: float, now: float) -> Decision:
         """What to apply for a command stamped `stamp` arriving at `now` (seconds)."""
@@ -148,15 +154,17 @@ class ActuatorSafety:
         v = max(-lim.command_limit, min(lim.command_limit, u))
         if v != u:
             reason = "clipped"
-        p = self.position
-        if (p >= lim.position_max and v > 0) or (p <= lim.position_min and v < 0):
-            v, reason = 0.0, "position_limit"
         if math.isfinite(lim.rate_limit) and self.last_output_time is not None:
             dt = max(now - self.last_output_time, 0.0)
             step = lim.rate_limit * dt
             if abs(v - self.output) > step:
                 v = self.output + math.copysign(step, v - self.output)
                 reason = "rate"
+                if abs(v) > lim.command_limit:  # from above a limit lowered since
+                    v, reason = math.copysign(lim.command_limit, v), "clipped"
+        p = self.position
+        if (p >= lim.position_max and v > 0) or (p <= lim.position_min and v < 0):
+            v, reason = 0.0, "position_limit"
         self.last_valid = now
         self.watchdog_tripped = False
         return self._apply(v, reason, now)
