@@ -7,14 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vs_analysis.search import Joint, encoder_counts
-
-
-def test_encoder_counts_from_the_lattice_of_readings():
-    q = 2 * math.pi / 2000
-    x = 0.1 * np.sin(np.linspace(0, 20, 3000))
-    assert encoder_counts(np.floor(x / q + 0.5) * q) == 2000.0
-    assert encoder_counts(x) is None  # a continuous signal has no lattice
+from vs_analysis.search import Joint
 
 
 def test_a_trade_off_names_the_combination_the_data_determines():

@@ -37,7 +37,6 @@ from vs_model.loop import LoopModel
 from . import diagnosis_text as words
 from .compare import Measurement
 from .noise import NoiseCalibration
-from .predict import has_maps
 from .scoring import FLOOR_DB, FLOOR_DEG, Fit, Scoring
 from .search import (
     DELTA_BIC,
@@ -47,7 +46,6 @@ from .search import (
     Steps,
     TradeOff,
     at_bound,
-    encoder_counts,
     present,
     search_steps,
 )
@@ -60,7 +58,6 @@ __all__ = [
     "Step",
     "TradeOff",
     "diagnose",
-    "encoder_counts",
 ]
 
 
@@ -440,7 +437,7 @@ def _improved(
     gains = {"interaction_gain": improved.interaction_gain * fit.scale["camera"]}
     # K_M too, unless a static map was fitted at the nominal K_M (its parameters and the
     # motion it predicts belong to that gain)
-    if not has_maps(improved, ("map_command", "map_encoder")):
+    if not improved.has_maps("map_command", "map_encoder"):
         gains["motor_velocity_gain"] = improved.motor_velocity_gain * fit.scale["motor"]
     improved = replace(
         improved,

@@ -18,7 +18,7 @@ from .scoring import Fit, Scoring
 from .search import (
     DELTA_BIC,
     Candidate,
-    LatticeAdded,
+    Reoffered,
     Revisited,
     SearchEvent,
     Stepped,
@@ -35,20 +35,6 @@ UNEXPLAINED = (
     "catalogue (a structural resonance, friction, backlash, a filter in the driver), add it "
     "(README: Add an effect of your own) and diagnose again"
 )
-# the experiment that tells two effects apart when they trade off (else each effect's own)
-SEPARATE_PAIRS = {
-    frozenset({"delay", "exposure"}): (
-        "excite closer to the Nyquist frequency or record at a higher frame rate: both lag"
-        " the phase by the same d + a T/2 (d the delay, a the exposure fraction, T the frame"
-        " period), but only the exposure's averaging shapes the gain,"
-        " |1 - a/2 + (a/2) exp(-j 2 pi f T)| on the frame-sampled motion, which departs from"
-        " eq. (1)'s as f T grows"
-    ),
-    frozenset({"delay", "motor_lag"}): (
-        "a step response: a delay shifts it, a lag rounds it (or the motor path's phase alone:"
-        " only the lag is on it)"
-    ),
-}
 CAVEAT_WHY = (
     "the exposure integrates the motion within each frame, which the motor model predicts"
     " (a 3 ms motor lag at 100 frames/s moves the camera path 1.1 dB at 20 Hz)"
@@ -143,10 +129,8 @@ def event_text(event: SearchEvent) -> str:
             f"step {len(event.accepted)}: {', '.join(event.accepted)} (refitted together); "
             f"chi2/dof {event.chi2_per_dof:.3g}"
         )
-    if isinstance(event, LatticeAdded):
-        return (
-            f"the readings' lattice: {', '.join(event.accepted)}; chi2/dof {event.chi2_per_dof:.3g}"
-        )
+    if isinstance(event, Reoffered):
+        return f"{event.what}: {', '.join(event.accepted)}; chi2/dof {event.chi2_per_dof:.3g}"
     return f"dropped {event.effect}: without it the BIC rises by {event.bic_rise:.3g} only"
 
 
@@ -223,10 +207,15 @@ def verdict_text(
 
 
 def separate_text(pair: frozenset[str], model: LoopModel) -> str:
-    """The experiment that separates two effects whose parameters trade off."""
-    return SEPARATE_PAIRS.get(pair) or "; ".join(
-        f"{n}: {present(model, n).separate}" for n in sorted(pair)
-    )
+    """The experiment that separates two effects whose parameters trade off: what either
+    effect knows of the other (`Effect.separate_from`), else each one's own."""
+    effects = [present(model, n) for n in sorted(pair)]
+    if len(effects) == 2:
+        a, b = effects
+        said = a.separate_from(b) or b.separate_from(a)
+        if said:
+            return said
+    return "; ".join(f"{e.name}: {e.separate}" for e in effects)
 
 
 def trade_off_text(t: TradeOff) -> str:

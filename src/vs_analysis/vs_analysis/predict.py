@@ -24,12 +24,6 @@ from vs_model.transfer import DiscreteTransfer
 from .frequency import ByIdentity, Point, Segment, response
 from .multisine import Layout, bla, points
 
-
-def has_maps(model: LoopModel, methods: tuple[str, ...]) -> bool:
-    """Whether any effect of the model overrides one of the static maps."""
-    return any(e.overrides(m) for e in model.effects for m in methods)
-
-
 _FILLED: ByIdentity[np.ndarray] = ByIdentity(4)
 
 
@@ -59,9 +53,7 @@ def predicted_motion(
     """Encoder reading and exposure-averaged position (rad, centroid / K_I) predicted from the
     measured command, segment by segment (NaN outside segments); each segment starts from the
     position whose predicted readings match the measured ones on average."""
-    u = _filled(command)
-    for e in model.effects:
-        u = e.map_command(u)
+    u = model.map_command(_filled(command))
     h_enc = model.motor()
     h_img = model.centroid() * (1.0 / model.small_signal_interaction())
     enc = _filled(encoder)
@@ -70,10 +62,7 @@ def predicted_motion(
         a, b = s.crossings[0], min(s.crossings[-1] + 1, u.size)
         moved = h_enc.filter_stable(u[a:b])
         x0 = float(np.mean(enc[a:b] - moved))  # the start position that fits the readings best
-        x = x0 + moved
-        for e in model.effects:
-            x = e.map_encoder(x)
-        out_enc[a:b] = x
+        out_enc[a:b] = model.map_encoder(x0 + moved)
         out_img[a:b] = x0 + h_img.filter_stable(u[a:b])
     return out_enc, out_img
 
@@ -84,11 +73,8 @@ def predicted_centroid(model: LoopModel, encoder: np.ndarray) -> np.ndarray:
     centre = float(np.mean(enc))
     k_i = model.small_signal_interaction()
     img = k_i * (enc - centre)
-    for e in model.effects:
-        if e.overrides("map_image"):
-            img = e.map_image(enc, model.interaction_gain) - e.map_image(
-                np.array(centre), model.interaction_gain
-            )
+    if model.has_maps("map_image"):  # the image maps composed as the simulator composes them
+        img = model.image_position(enc)[0] - model.image_position(np.array(centre))[0]
     return model.camera().filter_stable(img / k_i) * k_i
 
 
@@ -152,12 +138,12 @@ def predict(
     mot_h = _linear_harmonics(model.motor(), motor, fs)
     if series is not None:
         enc, _, cmd, segs = series
-        if has_maps(model, ("map_command", "map_encoder")):
+        if model.has_maps("map_command", "map_encoder"):
             x, img = predicted_motion(model, cmd, enc, segs)
             mot, mot_h = _match(motor, measured(cmd, x, segs))
-            if has_maps(model, ("map_encoder",)):  # the encoder is no longer the true motion
+            if model.has_maps("map_encoder"):  # the encoder is no longer the true motion
                 cam, cam_h = _match(camera, measured(x, img, segs))
-        if has_maps(model, ("map_image",)):
+        if model.has_maps("map_image"):
             c = predicted_centroid(model, enc)
             cam, cam_h = _match(camera, measured(enc, c, segs))
             cam = cam / model.small_signal_interaction()

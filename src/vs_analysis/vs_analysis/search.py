@@ -19,9 +19,10 @@ TRADE_OFF) are reported with the combination that is determined and its sd.
 Stand-ins (effects with `stand_in`, `motor_dynamics`) are fitted only on a path the current
 model leaves unexplained, rank behind any named effect within DELTA_BIC of them, and are
 refitted jointly wherever they rank (from a coarse grid over their parameters) unless a named
-candidate explains their path. A model explained without the encoder's lattice is offered it
-once more (kept if it lowers the BIC by more than DELTA_BIC): the bootstrap resamples the
-lattice's sawtooth as noise.
+candidate explains their path. An effect the noise bootstrap can resample as noise
+(`Effect.seen_as_noise`: the encoder's lattice) is offered once more to a model explained
+without it, kept if it lowers the BIC by more than DELTA_BIC. Parameters an effect reads off
+the recording (`Effect.read_off`: the lattice's counts) are not fitted.
 """
 
 from __future__ import annotations
@@ -30,12 +31,11 @@ import itertools
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
-from functools import cached_property
 
 import numpy as np
 from scipy.optimize import minimize, minimize_scalar
 
-from vs_model.effects import EFFECTS, Effect, EncoderQuantization
+from vs_model.effects import EFFECTS, Effect
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
 
@@ -103,9 +103,11 @@ class Stepped:
 
 
 @dataclass(frozen=True)
-class LatticeAdded:
-    """A search event: the readings' lattice added once the model was explained."""
+class Reoffered:
+    """A search event: an effect the noise bootstrap can take for noise (`what` it is, in
+    words) added once the model was explained."""
 
+    what: str
     accepted: tuple[str, ...]
     chi2_per_dof: float
 
@@ -118,7 +120,7 @@ class Dropped:
     bic_rise: float
 
 
-SearchEvent = Revisited | Stepped | LatticeAdded | Dropped
+SearchEvent = Revisited | Stepped | Reoffered | Dropped
 
 
 @dataclass(frozen=True)
@@ -138,21 +140,24 @@ class Search:
 
     def __init__(self, score: Scoring) -> None:
         self.score = score
+        self._read: dict[str, dict[str, float] | None] = {}
 
-    @cached_property
-    def lattice_counts(self) -> float | None:
-        """The counts per revolution the encoder readings lie on (encoder_counts), once."""
-        return encoder_counts(self.score.m.encoder)
+    def read_off(self, effect: Effect) -> dict[str, float] | None:
+        """What the recording's encoder readings show of an effect's parameters
+        (`Effect.read_off`), read once per effect."""
+        if effect.name not in self._read:
+            self._read[effect.name] = effect.read_off(self.score.m.encoder)
+        return self._read[effect.name]
 
     # Fitting one effect.
     def candidate(self, base: LoopModel, cls: type[Effect]) -> Candidate | None:
         start = base.effect(cls.name)
         proto = start if start is not None else cls()
-        if cls is EncoderQuantization:
-            counts = self.lattice_counts
-            if counts is None:
-                return None
-            proto = proto.with_values(counts=counts)
+        read = self.read_off(proto)
+        if read is None:  # the readings show the effect absent
+            return None
+        if read:
+            proto = proto.with_values(**read)
         bounds = proto.fit_bounds(self.score.period, self.score.command_peak)
         if not bounds:
             model = base.with_effect(proto)
@@ -420,23 +425,6 @@ class Joint:
         return out
 
 
-def encoder_counts(encoder: np.ndarray) -> float | None:
-    """Counts per revolution if the encoder readings lie on a lattice, else None.
-
-    A quantised encoder reads only multiples of q = 2 pi / counts: the gaps between its distinct
-    readings are whole multiples of the smallest one.
-    """
-    e = np.unique(encoder[np.isfinite(encoder)])
-    if e.size < 3:
-        return None
-    gaps = np.diff(e)
-    q = float(np.min(gaps))
-    if q <= 0 or np.max(np.abs(gaps / q - np.round(gaps / q))) > 0.02:
-        return None
-    counts = 2 * math.pi / q
-    return float(round(counts)) if abs(counts - round(counts)) < 0.02 * counts else None
-
-
 def present(model: LoopModel, name: str) -> Effect:
     """The effect `name` of a model known to have it (KeyError otherwise)."""
     e = model.effect(name)
@@ -535,12 +523,12 @@ def search_steps(
                 current, fit = alt.model, alt.fit
         tell(Stepped(tuple(accepted), s.score.chi2_per_dof(fit, k)))
         ranked = s.rank(current) if not s.score.explained(fit, k) else []
-    lattice = _lattice_after_explained(s, current, fit, k, accepted)
-    if lattice is not None:
-        current, fit = lattice.model, lattice.fit
-        accepted.append(lattice.effect.name)
-        counts[lattice.effect.name] = 0
-        tell(LatticeAdded(tuple(accepted), s.score.chi2_per_dof(fit, k)))
+    again = _seen_as_noise_after_explained(s, current, fit, k, accepted)
+    if again is not None:
+        current, fit, k = again.model, again.fit, k + again.k
+        accepted.append(again.effect.name)
+        counts[again.effect.name] = again.k
+        tell(Reoffered(again.effect.seen_as_noise, tuple(accepted), s.score.chi2_per_dof(fit, k)))
     dropped: list[str] = []
     for name in list(accepted) if len(accepted) > 1 else []:
         rest = [n for n in accepted if n != name]
@@ -556,19 +544,24 @@ def search_steps(
     return Steps(current, fit, k, accepted, dropped)
 
 
-def _lattice_after_explained(
+def _seen_as_noise_after_explained(
     s: Search, current: LoopModel, fit: Fit, k: int, accepted: list[str]
 ) -> Candidate | None:
-    """The encoder's lattice, once the model is explained without it, if it lowers the BIC by
-    more than DELTA_BIC (the others refitted beside it). The bootstrap resamples the lattice's
-    sawtooth as if it were noise, so the calibrated verdict can pass a model that misses a
-    lattice the readings plainly lie on; it costs no fitted parameter (its counts are read off
-    the readings), and the camera path, which sees the true motion, needs it: beside a motor
-    stand-in a 2000-count lattice left the camera error 1.45 times the true model's."""
-    name = EncoderQuantization.name
-    if not s.score.explained(fit, k) or name in accepted or current.effect(name) is not None:
+    """The best effect the bootstrap can take for noise (`seen_as_noise`), once the model is
+    explained without it, if it lowers the BIC by more than DELTA_BIC (the others refitted
+    beside it). The bootstrap resamples an encoder lattice's sawtooth as if it were noise, so
+    the calibrated verdict can pass a model that misses a lattice the readings plainly lie on;
+    it costs no fitted parameter (its counts are read off the readings), and the camera path,
+    which sees the true motion, needs it: beside a motor stand-in a 2000-count lattice left
+    the camera error 1.45 times the true model's."""
+    names = {
+        cls.name
+        for cls in EFFECTS.values()
+        if cls.seen_as_noise and cls.name not in accepted and current.effect(cls.name) is None
+    }
+    if not s.score.explained(fit, k) or not names:
         return None
-    found = _joint_candidates(s, s.rank(current, only={name}), accepted, k)
+    found = _joint_candidates(s, s.rank(current, only=names), accepted, k)
     if not found:
         return None
     gain = (s.score.bic(fit, k) - found[0].bic) / s.score.overdispersion(found[0].fit, k)

@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from vs_model.effects import EFFECTS, make_effect, parse_effect
+from vs_model.effects import EFFECTS, lattice_counts, make_effect, parse_effect
 from vs_model.errors import ModelError
 
 DESIGN_NAMES = {
@@ -96,3 +96,22 @@ def test_static_maps():
     assert make_effect("projection", radius=80).map_image(
         np.array([math.pi / 2]), 1.0
     ) == pytest.approx(80)
+
+
+def test_the_encoder_lattice_is_read_off_the_readings():
+    q = 2 * math.pi / 2000
+    x = 0.1 * np.sin(np.linspace(0, 20, 3000))
+    assert lattice_counts(np.floor(x / q + 0.5) * q) == 2000.0
+    assert lattice_counts(x) is None  # a continuous signal has no lattice
+    e = make_effect("encoder_quantization", counts=500)
+    assert e.read_off(np.floor(x / q + 0.5) * q) == {"counts": 2000.0}
+    assert e.read_off(x) is None  # no lattice: no quantisation to add
+    assert make_effect("delay").read_off(x) == {}  # nothing to read: fitted
+
+
+def test_a_delay_knows_how_to_tell_itself_from_an_exposure_and_a_lag():
+    delay = make_effect("delay")
+    assert "Nyquist" in delay.separate_from(make_effect("exposure"))
+    assert "a step response" in delay.separate_from(make_effect("motor_lag"))
+    assert delay.separate_from(make_effect("frame_delay")) == ""
+    assert make_effect("exposure").separate_from(delay) == ""  # the delay says it

@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from vs_model.effects import make_effect
+from vs_model.loop import LoopModel
 from vs_model.modelfile import builtin
 
 FIG6 = {100.0: np.arange(1, 21, dtype=float), 200.0: np.arange(2, 41, 2, dtype=float)}
@@ -102,3 +103,33 @@ def test_the_camera_path_depends_on_the_motion_within_the_frame():
     assert complex(nominal) == pytest.approx(
         (1 + z) / 2, abs=1e-12
     )  # an integrator's motion is linear
+
+
+def test_static_maps_and_row_lags_compose_in_the_order_listed():
+    """Command maps chain (a dead zone, then saturation of what is left), encoder maps chain,
+    image maps chain (each seeing the position the image so far shows), row lags add; a model
+    with none passes everything through."""
+    from vs_model.effects import make_effect
+
+    base = LoopModel(100.0, 1.0, 100.0)
+    u = np.array([-2.0, -0.02, 0.5, 3.0])
+    m = base.with_effect(make_effect("dead_zone", width=0.1)).with_effect(
+        make_effect("saturation", limit=1.0)
+    )
+    assert m.has_maps("map_command") and not m.has_maps("map_image", "row_lag")
+    assert m.map_command(u) == pytest.approx([-1.0, 0.0, 0.4, 1.0])
+    assert base.map_command(u) is u and base.map_encoder(u) is u
+    q = 2 * np.pi / 2000
+    enc = base.with_effect(make_effect("encoder_quantization", counts=2000))
+    assert enc.map_encoder(np.array([0.4 * q, 0.6 * q])) == pytest.approx([0.0, q])
+    p = np.array([-0.2, 0.0, 0.3])
+    x, y = base.image_position(p)
+    assert x == pytest.approx(100.0 * p) and not y.any()
+    proj = base.with_effect(make_effect("projection", radius=80.0))
+    x, y = proj.image_position(p)
+    assert x == pytest.approx(80.0 * np.sin(p)) and y == pytest.approx(80.0 * (1 - np.cos(p)))
+    rs = base.with_effect(make_effect("rolling_shutter", line_time=1e-5, row=100, rows=200))
+    assert rs.row_lag(np.array([0.0, 199.0])) == pytest.approx([199e-5, 0.0])
+    assert rs.frame_exposure_window() == base.frame_exposure_window()
+    assert rs.exposure_window().end_lag == pytest.approx(99e-5)  # at the marker's row
+    assert not base.row_lag(np.array([0.0, 5.0])).any()

@@ -92,6 +92,9 @@ class Effect:
     # A stand-in is a generic shape, not a named physical effect: the diagnosis uses it only
     # where no named effect comes near it, and says so.
     stand_in: ClassVar[bool] = False
+    # What the diagnosis' noise bootstrap may resample as noise, in words ("" for nothing):
+    # such an effect is offered once more after the model is explained without it.
+    seen_as_noise: ClassVar[str] = ""
 
     def __init__(self, **values: object) -> None:
         known = {p.name: p for p in self.params}
@@ -140,6 +143,17 @@ class Effect:
         """What this effect, with these values, does physically (one sentence)."""
         return self.summary
 
+    def separate_from(self, other: Effect) -> str:
+        """The experiment that tells this effect from `other` when their fitted parameters
+        trade off ("" when this effect knows none; then each effect's own `separate`)."""
+        return ""
+
+    def read_off(self, encoder: np.ndarray) -> dict[str, float] | None:
+        """Parameters the recorded encoder readings show directly, not fitted (the
+        diagnosis adds them to this effect's values); None when the readings show that the
+        effect is absent."""
+        return {}
+
     # Contributions to the linear model; the default is none.
     def shape_motor(self, motor: MotorParameters) -> MotorParameters:
         """Change the continuous actuator."""
@@ -154,8 +168,18 @@ class Effect:
         return 0.0
 
     def shape_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
-        """Change the camera's exposure window."""
+        """Change the camera's exposure window (at the marker's image row)."""
         return window
+
+    def shape_frame_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
+        """Change the exposure window every image row shares (the simulator renders each
+        row's own lag, `row_lag`, on top); by default the whole `shape_exposure`."""
+        return self.shape_exposure(window, period)
+
+    def row_lag(self, row: np.ndarray | float) -> np.ndarray | float:
+        """Seconds by which image row `row` ends its exposure before the rows' shared
+        window does (a rolling shutter); 0 for every row by default."""
+        return 0.0
 
     def frame_lag(self) -> int:
         """Whole frames added before the centroid is available."""
@@ -175,11 +199,14 @@ class Effect:
         return position
 
     def map_image(self, position: np.ndarray, interaction_gain: float) -> np.ndarray:
-        """Image position (pixels, relative to the centre) from the arm position."""
+        """Image position (pixels, relative to the centre) from the arm position and K_I
+        (after an earlier image map: from the position the image so far shows and the pixels
+        per rad it has, LoopModel.image_position)."""
         return interaction_gain * position
 
     def map_image_row(self, position: np.ndarray) -> np.ndarray:
-        """Image row offset (pixels) of the marker from the arm position."""
+        """Image row offset (pixels) of the marker from the arm position (as `map_image`
+        sees it); the offsets of several effects add."""
         return np.zeros_like(np.asarray(position, dtype=float))
 
 
@@ -232,6 +259,22 @@ class TransportDelay(Effect):
 
     def shape_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
         return replace(window, end_lag=window.end_lag + self["seconds"])
+
+    def separate_from(self, other: Effect) -> str:
+        if isinstance(other, ExposureAveraging):
+            return (
+                "excite closer to the Nyquist frequency or record at a higher frame rate: both"
+                " lag the phase by the same d + a T/2 (d the delay, a the exposure fraction, T"
+                " the frame period), but only the exposure's averaging shapes the gain,"
+                " |1 - a/2 + (a/2) exp(-j 2 pi f T)| on the frame-sampled motion, which departs"
+                " from eq. (1)'s as f T grows"
+            )
+        if isinstance(other, MotorLag):
+            return (
+                "a step response: a delay shifts it, a lag rounds it (or the motor path's phase"
+                " alone: only the lag is on it)"
+            )
+        return ""
 
 
 class FrameDelay(Effect):
@@ -296,6 +339,9 @@ class RollingShutter(Effect):
 
     def shape_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
         return replace(window, end_lag=window.end_lag + float(self.row_lag(self["row"])))
+
+    def shape_frame_exposure(self, window: ExposureWindow, period: float) -> ExposureWindow:
+        return window  # each row's lag is its own (row_lag)
 
 
 class MotorGain(Effect):
@@ -494,6 +540,12 @@ class EncoderQuantization(Effect):
     summary = "encoder resolution"
 
     separate = "a slow ramp: the encoder advances in steps of one count"
+    seen_as_noise = "the readings' lattice"
+
+    def read_off(self, encoder: np.ndarray) -> dict[str, float] | None:
+        """The counts per revolution the readings lie on (none: no lattice, no effect)."""
+        counts = lattice_counts(encoder)
+        return None if counts is None else {"counts": counts}
 
     def explain(self, period: float) -> str:
         return (
@@ -504,6 +556,23 @@ class EncoderQuantization(Effect):
     def map_encoder(self, position: np.ndarray) -> np.ndarray:
         q = 2.0 * math.pi / self["counts"]
         return np.floor(np.asarray(position) / q + 0.5) * q
+
+
+def lattice_counts(encoder: np.ndarray) -> float | None:
+    """Counts per revolution if the encoder readings lie on a lattice, else None.
+
+    A quantised encoder reads only multiples of q = 2 pi / counts: the gaps between its distinct
+    readings are whole multiples of the smallest one.
+    """
+    e = np.unique(encoder[np.isfinite(encoder)])
+    if e.size < 3:
+        return None
+    gaps = np.diff(e)
+    q = float(np.min(gaps))
+    if q <= 0 or np.max(np.abs(gaps / q - np.round(gaps / q))) > 0.02:
+        return None
+    counts = 2 * math.pi / q
+    return float(round(counts)) if abs(counts - round(counts)) < 0.02 * counts else None
 
 
 class Projection(Effect):

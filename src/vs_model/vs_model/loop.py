@@ -92,9 +92,70 @@ class LoopModel:
             w = e.shape_exposure(w, self.period)
         return w
 
+    def frame_exposure_window(self) -> ExposureWindow:
+        """The exposure window every image row shares (each row's own lag: `row_lag`)."""
+        w = ExposureWindow()
+        for e in self.effects:
+            w = e.shape_frame_exposure(w, self.period)
+        return w
+
+    def row_lag(self, row: np.ndarray | float) -> np.ndarray | float:
+        """Seconds by which image row `row` ends its exposure before the rows' shared window
+        (`frame_exposure_window`): the effects' row lags added."""
+        lags = [e.row_lag(row) for e in self._mapping("row_lag")]
+        if not lags:
+            return np.zeros_like(np.asarray(row, dtype=float))
+        total = lags[0]
+        for lag in lags[1:]:
+            total = total + lag
+        return total
+
     def frame_lag(self) -> int:
         """Whole frames of centroid latency."""
         return sum(e.frame_lag() for e in self.effects)
+
+    # The static maps, composed in the order the effects are listed.
+    def _mapping(self, method: str) -> list[Effect]:
+        return [e for e in self.effects if e.overrides(method)]
+
+    def has_maps(self, *methods: str) -> bool:
+        """Whether an effect overrides one of the hooks `methods` (a static map, `row_lag`)."""
+        return any(e.overrides(m) for e in self.effects for m in methods)
+
+    def map_command(self, u: np.ndarray) -> np.ndarray:
+        """The drive the motor receives for commands `u`: every command map in turn."""
+        for e in self._mapping("map_command"):
+            u = e.map_command(u)
+        return u
+
+    def map_encoder(self, position: np.ndarray) -> np.ndarray:
+        """The encoder reading of true positions: every encoder map in turn."""
+        for e in self._mapping("map_encoder"):
+            position = e.map_encoder(position)
+        return position
+
+    def image_position(self, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Image (x, y) of the marker relative to the centre, pixels, for arm positions (rad):
+        K_I position, or each effect's image map in turn, the first seeing the arm's position
+        and each next one the position the image so far shows (x over the small-signal pixels
+        per rad so far, which it is given as the gain); row offsets add."""
+        k = self.interaction_gain
+        p = np.asarray(position, dtype=float)
+        x: np.ndarray | None = None
+        y: np.ndarray | None = None
+        for e in self.effects:
+            maps_x, maps_y = e.overrides("map_image"), e.overrides("map_image_row")
+            if maps_x or maps_y:
+                seen = p if x is None else x / k
+                if maps_y:
+                    row = e.map_image_row(seen)
+                    y = row if y is None else y + row
+                if maps_x:
+                    x = e.map_image(seen, k)
+            k = e.small_signal_interaction(k)
+        if x is None:
+            x = self.interaction_gain * p
+        return x, (np.zeros_like(p) if y is None else y)
 
     def small_signal_interaction(self) -> float:
         """Pixels per rad for small motions (K_I, or the arm radius with `projection`)."""

@@ -1,10 +1,11 @@
 """The simulated rig: a continuous-time actuator carrying a marker, an exposing camera, an encoder.
 
-The physics comes from a vs_model `LoopModel` (its effects are the rig's truth): the motor's
-continuous motion (K_M, `motor_gain`, `motor_lag`), the command maps (`dead_zone`,
-`asymmetric_gain`, `saturation`), the exposure window (`exposure`, `delay`, `rolling_shutter`
-row by row), the encoder (`encoder_quantization`), the image mapping (K_I or `projection`) and
-`frame_delay` (the driver stamps and delivers a frame that many frames after its exposure).
+The physics comes from a vs_model `LoopModel` (its effects are the rig's truth), each piece
+composed there from the effects' hooks: the motor's continuous motion (`motion`), the command
+maps (`map_command`), the exposure window every row shares (`frame_exposure_window`) and each
+row's own lag (`row_lag`, a rolling shutter), the encoder (`map_encoder`), the image mapping
+(`image_position`: K_I, or the effects' image maps in turn) and `frame_lag` (the driver stamps
+and delivers a frame that many frames after its exposure).
 
 Timeline: frame k is sampled at t_k = k T. The encoder reads the position at t_k; the image of
 frame k integrates the marker over [t_k - lag - D, t_k - lag]. A command takes effect at the time
@@ -12,7 +13,7 @@ the caller gives (lockstep: t_k + compute_delay; realtime: its arrival), held un
 Like a real camera the rig keeps time: frames the caller cannot take are skipped (not rendered),
 while the motion goes on.
 
-Rendering: for the integrator under a global shutter without `projection` the marker moves
+Rendering: for the integrator under a global shutter without an image map the marker moves
 straight along a row at constant speed between commands, and the image is the exposure integral
 in closed form (`Sensor.render_path`); otherwise it is the midpoint rule over instants spread
 over the exposure (`Sensor.render`).
@@ -28,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vs_model.effects import EncoderQuantization, RollingShutter, parse_effect
+from vs_model.effects import EncoderQuantization, parse_effect
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
 
@@ -109,25 +110,24 @@ class SimRig:
         self._integrator = m.order == 1 and not np.any(m.a)
         self._b, self._c = float(m.b.ravel()[0]), float(m.c.ravel()[0])
         self.k_i = model.interaction_gain
-        rolling = model.effect("rolling_shutter")
-        self.rolling = rolling if isinstance(rolling, RollingShutter) else None
-        self._row_lag0 = float(self.rolling.row_lag(0.0)) if self.rolling is not None else 0.0
-        base = model.without_effect("rolling_shutter").exposure_window()
+        # a row-by-row exposure (rolling shutter): each image row's own lag, s
+        self._rolling = model.has_maps("row_lag")
+        rows = np.arange(self.sensor.config.height, dtype=float)
+        self._row_lags = np.asarray(model.row_lag(rows)) if self._rolling else np.zeros(0)
+        self._row_lag0 = max(float(np.max(self._row_lags)), 0.0) if self._rolling else 0.0
+        base = model.frame_exposure_window()
         self.end_lag, self.duration = base.end_lag, base.duration
         self.frame_lag = model.frame_lag()
         self.samples_per_sigma = samples_per_sigma
-        radius = model.effect("projection")
-        self._px_per_drive = model.motor_parameters().velocity_gain * (
-            radius["radius"] if radius is not None else abs(self.k_i)
+        self._px_per_drive = model.motor_parameters().velocity_gain * abs(
+            model.small_signal_interaction()
         )
-        self._command_maps = [e for e in model.effects if e.overrides("map_command")]
-        self._encoder_maps = [e for e in model.effects if e.overrides("map_encoder")]
-        # every effect mapping the arm into the image (projection, a user's lens model)
-        self._projections = [
-            e for e in model.effects if e.overrides("map_image") or e.overrides("map_image_row")
-        ]
+        self._command_maps = model.has_maps("map_command")
+        self._encoder_maps = model.has_maps("map_encoder")
+        # an effect mapping the arm into the image (projection, a user's lens model)
+        self._image_maps = model.has_maps("map_image", "map_image_row")
         # straight motion along a row, one exposure window: the image in closed form
-        self._linear_path = self._integrator and self.rolling is None and not self._projections
+        self._linear_path = self._integrator and not self._rolling and not self._image_maps
         self._halves: dict[int, np.ndarray] = {}  # n -> (0.5, 1.5, ..., n - 0.5)
         x0 = np.zeros(self.motion.order)
         x0[0] = initial_position  # position is the first state
@@ -142,10 +142,9 @@ class SimRig:
     # Commands.
     def drive(self, command: float) -> float:
         """The effective drive of a command after the nonlinear command maps."""
-        u = np.asarray(float(command))
-        for e in self._command_maps:
-            u = e.map_command(u)
-        return float(u)
+        if not self._command_maps:
+            return float(command)
+        return float(self.model.map_command(np.asarray(float(command))))
 
     def command(self, u: float, at: float) -> None:
         """Apply command u from time `at` (s) on; times before the last applied event are moved
@@ -218,13 +217,9 @@ class SimRig:
     def to_pixels(self, position: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Image (x, y) of the marker for arm positions."""
         position = np.asarray(position, dtype=float)
-        if not self._projections:
+        if not self._image_maps:
             return self.centre[0] + self.k_i * position, np.full(position.shape, self.centre[1])
-        x = self.k_i * position
-        y = np.zeros_like(x)
-        for e in self._projections:
-            x = e.map_image(position, self.k_i)
-            y = e.map_image_row(position)
+        x, y = self.model.image_position(position)
         return self.centre[0] + x, self.centre[1] + y
 
     def _half(self, n: int) -> np.ndarray:
@@ -281,10 +276,9 @@ class SimRig:
             times, weights = np.array([t_k - self.end_lag]), np.ones(1)
         else:
             times, weights = self._instants_of(*self._pieces(t_k, n)[1:])
-        if self.rolling is None:
+        if not self._rolling:
             return times, weights
-        rows = np.arange(self.sensor.config.height)
-        return times[None, :] - np.asarray(self.rolling.row_lag(rows))[:, None], weights
+        return times[None, :] - self._row_lags[:, None], weights
 
     def _position(self, i: int, t: float) -> float:
         """True position at time t inside motion segment i (the integrator)."""
@@ -374,10 +368,7 @@ class SimRig:
             image = self.sensor.render(xs, ys, w)
         enc = p_k
         if self._encoder_maps:
-            reading = np.asarray(p_k)
-            for e in self._encoder_maps:
-                reading = e.map_encoder(reading)
-            enc = float(reading)
+            enc = float(self.model.map_encoder(np.asarray(p_k)))
         image = self._deliver(k, image)
         self._prune(t_k)
         return Frame(k, t_k, image, float(enc), float(p_k), (px, py), mean_px)
