@@ -63,7 +63,8 @@ class GuardedCallbacks(_NodeMixin):
         )
 
     def report(self, level: str, text: str, period: float = 1.0, key: str | None = None) -> None:
-        """Log `text` at most once per `period` s for each distinct `key` (default: the text)."""
+        """Log `text` at `level` (a logger method's name) at most once per `period` s for
+        each distinct `key` (default: the text; period 0: every time)."""
         import time
 
         last = self.__dict__.setdefault("_reported", {})
@@ -71,7 +72,16 @@ class GuardedCallbacks(_NodeMixin):
         key = text if key is None else key
         if now - last.get(key, -math.inf) >= period:
             last[key] = now
-            getattr(self.get_logger(), level)(text)
+            # one call site per level: rclpy's logger fixes the severity of each call site
+            log = self.get_logger()
+            if level == "error":
+                log.error(text)
+            elif level in ("warn", "warning"):
+                log.warn(text)
+            elif level == "info":
+                log.info(text)
+            else:
+                getattr(log, level)(text)
 
 
 class Stamped(Protocol):
