@@ -14,10 +14,9 @@ from __future__ import annotations
 
 import math
 
-from .run import EPS
+from .run import CONNECT_SETTLE, EPS
 
 RESEND_AFTER = 0.2  # wall s without the frame's command before the frame is resent
-CONNECT_SETTLE = 1.0  # wall s from the rest connected to frame 0 open loop, with no source
 LOCKSTEP_SETTLE = 0.3  # wall s from the whole loop connected to frame 0
 
 STEP, STOP, IGNORE = "step", "stop", "ignore"  # what a drive does

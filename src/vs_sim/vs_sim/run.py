@@ -15,6 +15,9 @@ import math
 from vs_common.diagnostics import GridSlots
 
 EPS = 1e-9  # s: stamps this close are the same instant
+# wall s from the graph looking connected to frame 0 (realtime), or from the rest connected to
+# frame 0 open loop while no command source is on the graph (lockstep)
+CONNECT_SETTLE = 1.0
 
 
 class SimRun:

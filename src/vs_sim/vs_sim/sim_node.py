@@ -1,33 +1,18 @@
-"""`sim_node`: the simulated camera-and-motor rig as a ROS node (thin wrapper over SimRig).
+"""`sim_node`: the simulated camera-and-motor rig as a ROS node (wiring over vs_sim.rig.SimRig).
 
 Publishes /camera/image_raw (mono8), /actuator/encoder, ground truth (/sim/true_position,
-/sim/true_pixel, /sim/exposure_mean), /diagnostics (about 1 Hz) and, in lockstep, /clock. Drives
-the motor from /sim/drive (sensor_msgs/JointState, velocity[0]; header.stamp the instant the
-board applies it), held until the next command, or until the simulated motor
-board's own watchdog zeroes it (`board_watchdog_periods` frame periods without a command: the
-backstop when the actuator process dies or stalls).
+/sim/true_pixel, /sim/exposure_mean, while subscribed), /diagnostics (about 1 Hz) and, in
+lockstep, /clock. Drives the motor from /sim/drive (sensor_msgs/JointState, velocity[0];
+header.stamp the instant the board applies it), held until the next command, or until the
+simulated board's own watchdog zeroes it (`board_watchdog_periods` frame periods without one).
 
-Clock modes:
-- realtime: a frame-clock thread sleeps to absolute wall-clock instants start + k T (an rclpy
-  timer drifts: each period counts from the previous callback). Like a real camera it never
-  falls behind: a frame whose instant passed by more than `frame_deadline` periods is dropped
-  (counted), the motion goes on. A drive takes effect at its stamp, or on arrival when it
-  arrives later (counted late), plus any `compute_delay` effect of the rig. With a command
-  source on the graph, `duration` counts from the loop closing (the first drive), so a loop
-  whose discovery completes late under load still runs for the whole duration; the frames
-  before it are counted (`frames_before_loop_closed`);
-- lockstep: sim time, published on /clock; frame k+1 is produced as soon as the drive for
-  frame k (stamped at or after frame k's instant) arrives. Without it for RESEND_AFTER s (a
-  message lost, e.g. while DDS discovery completes), frame k's image and encoder are sent
-  again with the same stamp (the nodes answer a repeated stamp with their previous command);
-  after `lockstep_timeout` s the sim advances without it and says so. With no command source
-  on /sim/drive (no publisher CONNECT_SETTLE s after the rest of the graph connected) the sim
-  says so once and runs open loop at full speed; the first source that appears (a publisher
-  or a drive) locks every later frame to its drive.
-
-Either clock ends the run after `duration`, or after the last frame an experiment announces
-(its stamp, latched on `vs/last_frame`): in lockstep once that frame's drive is in, so the run
-ends at a frame boundary.
+Clock modes: realtime, frame k at the wall-clock instant start + k T, dropped when it cannot
+be made (vs_sim.frame_clock), a drive applied at its stamp or on arrival when later (counted
+late), `duration` counted from the loop closing when a command source is on the graph
+(vs_sim.run); lockstep, sim time on /clock, each frame waiting for its drive, resent or
+advanced without it, open loop while no command source is on the graph (vs_sim.lockstep).
+Either ends the run after `duration`, or after the last frame an experiment announces on
+`vs/last_frame` (in lockstep once that frame's drive is in).
 """
 
 from __future__ import annotations
@@ -49,7 +34,9 @@ from vs_common.node import VsNode, run
 from vs_common.qos import profile
 from vs_common.stamps import from_stamp, to_stamp
 
-from .lockstep import ADVANCE, CONNECT_SETTLE, IGNORE, OPEN_LOOP, RESEND, STEP, STOP, Lockstep
+from . import messages
+from .frame_clock import FrameClock
+from .lockstep import ADVANCE, IGNORE, OPEN_LOOP, RESEND, STEP, STOP, Lockstep
 from .parameters import PARAMETERS, sensor_config, sim_model, wait_for
 from .rig import Frame, SimRig
 from .run import SimRun
@@ -110,56 +97,31 @@ class SimNode(VsNode):
             self.create_timer(min(timeout / 4, 0.05), self.on_lockstep_timer)
         else:
             self.run.start = time.time()
-            self.stop = threading.Event()
-            self.clock_thread = threading.Thread(target=self.frame_clock, daemon=True)
-            self.clock_thread.start()
+            self.frame_clock = FrameClock(
+                self.run,
+                self.lock,
+                self.make_frame,
+                self.loop_connected,
+                self.has_source,
+                self.report,
+                self.start_timeout,
+            )
+            self.frame_clock.start()
             self.create_timer(0.05, self._check_duration)
 
     # Realtime: frame k's instant is start + k T; commands take effect on arrival.
-    def frame_clock(self) -> None:
-        created = time.monotonic()
-        connected = None
-        while not self.stop.is_set() and time.monotonic() - created < self.start_timeout:
-            try:
-                if connected is None and self.loop_connected():
-                    connected = time.monotonic()
-            except Exception:  # noqa: BLE001 - shut down while waiting
-                return
-            # the others' side of discovery may lag ours (slow under load): a second more
-            if connected is not None and time.monotonic() - connected > CONNECT_SETTLE:
-                break
-            time.sleep(0.01)
-        run = self.run
-        with self.lock:  # drives stamped against the start from here on
-            run.begin(time.time(), self.has_source())
-        period = self.model.period
-        k = 0
-        while not self.stop.is_set():
-            delay = run.start + k * period - time.time()
-            if delay > 0 and self.stop.wait(delay):
-                return
-            made = run.skip_to(k, time.time() - run.start)
-            if made != k:  # cannot make this instant: dropped with every instant already past
-                k = made
-                continue
-            with self.lock:
-                frame = self.rig.advance(k)
-            self._report_board_stop()
-            try:
-                self.publish(frame, run.start)
-            except Exception as exc:  # noqa: BLE001 - the context ends under this thread
-                if self.stop.is_set() or not self.context.ok():
-                    return
-                self.report("error", f"publishing frame {frame.index} failed: {exc}")
-            k += 1
-            if run.gave_up_waiting(k):
-                self.report(
-                    "warn",
-                    f"no drive in {self.start_timeout:g} s of frames: the duration counts from"
-                    " frame 0",
-                )
-            if run.clock_done(k):
-                return
+    def make_frame(self, k: int) -> bool:
+        """Frame k, published (the frame clock's thread); False once the context ended."""
+        with self.lock:
+            frame = self.rig.advance(k)
+        self._report_board_stop()
+        try:
+            self.publish(frame, self.run.start)
+        except Exception as exc:  # noqa: BLE001 - the context ends under this thread
+            if self.frame_clock.stop.is_set() or not self.context.ok():
+                return False
+            self.report("error", f"publishing frame {frame.index} failed: {exc}")
+        return True
 
     def on_drive(self, msg: JointState) -> None:
         if not msg.velocity or not math.isfinite(msg.velocity[0]):
@@ -323,30 +285,15 @@ class SimNode(VsNode):
         if line is not None:
             self.get_logger().warning(line)
 
-    def publish_loop(self, frame: Frame, origin: float = 0.0) -> object:
+    def publish_loop(self, frame: Frame, origin: float = 0.0) -> Time:
         """Send the frame's image and encoder (the loop's inputs); returns their stamp."""
         stamp = to_stamp(origin + frame.stamp)
-        img = self._image(frame, stamp)
+        img = messages.image(frame, stamp, self.frame_id)
         self.pub_image.publish(img)
         if self.pub_info.get_subscription_count():  # beside the image, for whoever listens
             self.pub_info.publish(camera_info(img.header, img.width, img.height))
-        enc = JointState()
-        enc.header.stamp = stamp
-        enc.name = ["arm"]
-        enc.position = [frame.encoder]
-        self.pub_encoder.publish(enc)
+        self.pub_encoder.publish(messages.position(stamp, frame.encoder))
         return stamp
-
-    def _image(self, frame: Frame, stamp: object) -> Image:
-        img = Image()
-        img.header.stamp = stamp
-        img.header.frame_id = self.frame_id
-        img.height, img.width = frame.image.shape
-        img.encoding = "mono8"
-        img.is_bigendian = 0
-        img.step = img.width
-        img.data = frame.image.tobytes()
-        return img
 
     def publish(self, frame: Frame, origin: float) -> None:
         """Send the frame's image and encoder, then the ground truth to whoever listens (none
@@ -354,22 +301,13 @@ class SimNode(VsNode):
         stamp = self.publish_loop(frame, origin)
         self.run.frames += 1
         if self.pub_true.get_subscription_count():
-            true = JointState()
-            true.header.stamp = stamp
-            true.name = ["arm"]
-            true.position = [frame.true_position]
-            self.pub_true.publish(true)
+            self.pub_true.publish(messages.position(stamp, frame.true_position))
         for pub, (x, y) in (
             (self.pub_true_px, frame.true_pixel),
             (self.pub_mean_px, frame.exposure_mean_pixel),
         ):
-            if not pub.get_subscription_count():
-                continue
-            pt = PointStamped()
-            pt.header.stamp = stamp
-            pt.header.frame_id = self.frame_id
-            pt.point.x, pt.point.y = float(x), float(y)
-            pub.publish(pt)
+            if pub.get_subscription_count():
+                pub.publish(messages.point(stamp, self.frame_id, x, y))
 
     # The end.
     def duration_reached(self) -> bool:
@@ -387,8 +325,7 @@ class SimNode(VsNode):
 
     def destroy_node(self) -> None:
         if self.clock_mode == "realtime":
-            self.stop.set()
-            self.clock_thread.join(timeout=2.0)
+            self.frame_clock.close()
         super().destroy_node()
 
 

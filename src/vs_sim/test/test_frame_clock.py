@@ -1,0 +1,39 @@
+"""The live frame clock without ROS: frames at their wall-clock instants, the run's start set
+once the loop is connected, the end after the duration."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from vs_sim.frame_clock import FrameClock
+from vs_sim.run import SimRun
+
+
+def test_frames_come_at_their_instants_and_the_clock_ends_after_the_duration(monkeypatch):
+    monkeypatch.setattr("vs_sim.frame_clock.CONNECT_SETTLE", 0.0)
+    run = SimRun(0.01, 0.1, lockstep=False)
+    made: list[tuple[int, float]] = []
+
+    def make(k: int) -> bool:
+        made.append((k, time.time()))
+        return True
+
+    clock = FrameClock(run, threading.Lock(), make, lambda: True, lambda: False, print, 5.0)
+    clock.start()
+    clock.thread.join(timeout=5.0)
+    assert not clock.thread.is_alive() and run.running and not run.expect_drives
+    ks = [k for k, _ in made]
+    assert ks[0] == 0 and ks[-1] == 10 and len(ks) + run.dropped == 11
+    for k, t in made:
+        assert t >= run.start + k * 0.01 - 1e-6  # never before its instant
+
+
+def test_a_failed_frame_stops_the_clock():
+    run = SimRun(0.01, 0.0, lockstep=False)
+    clock = FrameClock(
+        run, threading.Lock(), lambda k: False, lambda: True, lambda: True, print, 0.0
+    )
+    clock.start()
+    clock.thread.join(timeout=5.0)
+    assert not clock.thread.is_alive() and run.expect_drives
