@@ -23,7 +23,6 @@ import time
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
-from rclpy.timer import Timer
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
@@ -36,12 +35,10 @@ from vs_common.stamps import from_stamp, to_stamp
 
 from . import messages
 from .frame_clock import FrameClock
-from .lockstep import ADVANCE, IGNORE, OPEN_LOOP, RESEND, STEP, STOP, Lockstep
+from .lockstep import LockstepClock
 from .parameters import PARAMETERS, sensor_config, sim_model, wait_for
 from .rig import Frame, SimRig
 from .run import SimRun
-
-OPEN_LOOP_BURST = 0.01  # lockstep open loop: wall s of frames per timer callback
 
 
 class SimNode(VsNode):
@@ -87,14 +84,14 @@ class SimNode(VsNode):
         )
         self.create_subscription(Time, T.LAST_FRAME.name, self.on_last_frame, profile("latched"))
         self.status = StatusPublisher(self, self.run.status)
-        self.current: Frame | None = None
         self.lock = threading.Lock()
         if self.clock_mode == "lockstep":
             self.pub_clock = self.create_publisher(Clock, "/clock", 10)
             timeout = v.number("lockstep_timeout")
-            self.lockstep = Lockstep(time.monotonic(), self.start_timeout, timeout)
-            self.open_timer: Timer | None = None  # open loop: the timer that steps the frames
-            self.create_timer(min(timeout / 4, 0.05), self.on_lockstep_timer)
+            self.lockstep = LockstepClock(
+                self.rig, self.run, self, self.start_timeout, timeout, self.sub_drive.topic_name
+            )
+            self.create_timer(min(timeout / 4, 0.05), self.lockstep.tick)
         else:
             self.run.start = time.time()
             self.frame_clock = FrameClock(
@@ -148,25 +145,7 @@ class SimNode(VsNode):
                     )
                 self.rig.command(u, at + lag)
             return
-        if self.finished:
-            return
-        if self.open_timer is not None:  # a command source, before the graph showed it
-            self.lock_to_source()
-        t_k = self.rig.k * self.model.period
-        verdict = self.lockstep.drive(stamp, u, t_k)
-        if verdict == STOP:
-            self.rig.command(u, stamp + lag)  # a stop after this frame's drive: no step
-        elif verdict == IGNORE:
-            self.report(
-                "warn",
-                f"lockstep: ignoring a drive for an earlier frame (stamped {stamp:.6f} s,"
-                f" frame {self.rig.k} is at {t_k:.6f} s)",
-                period=5.0,
-            )
-        else:
-            self.run.drives += 1
-            self.rig.command(u, stamp + lag)
-            self.step_or_end()
+        self.lockstep.drive(u, stamp, lag)
 
     def on_last_frame(self, msg: Time) -> None:
         """An experiment's last frame: the run ends with it."""
@@ -194,89 +173,15 @@ class SimNode(VsNode):
         return (self.clock_mode == "realtime" or self.has_source()) and self.inputs_connected()
 
     # Lockstep.
-    def start_open_loop(self) -> None:
-        """No command source: frames at full speed, the drive held (the board's watchdog as
-        set), until a source appears."""
-        self.get_logger().info(
-            f"lockstep: no command source on {self.sub_drive.topic_name}: running open loop at"
-            " full speed; a source that appears locks each later frame to its drive"
-        )
-        self.open_timer = self.create_timer(0.001, self.on_open_loop)
-
-    def on_open_loop(self) -> None:
-        """Open loop: frames for OPEN_LOOP_BURST s, unless a command source appeared."""
-        if self.finished or self.open_timer is None:
-            return
-        if self.has_source():
-            self.lock_to_source()
-            return
-        until = time.monotonic() + OPEN_LOOP_BURST
-        while time.monotonic() < until:
-            if self.duration_reached():
-                self.stop_open_loop()
-                self._report_end()
-                return
-            self.step()
-            self.run.open_loop_frames += 1
-
-    def stop_open_loop(self) -> None:
-        if self.open_timer is not None:
-            self.destroy_timer(self.open_timer)
-            self.open_timer = None
-
-    def lock_to_source(self) -> None:
-        """A command source appeared: the frame just produced waits for its drive, and so does
-        every later one."""
-        self.stop_open_loop()
-        self.get_logger().info(
-            f"lockstep: a command source is on {self.sub_drive.topic_name}: from frame"
-            f" {max(self.rig.k, 0)} each frame waits for its drive"
-        )
-        self.lockstep.sent(time.monotonic())
-
-    def on_lockstep_timer(self) -> None:
-        now = time.monotonic()
-        if self.finished or self.open_timer is not None:
-            return
-        if self.run.frames == 0:
-            verdict = self.lockstep.start(now, self.inputs_connected(), self.has_source())
-            if verdict == STEP:
-                self.step()
-            elif verdict == OPEN_LOOP:
-                self.start_open_loop()
-            return
-        verdict = self.lockstep.waiting(now, self.current is not None)
-        if verdict == ADVANCE:
-            self.run.late_frames += 1
-            self.report(
-                "warn",
-                f"lockstep: no command for frame {self.rig.k} after {self.lockstep.timeout:g} s:"
-                " advancing without it (the run is no longer deterministic)",
-            )
-            self.step_or_end()
-        elif verdict == RESEND and self.current is not None:
-            # a message of the loop was lost (DDS discovery is asymmetric at start-up): send
-            # the frame again, stamped as before; the nodes answer a repeated stamp again
-            self.get_logger().warning(
-                f"lockstep: frame {self.rig.k} resent: no command"
-                f" {now - self.lockstep.waiting_since:.2f} s after it"
-            )
-            self.publish_loop(self.current)
-
-    def step_or_end(self) -> None:
-        """The next frame, or the end of the run after its last."""
-        if self.duration_reached():
-            self._report_end()
-        else:
-            self.step()
-
-    def step(self) -> None:
-        frame = self.rig.advance()
-        self._report_board_stop()
+    def publish_frame(self, frame: Frame) -> None:
         self.pub_clock.publish(Clock(clock=to_stamp(frame.stamp)))
         self.publish(frame, 0.0)
-        self.current = frame
-        self.lockstep.sent(time.monotonic())
+
+    def end(self, line: str) -> None:
+        """The run is complete: its closing line, the last status, the end of the spin."""
+        self.get_logger().info(line)
+        self.status.publish()
+        self.finish(0)
 
     # Publishing.
     def _report_board_stop(self) -> None:
@@ -310,18 +215,10 @@ class SimNode(VsNode):
                 pub.publish(messages.point(stamp, self.frame_id, x, y))
 
     # The end.
-    def duration_reached(self) -> bool:
-        return self.run.duration_reached(self.rig.k)
-
-    def _report_end(self) -> None:
-        self.get_logger().info(self.run.end_line(self.rig.k))
-        self.status.publish()
-        self.finish(0)
-
     def _check_duration(self) -> None:
         """Realtime: stop after the last frame (lockstep waits for its command first)."""
-        if not self.finished and self.duration_reached():
-            self._report_end()
+        if not self.finished and self.run.duration_reached(self.rig.k):
+            self.end(self.run.end_line(self.rig.k))
 
     def destroy_node(self) -> None:
         if self.clock_mode == "realtime":
