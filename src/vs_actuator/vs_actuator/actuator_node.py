@@ -19,7 +19,6 @@ drives zero.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
@@ -39,8 +38,15 @@ from vs_common.qos import profile
 from vs_common.stamps import from_stamp, to_stamp
 
 from .actuation import Actuation
-from .drivers import Driver, NullDriver, SerialDriver, SimDriver
-from .parameters import CONFIGURE_PARAMETERS, DRIVERS, LIMIT_PARAMETERS, PARAMETERS, limits_from
+from .parameters import (
+    CONFIGURE_PARAMETERS,
+    DRIVERS,
+    LIMIT_PARAMETERS,
+    PARAMETERS,
+    configure_refusal,
+    driver_maker,
+    limits_from,
+)
 from .safety import Decision, Limits
 
 Success, Failure = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
@@ -115,14 +121,9 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         ok = reject_choices(params, {"driver": DRIVERS})
         if not ok.successful:
             return ok
-        names = {p.name for p in params}
-        early = sorted(names & set(CONFIGURE_PARAMETERS))
-        if early and self.act.configured:
-            return SetParametersResult(
-                successful=False,
-                reason=f"{early[0]} is read at configure: deactivate and clean up the node,"
-                " set it, configure again",
-            )
+        refused = configure_refusal([p.name for p in params], self.act.configured)
+        if refused is not None:
+            return SetParametersResult(successful=False, reason=refused)
         changes = {p.name: p.value for p in params if p.name in LIMIT_PARAMETERS}
         if not changes:
             return SetParametersResult(successful=True)
@@ -140,18 +141,10 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
 
     # Lifecycle.
     def on_configure(self, state: LifecycleState) -> TransitionCallbackReturn:
-        par = lambda name: self.get_parameter(name).value  # noqa: E731
-        name = str(par("driver"))
-        makers = {
-            "sim": lambda: SimDriver(self.send_sim, self.now),
-            "serial": lambda: SerialDriver(
-                str(par("port")),
-                bool(par("expect_ack")),
-                board_watchdog=int(par("board_watchdog_periods")) * self.frame_period,
-            ),
-        }
-        make: Callable[[], Driver] = makers.get(name, NullDriver)
-        unset = [n for n in ("position_min", "position_max") if math.isnan(par(n))]
+        par = {n: self.get_parameter(n).value for n in (*CONFIGURE_PARAMETERS, *LIMIT_PARAMETERS)}
+        name = str(par["driver"])
+        make = driver_maker(par, self.frame_period, self.send_sim, self.now)
+        unset = [n for n in ("position_min", "position_max") if math.isnan(par[n])]
         error = self.act.configure(name, make, unset)
         if error is not None:
             self.get_logger().error(error)

@@ -1,10 +1,10 @@
 """The actuator node's parameters: one table (docs/parameters.md is generated from it), the
-groups its set-parameters callback treats alike, and the limits they make."""
+groups its set-parameters callback treats alike, and what they make: the limits, the driver."""
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Collection, Mapping
 
 from vs_common.parameters import (
     Parameter,
@@ -14,6 +14,7 @@ from vs_common.parameters import (
     qos_parameter,
 )
 
+from .drivers import Driver, NullDriver, SerialDriver, SimDriver
 from .safety import DEFAULT_LIMITS, Limits
 
 DRIVERS = ("null", "sim", "serial")
@@ -109,3 +110,36 @@ def limits_from(values: Mapping[str, object], frame_period: float) -> Limits:
         watchdog_periods=v.integer("watchdog_periods"),
         max_command_age=v.number("max_command_age"),
     )
+
+
+def configure_refusal(names: Collection[str], configured: bool) -> str | None:
+    """Why a set of the parameters `names` is refused (a driver parameter while configured),
+    or None."""
+    early = sorted(set(names) & set(CONFIGURE_PARAMETERS))
+    if early and configured:
+        return (
+            f"{early[0]} is read at configure: deactivate and clean up the node, set it,"
+            " configure again"
+        )
+    return None
+
+
+def driver_maker(
+    values: Mapping[str, object],
+    frame_period: float,
+    send: Callable[[float, float], None],
+    now: Callable[[], float],
+) -> Callable[[], Driver]:
+    """What opens the driver of the CONFIGURE_PARAMETERS `values`: the sim driver sends
+    through `send` (drive, instant), stops at `now()`."""
+    v = ParameterValues(values)
+    name = v.text("driver")
+    if name == "sim":
+        return lambda: SimDriver(send, now)
+    if name == "serial":
+        return lambda: SerialDriver(
+            v.text("port"),
+            v.flag("expect_ack"),
+            board_watchdog=v.integer("board_watchdog_periods") * frame_period,
+        )
+    return NullDriver
