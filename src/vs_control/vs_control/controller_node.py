@@ -38,6 +38,7 @@ from vs_common.parameters import (
 from vs_common.qos import profile
 from vs_common.stamps import from_stamp
 from vs_model.errors import ModelError
+from vs_model.testbed import TESTBED
 
 from .servo import (
     KINDS,
@@ -58,8 +59,8 @@ PARAMETERS = ParameterSchema(
     ),
     Parameter("model", "paper", "design model: file or built-in"),
     Parameter("frame_rate", 100.0, "loop rate, Hz", 1.0, 5000.0),
-    Parameter("motor_velocity_gain", 1.0, "K_M", 1e-9, 1e9),
-    Parameter("interaction_gain", 100.0, "K_I, px/rad", 1e-9, 1e9),
+    Parameter("motor_velocity_gain", TESTBED.motor_velocity_gain, "K_M", 1e-9, 1e9),
+    Parameter("interaction_gain", TESTBED.interaction_gain, "K_I, px/rad", 1e-9, 1e9),
     Parameter("reference_kind", "ramp", "deadbeat target", choices=("step", "ramp")),
     Parameter("natural_period", 10.0, "rst: 1/(wn T)", 0.1, 1e4),
     Parameter("integrator", False, "rst: add an integrator"),

@@ -46,6 +46,7 @@ from vs_common.stamps import from_stamp, to_stamp
 from vs_model.bla import Layout, bla
 from vs_model.errors import ModelError
 from vs_model.sine import phasor, ratio_db_deg
+from vs_model.testbed import TESTBED
 
 from .calibration import calibration_commands, estimate
 from .identification import Segment, SteppedSine, encoder_loop_gain, format_result
@@ -57,7 +58,7 @@ CENTROID_QUEUE = 2000  # centroids the subscription keeps when they come in a bu
 
 ENCODER_LOOP = ParameterSchema(
     Parameter("frame_rate", 100.0, "frame rate, Hz", 1.0, 5000.0),
-    Parameter("motor_velocity_gain", 1.0, "K_M, rad/s per unit", 1e-9, 1e9),
+    Parameter("motor_velocity_gain", TESTBED.motor_velocity_gain, "K_M, rad/s per unit", 1e-9, 1e9),
     Parameter("wait_for_start", False, "command 0 until the node's start service is called"),
     qos_parameter("command", "best_effort"),
     qos_parameter("encoder", "sensor_data"),

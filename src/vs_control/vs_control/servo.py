@@ -27,6 +27,7 @@ from vs_model.effects import ComputeDelay
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
 from vs_model.modelfile import load
+from vs_model.testbed import TESTBED
 
 from .design import DesignRequest, design
 from .loop_simulation import ControlLaw
@@ -40,8 +41,8 @@ class ServoSettings:
     kind: str = "deadbeat"  # p, deadbeat, rst or auto (resolve_kind)
     model: str = "paper"
     frame_rate: float = 100.0
-    motor_velocity_gain: float = 1.0
-    interaction_gain: float = 100.0
+    motor_velocity_gain: float = TESTBED.motor_velocity_gain
+    interaction_gain: float = TESTBED.interaction_gain
     reference: str = "ramp"
     natural_period: float = 10.0
     integrator: bool = False

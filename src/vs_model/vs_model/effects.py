@@ -16,6 +16,7 @@ import numpy as np
 
 from .discretize import ContinuousMotion
 from .errors import ModelError
+from .testbed import TESTBED
 
 
 @dataclass(frozen=True)
@@ -536,7 +537,11 @@ class EncoderQuantization(Effect):
     name = "encoder_quantization"
     path = "motor"
     linear = False
-    params = (Param("counts", "counts per revolution", 2000.0, 0.0, 1e9, integer=True),)
+    params = (
+        Param(
+            "counts", "counts per revolution", float(TESTBED.encoder_counts), 0.0, 1e9, integer=True
+        ),
+    )
     summary = "encoder resolution"
 
     separate = "a slow ramp: the encoder advances in steps of one count"

@@ -32,22 +32,11 @@ import numpy as np
 from vs_model.effects import EncoderQuantization, parse_effect
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
+from vs_model.testbed import TESTBED
 
 from .render import Sensor, SensorConfig
 
-
-@dataclass(frozen=True)
-class RigDefaults:
-    """The simulated rig's constants where the paper gives none or its test bed's: K_I in
-    pixels per rad, K_M in rad/s per unit command, the encoder's counts per revolution (500
-    pulses read x4)."""
-
-    interaction_gain: float = 100.0
-    motor_velocity_gain: float = 1.0
-    encoder_counts: int = 2000
-
-
-RIG = RigDefaults()
+RIG = TESTBED  # the simulated rig's constants (vs_model.testbed)
 
 
 def rig_model(

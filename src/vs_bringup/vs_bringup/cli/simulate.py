@@ -1,0 +1,90 @@
+"""The `vs simulate` verb: an experiment on the simulated rig without ROS, to a bag."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from vs_sim.rig import RIG
+
+from .common import Parser, UsageError, positive
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from vs_control.identification import SteppedSine
+    from vs_control.multisine import Multisine, odd_multisine
+    from vs_experiments.offline import sim_model, simulate_ident, write_bag
+
+    if Path(args.record).exists():
+        raise UsageError(f"{args.record} exists: choose a new bag name")
+    rig = sim_model(args.fs, args.effect, args.interaction_gain)
+    args.amplitude = args.amplitude or [0.1]
+    plan: SteppedSine | Multisine
+    if args.signal == "multisine":
+        plan = odd_multisine(
+            args.fs,
+            args.f_min * args.fs,
+            args.f_max * args.fs,
+            args.amplitude[0],
+            args.periods,
+            args.realisations,
+            seed=args.seed,
+        )
+        what = (
+            f"an odd multisine, {len(plan.lines)} lines ({len(plan.detection)} left out),"
+            f" {plan.realisations} realisations of {plan.periods} periods"
+        )
+    else:
+        plan = SteppedSine(
+            args.fs,
+            tuple(np.round(np.linspace(args.f_min, args.f_max, args.frequencies) * args.fs, 6)),
+            tuple(args.amplitude),
+        )
+        what = "stepped sines"
+    frames = plan.reference().size
+    print(f"simulating {rig.describe()}: {frames / args.fs:.1f} s ({frames} frames) of {what}")
+    run = simulate_ident(
+        rig,
+        plan,
+        seed=args.seed,
+        progress=lambda k, n: print(f"\r  frame {k}/{n}", end="", flush=True),
+    )
+    print()
+    write_bag(run, args.record)
+    print(f"wrote {args.record}")
+    return 0
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    """The `vs simulate` verb's part of the parser."""
+    si = sub.add_parser("simulate", help="run an experiment on the simulated rig, no ROS")
+    si_sub = si.add_subparsers(dest="experiment", required=True, parser_class=Parser)
+    sid = si_sub.add_parser("ident", help="the closed-loop identification, to a bag")
+    sid.add_argument("--record", required=True, metavar="BAG", help="new bag to write")
+    sid.add_argument("--fs", type=positive, default=100.0, help="frame rate, Hz")
+    sid.add_argument(
+        "--effect",
+        action="append",
+        default=[],
+        metavar="EFFECT[:NAME=VALUE,...]",
+        help="a physical effect of the simulated rig (repeatable; hidden from the analysis)",
+    )
+    sid.add_argument("--amplitude", type=positive, action="append", help="rad (repeatable)")
+    sid.add_argument("--frequencies", type=int, default=20, help="number of frequencies")
+    sid.add_argument("--f-min", type=positive, default=0.01, help="fraction of fs")
+    sid.add_argument("--f-max", type=positive, default=0.2, help="fraction of fs")
+    sid.add_argument(
+        "--interaction-gain", type=positive, default=RIG.interaction_gain, help="K_I, px/rad"
+    )
+    sid.add_argument("--seed", type=int, default=0, help="noise seed (and the multisine's phases)")
+    sid.add_argument(
+        "--signal",
+        choices=("stepped_sine", "multisine"),
+        default="stepped_sine",
+        help="stepped sines (the paper's), or a random-phase odd multisine on [f-min, f-max]",
+    )
+    sid.add_argument("--periods", type=int, default=2, help="multisine: measured periods")
+    sid.add_argument("--realisations", type=int, default=2, help="multisine: realisations")
+    sid.set_defaults(func=cmd_simulate, amplitude=None)
