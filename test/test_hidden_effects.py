@@ -317,7 +317,7 @@ def test_saturation_is_judged_from_the_amplitude_dependence(tmp_path):
     result = diagnose(m, builtin("paper", 100.0))
     best = result.candidates[0]
     assert best.effect == "saturation" and result.explained
-    assert best.params.limit == pytest.approx(1.5, rel=0.1)
+    assert best.params["limit"] == pytest.approx(1.5, rel=0.1)
     assert best.error_after < result.baseline_error["motor"] / 5
     assert "changes by" in result.explanation  # the amplitude dependence is the evidence
 
