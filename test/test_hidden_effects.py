@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from vs_analysis.compare import compare, measure
-from vs_analysis.diagnose import diagnose
+from vs_analysis.diagnose import DiagnosisResult, diagnose
 from vs_bringup.offline import sim_model, simulate_ident, write_bag
 from vs_control.identification import SteppedSine
 from vs_model.discretize import ContinuousMotion
@@ -50,18 +50,19 @@ CASES = [
 @pytest.mark.parametrize("name,fs,hidden,amps,param,true", CASES, ids=[c[0] for c in CASES])
 def test_diagnosis_names_the_hidden_effect(tmp_path, name, fs, hidden, amps, param, true):
     m = run_bag(tmp_path, fs, [hidden], amps)
-    result, improved = diagnose(m, builtin("paper", fs))
-    best = result["candidates"][0]
-    named = {best["effect"], *result["indistinguishable"]}
-    assert name in named, result["explanation"]
-    found = next(c for c in result["candidates"] if c["effect"] == name)
-    assert found["params"][param] == pytest.approx(true, rel=0.10)
-    path = found["path"]
-    before = result["baseline_error"][path]
-    assert found["error_after"] < before / 5
+    result = diagnose(m, builtin("paper", fs))
+    improved = result.improved
+    best = result.candidates[0]
+    named = {best.effect, *result.indistinguishable}
+    assert name in named, result.explanation
+    found = next(c for c in result.candidates if c.effect == name)
+    assert found.params[param] == pytest.approx(true, rel=0.10)
+    path = found.path
+    before = result.baseline_error[path]
+    assert found.error_after < before / 5
     # the hidden effect and, unless it is the lattice itself, the sim's own encoder
     assert found_besides_the_lattice(result, improved) == {name}
-    assert result["final"]["explained"] and result["final"]["noise_ratio"] < 1.5
+    assert result.final.explained and result.final.noise_ratio < 1.5
     # the improved model, compared as a user would, shows the same fall
     assert compare(m, improved)[path]["error"] < before / 5
 
@@ -78,23 +79,24 @@ def test_the_lattice_found_after_the_best_effect_explains_is_said_too(tmp_path):
         ),
         bag,
     )
-    result, improved = diagnose(measure(bag), builtin("paper", 100.0))
-    assert result["explained"] and result["final"]["effects"] == ["delay", "encoder_quantization"]
+    result = diagnose(measure(bag), builtin("paper", 100.0))
+    improved = result.improved
+    assert result.explained and result.final.effects == ("delay", "encoder_quantization")
     assert improved.effect("encoder_quantization")["counts"] == 2000
     assert (
         "The final model also has encoder_quantization: the encoder reads whole counts"
-        in (result["explanation"])
+        in (result.explanation)
     )
 
 
 def test_delay_and_rolling_shutter_are_reported_together_with_the_experiment(tmp_path):
     m = run_bag(tmp_path, 100.0, ["delay:seconds=0.0013"])
-    result, _ = diagnose(m, builtin("paper", 100.0))
-    assert result["candidates"][0]["effect"] == "delay"
-    assert result["indistinguishable"] == ["rolling_shutter"]
-    assert "delay is indistinguishable on this data from rolling_shutter" in result["explanation"]
-    assert "another image row" in result["explanation"]
-    assert "phase lag growing linearly with frequency" in result["explanation"]
+    result = diagnose(m, builtin("paper", 100.0))
+    assert result.candidates[0].effect == "delay"
+    assert result.indistinguishable == ("rolling_shutter",)
+    assert "delay is indistinguishable on this data from rolling_shutter" in result.explanation
+    assert "another image row" in result.explanation
+    assert "phase lag growing linearly with frequency" in result.explanation
 
 
 SIM_ENCODER = "encoder_quantization:counts=2000"  # the sim's encoder (vs_sim.rig)
@@ -110,10 +112,10 @@ def true_error(m, fs: float, effects: list) -> dict[str, float]:
     return {p: res[p]["error"] for p in ("camera", "motor")}
 
 
-def found_besides_the_lattice(result: dict, improved) -> set[str]:  # noqa: ANN001
+def found_besides_the_lattice(result: DiagnosisResult, improved) -> set[str]:  # noqa: ANN001
     """The effects found, less the sim's own 2000-count encoder, which the paper model lacks
     and the diagnosis rightly finds beside the hidden ones (another count is kept)."""
-    found = set(result["final"]["effects"])
+    found = set(result.final.effects)
     if (
         "encoder_quantization" in found
         and improved.effect("encoder_quantization")["counts"] == 2000
@@ -128,16 +130,17 @@ def test_a_combination_of_two_is_found_one_at_a_time(tmp_path):
     paper model with exactly these two effects (1.0 times seen)."""
     hidden = ["delay:seconds=0.0015", "motor_lag:tau=0.002"]
     m = run_bag(tmp_path, 100.0, hidden)
-    result, improved = diagnose(m, builtin("paper", 100.0))
-    assert not result["explained"]  # no single effect explains both paths
+    result = diagnose(m, builtin("paper", 100.0))
+    improved = result.improved
+    assert not result.explained  # no single effect explains both paths
     assert found_besides_the_lattice(result, improved) == {"delay", "motor_lag"}
-    assert result["final"]["explained"]
+    assert result.final.explained
     assert improved.effect("delay")["seconds"] == pytest.approx(0.0015, rel=0.1)
     assert improved.effect("motor_lag")["tau"] == pytest.approx(0.002, rel=0.1)
     best = true_error(m, 100.0, hidden)
     for path in ("camera", "motor"):
-        assert result["final"]["error"][path] < result["baseline_error"][path] / 5
-        assert result["final"]["error"][path] <= 1.5 * best[path], path
+        assert result.final.error[path] < result.baseline_error[path] / 5
+        assert result.final.error[path] <= 1.5 * best[path], path
 
 
 class StructuralResonance(Effect):
@@ -163,23 +166,24 @@ def test_an_effect_outside_the_catalogue_beside_one_inside_it(tmp_path):
     model predicts within each frame, so the camera path inherits a motor-path misfit."""
     hidden = [StructuralResonance(), "delay:seconds=0.0013"]
     m = run_bag(tmp_path, 100.0, hidden)
-    result, improved = diagnose(m, builtin("paper", 100.0))
+    result = diagnose(m, builtin("paper", 100.0))
+    improved = result.improved
     assert found_besides_the_lattice(result, improved) == {"motor_dynamics", "delay"}
     assert improved.effect("delay")["seconds"] == pytest.approx(0.0013, rel=0.1)
     mode = improved.effect("motor_dynamics")
     assert mode["f_hz"] == pytest.approx(30.0, rel=0.1)
     assert mode["damping"] == pytest.approx(0.2, rel=0.1)
-    assert result["candidates"][0]["effect"] == "motor_dynamics"
-    assert result["candidates"][0]["stand_in"] is True
-    assert result["final"]["stand_ins"] == ["motor_dynamics"]
-    assert result["final"]["explained"]
+    assert result.candidates[0].effect == "motor_dynamics"
+    assert result.candidates[0].stand_in is True
+    assert result.final.stand_ins == ("motor_dynamics",)
+    assert result.final.explained
     best = true_error(m, 100.0, hidden)
     for path in ("camera", "motor"):
-        assert result["final"]["error"][path] < result["baseline_error"][path] / 5
-        assert result["final"]["error"][path] <= 1.5 * best[path], path
-    assert "no named effect" in result["explanation"]
-    assert "a mode at 29.9 Hz" in result["explanation"] or "a mode at 30" in result["explanation"]
-    (caveat,) = result["final"]["caveats"]
+        assert result.final.error[path] < result.baseline_error[path] / 5
+        assert result.final.error[path] <= 1.5 * best[path], path
+    assert "no named effect" in result.explanation
+    assert "a mode at 29.9 Hz" in result.explanation or "a mode at 30" in result.explanation
+    (caveat,) = result.final.caveats
     assert "conditional on the stand-in" in caveat
 
 
@@ -205,15 +209,16 @@ def test_a_stand_in_of_lower_order_than_the_effect_is_approximate_and_said_to_be
     stand-in's motion within the frame is close, not exact)."""
     hidden = [DriverFilter(), "delay:seconds=0.0013"]
     m = run_bag(tmp_path, 100.0, hidden)
-    result, improved = diagnose(m, builtin("paper", 100.0))
-    assert {"delay", "motor_dynamics"} <= set(result["final"]["effects"])
+    result = diagnose(m, builtin("paper", 100.0))
+    improved = result.improved
+    assert {"delay", "motor_dynamics"} <= set(result.final.effects)
     assert improved.effect("delay")["seconds"] == pytest.approx(0.0013, rel=0.05)
-    assert result["final"]["noise_ratio"] < 3.0
+    assert result.final.noise_ratio < 3.0
     best = true_error(m, 100.0, hidden)
-    camera = result["final"]["error"]["camera"]
-    assert camera < result["baseline_error"]["camera"] / 10
+    camera = result.final.error["camera"]
+    assert camera < result.baseline_error["camera"] / 10
     assert camera <= 2.0 * best["camera"]
-    assert result["final"]["error"]["motor"] < result["baseline_error"]["motor"] / 20
+    assert result.final.error["motor"] < result.baseline_error["motor"] / 20
 
 
 class PincushionDistortion(Effect):
@@ -233,21 +238,22 @@ class PincushionDistortion(Effect):
 
 def test_an_effect_outside_the_catalogue_is_not_explained(tmp_path):
     m = run_bag(tmp_path, 100.0, [PincushionDistortion()])
-    result, _ = diagnose(m, builtin("paper", 100.0))
-    assert result["explained"] is False and result["final"]["explained"] is False
-    assert result["explanation"].startswith("not explained")
-    assert "harmonics in the output" in result["final"]["residual"]  # the symptom is described
+    result = diagnose(m, builtin("paper", 100.0))
+    assert result.explained is False and result.final.explained is False
+    assert result.explanation.startswith("not explained")
+    assert "harmonics in the output" in result.final.residual  # the symptom is described
 
 
 def test_a_resonance_alone_is_stood_in_for_and_not_named(tmp_path):
     """A resonance alone: the stand-in fits it (f and damping within 10 %) and the verdict
     says that the physics is still to be named."""
     m = run_bag(tmp_path, 100.0, [StructuralResonance()])
-    result, improved = diagnose(m, builtin("paper", 100.0))
-    assert result["candidates"][0]["effect"] == "motor_dynamics"
+    result = diagnose(m, builtin("paper", 100.0))
+    improved = result.improved
+    assert result.candidates[0].effect == "motor_dynamics"
     assert improved.effect("motor_dynamics")["f_hz"] == pytest.approx(30.0, rel=0.1)
-    assert result["explanation"].startswith("no named effect")
-    assert result["indistinguishable"] == []  # a stand-in has no physical twins
+    assert result.explanation.startswith("no named effect")
+    assert result.indistinguishable == ()  # a stand-in has no physical twins
 
 
 def test_the_true_model_leaves_only_noise(tmp_path):
@@ -258,22 +264,23 @@ def test_the_true_model_leaves_only_noise(tmp_path):
     are about 3 times too generous (noise alone gives chi2/dof 0.08 to 0.3, not 1), which is
     what the calibration is for."""
     m = run_bag(tmp_path, 100.0, [])
-    result, improved = diagnose(m, builtin("paper", 100.0).with_effect(parse_effect(SIM_ENCODER)))
-    assert result["explained"] and result["candidates"] == [] and result["steps"] == []
-    assert result["baseline_noise_ratio"] < 1.0
-    assert 0.05 < result["noise"]["chi2_per_dof_of_noise"]["camera"] < 0.5
-    assert "times what this recording's noise gives" in result["explanation"]
+    result = diagnose(m, builtin("paper", 100.0).with_effect(parse_effect(SIM_ENCODER)))
+    assert result.explained and result.candidates == () and result.steps == ()
+    assert result.baseline_noise_ratio < 1.0
+    assert 0.05 < result.noise.scale["camera"] < 0.5
+    assert "times what this recording's noise gives" in result.explanation
 
 
 def test_the_sims_encoder_lattice_alone_is_found_at_its_counts(tmp_path):
     """Against the paper model the same recording misses only the 2000-count encoder: found
     at exactly 2000 (read from the readings' lattice), after which the data are noise."""
     m = run_bag(tmp_path, 100.0, [])
-    result, improved = diagnose(m, builtin("paper", 100.0))
-    assert result["baseline_noise_ratio"] > 1.5  # a lattice is seen above the noise (1.57)
-    assert result["final"]["effects"] == ["encoder_quantization"]
+    result = diagnose(m, builtin("paper", 100.0))
+    improved = result.improved
+    assert result.baseline_noise_ratio > 1.5  # a lattice is seen above the noise (1.57)
+    assert result.final.effects == ("encoder_quantization",)
     assert improved.effect("encoder_quantization")["counts"] == 2000
-    assert result["explained"] and result["final"]["noise_ratio"] < 1.0
+    assert result.explained and result.final.noise_ratio < 1.0
 
 
 def test_two_effects_on_the_camera_path_are_found_together(tmp_path):
@@ -285,39 +292,40 @@ def test_two_effects_on_the_camera_path_are_found_together(tmp_path):
     error falls to that of the true model."""
     hidden = ["exposure:fraction=0.5", "delay:seconds=0.0008"]
     m = run_bag(tmp_path, 500.0, hidden)
-    result, improved = diagnose(m, builtin("paper", 500.0))
-    best = result["candidates"][0]
-    assert best["effect"] == "delay" and not result["explained"]
-    assert best["noise_ratio"] > 3.0  # a delay alone leaves 3.7 times what noise gives
+    result = diagnose(m, builtin("paper", 500.0))
+    improved = result.improved
+    best = result.candidates[0]
+    assert best.effect == "delay" and not result.explained
+    assert best.noise_ratio > 3.0  # a delay alone leaves 3.7 times what noise gives
     assert found_besides_the_lattice(result, improved) == {"delay", "exposure"}
-    assert result["final"]["explained"]
+    assert result.final.explained
     assert improved.effect("delay")["seconds"] == pytest.approx(0.0008, rel=0.1)
     assert improved.effect("exposure")["fraction"] == pytest.approx(0.5, rel=0.1)
-    (trade,) = result["final"]["trade_offs"]
-    assert set(trade["parameters"]) == {"delay.seconds", "exposure.fraction"}
-    assert trade["value"] == pytest.approx(0.0013, rel=0.01)  # d + a T/2, T = 2 ms
-    assert 0 < trade["sd"] < 0.01 * trade["value"]
-    assert "Nyquist" in trade["separate"]
-    assert "caveats" not in result["final"]  # the motor path is explained
+    (trade,) = result.final.trade_offs
+    assert set(trade.parameters) == {"delay.seconds", "exposure.fraction"}
+    assert trade.value == pytest.approx(0.0013, rel=0.01)  # d + a T/2, T = 2 ms
+    assert 0 < trade.sd < 0.01 * trade.value
+    assert "Nyquist" in trade.separate
+    assert result.final.caveats is None  # the motor path is explained
     best_error = true_error(m, 500.0, hidden)
-    assert result["final"]["error"]["camera"] < result["baseline_error"]["camera"] / 5
-    assert result["final"]["error"]["camera"] <= 1.5 * best_error["camera"]
+    assert result.final.error["camera"] < result.baseline_error["camera"] / 5
+    assert result.final.error["camera"] <= 1.5 * best_error["camera"]
 
 
 def test_saturation_is_judged_from_the_amplitude_dependence(tmp_path):
     m = run_bag(tmp_path, 100.0, ["saturation:limit=1.5"], amplitudes=(0.1, 0.4))
-    result, _ = diagnose(m, builtin("paper", 100.0))
-    best = result["candidates"][0]
-    assert best["effect"] == "saturation" and result["explained"]
-    assert best["params"]["limit"] == pytest.approx(1.5, rel=0.1)
-    assert best["error_after"] < result["baseline_error"]["motor"] / 5
-    assert "changes by" in result["explanation"]  # the amplitude dependence is the evidence
+    result = diagnose(m, builtin("paper", 100.0))
+    best = result.candidates[0]
+    assert best.effect == "saturation" and result.explained
+    assert best.params.limit == pytest.approx(1.5, rel=0.1)
+    assert best.error_after < result.baseline_error["motor"] / 5
+    assert "changes by" in result.explanation  # the amplitude dependence is the evidence
 
 
 def test_projection_is_judged_from_the_amplitude_dependence(tmp_path):
     """No free parameter (the radius is the calibrated K_I): the gain falls as 2 J1(A)/A."""
     m = run_bag(tmp_path, 100.0, ["projection:radius=100"], amplitudes=(0.1, 0.6))
-    result, _ = diagnose(m, builtin("paper", 100.0))
-    assert result["candidates"][0]["effect"] == "projection" and result["explained"]
-    before = result["baseline_error"]["camera"]
-    assert result["candidates"][0]["error_after"] < before / 3  # small to begin with: 0.018
+    result = diagnose(m, builtin("paper", 100.0))
+    assert result.candidates[0].effect == "projection" and result.explained
+    before = result.baseline_error["camera"]
+    assert result.candidates[0].error_after < before / 3  # small to begin with: 0.018

@@ -17,7 +17,8 @@ from vs_model.modelfile import builtin, save
 def test_deadbeat_from_the_improved_model_settles_where_the_paper_one_diverges(tmp_path):
     rig = sim_model(100.0, ["delay:seconds=0.004"])
     write_bag(simulate_ident(rig, SteppedSine.default(100.0, amplitudes=(0.1,))), tmp_path / "b")
-    result, improved = diagnose(measure(tmp_path / "b"), builtin("paper", 100.0))
+    result = diagnose(measure(tmp_path / "b"), builtin("paper", 100.0))
+    improved = result.improved
     assert improved.effect("delay")["seconds"] == pytest.approx(0.004, rel=0.05)
     save(improved, tmp_path / "improved.yaml")
     steps = [0.2, 10.0, 0.7, 0.0]

@@ -111,7 +111,7 @@ def test_the_diagnosis_names_what_a_multisine_recording_hides(
     from vs_model.modelfile import builtin
 
     _, bag = multisine_bag(tmp_path, 200.0, effect)
-    result, _ = diagnose(measure(bag), builtin("paper", 200.0))
-    best = result["candidates"][0]
-    assert best["effect"] == name and best["params"][param] == pytest.approx(value, abs=tol)
-    assert result["final"]["explained"], result["final"]
+    result = diagnose(measure(bag), builtin("paper", 200.0))
+    best = result.candidates[0]
+    assert best.effect == name and best.params[param] == pytest.approx(value, abs=tol)
+    assert result.final.explained, result.final

@@ -1,7 +1,7 @@
 """What measurement noise alone does to the diagnosis' chi2: a bootstrap of the recording.
 
 The per-point sds of the frequency responses (block-to-block scatter, white-noise estimate and
-the estimator's floors, vs_analysis.diagnose.PathData) are a noise *model*; how generous it is
+the estimator's floors, vs_analysis.scoring.PathData) are a noise *model*; how generous it is
 depends on the recording (its noise colour, the number of periods, the floors against the
 noise). The bootstrap measures it: each path's output is split, segment by segment, into its
 fitted deterministic part (mean, trend, the fundamental and the harmonics the estimator fits)

@@ -13,7 +13,7 @@ import json
 import textwrap
 from pathlib import Path
 from types import ModuleType
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,6 +25,8 @@ from .predict import predicted_centroid, predicted_motion
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
+
+    from .diagnose import DiagnosisResult
 
 
 def pyplot() -> ModuleType:
@@ -242,13 +244,89 @@ def _fmt_params(params: dict[str, float]) -> str:
     return ", ".join(f"{k}={v:.4g}" for k, v in params.items())
 
 
+def _verdict(d: DiagnosisResult) -> str:
+    final = d.final
+    verdict = (
+        "explained"
+        if d.explained
+        else f"explained by a combination of {len(final.effects)} effects"
+        if final.explained and final.effects
+        else "not explained"
+    )
+    if final.stand_ins and verdict != "not explained":
+        verdict += f", with a stand-in ({', '.join(final.stand_ins)}) where no named effect fits"
+    return verdict
+
+
+def _diagnosis_html(d: DiagnosisResult, multisine: bool) -> list[str]:
+    """The verdict, the explanation, the accepted effects and the ranking table."""
+    final = d.final
+    parts = [
+        f"<h2>Diagnosis: <span id='verdict'>{_verdict(d)}</span></h2>",
+        f"<p id='explanation'>{html.escape(d.explanation)}</p>",
+    ]
+    if d.residual:
+        parts.append(f"<p><b>What remains:</b> {html.escape(d.residual)}</p>")
+    if final.effects:
+        ratio = final.noise_ratio
+        parts.append(
+            f"<p><b>Accepted effects:</b> {html.escape(', '.join(final.effects))} "
+            f"(explained: {'yes' if final.explained else 'no'}"
+            + (f"; {ratio:.3g} times what this recording's noise gives" if ratio else "")
+            + ")</p>"
+        )
+    how = (
+        "the multisine's period-to-period scatter"
+        if multisine
+        else "a bootstrap of the recording, measured with the same estimator"
+    )
+    parts.append(
+        f"<p>x noise: a model's chi2 over what this recording's own noise gives ({how}):"
+        " 1 is noise.</p>"
+    )
+    ranking = [
+        [
+            str(i + 1),
+            c.effect + (" (stand-in: no named effect)" if c.stand_in else ""),
+            c.path,
+            _fmt_params(c.params),
+            ", ".join(
+                f"{k} +/- {v:.2g}" if v is not None else f"{k}: not identifiable"
+                for k, v in c.uncertainty.items()
+            )
+            + (" (at its bound)" if c.at_bound else ""),
+            f"{c.error_after_both['camera']:.4g}",
+            f"{c.error_after_both['motor']:.4g}",
+            f"{c.chi2_per_dof:.3g}",
+            f"{c.noise_ratio:.3g}",
+            f"{max(c.delta_bic, 0.0):.1f}",  # ties can round below 0
+            "yes" if c.indistinguishable else "",
+        ]
+        for i, c in enumerate(d.candidates)
+    ]
+    headers = [
+        "#",
+        "effect",
+        "path",
+        "fitted",
+        "1 sd",
+        "camera error after",
+        "motor error after",
+        "chi2/dof",
+        "x noise",
+        "delta BIC",
+        "indistinguishable",
+    ]
+    return [*parts, "<h2>Ranking</h2>", _table(headers, ranking)]
+
+
 def write_report(
     out: Path,
     bag: str,
     m: Measurement,
     before: LoopModel,
     after: LoopModel | None = None,
-    diagnosis: dict[str, Any] | None = None,
+    diagnosis: DiagnosisResult | None = None,
 ) -> Path:
     """Figures and DIR/report.html for a comparison (and a diagnosis, if given)."""
     out.mkdir(parents=True, exist_ok=True)
@@ -279,85 +357,12 @@ def write_report(
         "the figures: 2 standard deviations of the mean from the period-to-period scatter.</p>",
     ]
     if diagnosis is not None:
-        final = diagnosis.get("final", {})
-        verdict = (
-            "explained"
-            if diagnosis.get("explained")
-            else f"explained by a combination of {len(final['effects'])} effects"
-            if final.get("explained") and final.get("effects")
-            else "not explained"
-        )
-        if final.get("stand_ins") and verdict != "not explained":
-            verdict += (
-                f", with a stand-in ({', '.join(final['stand_ins'])}) where no named effect fits"
-            )
-        parts += [
-            f"<h2>Diagnosis: <span id='verdict'>{verdict}</span></h2>",
-            f"<p id='explanation'>{html.escape(str(diagnosis.get('explanation', '')))}</p>",
-        ]
-        if diagnosis.get("residual"):
-            parts.append(f"<p><b>What remains:</b> {html.escape(diagnosis['residual'])}</p>")
-        if final.get("effects"):
-            ratio = final.get("noise_ratio")
-            parts.append(
-                f"<p><b>Accepted effects:</b> {html.escape(', '.join(final['effects']))} "
-                f"(explained: {'yes' if final.get('explained') else 'no'}"
-                + (f"; {ratio:.3g} times what this recording's noise gives" if ratio else "")
-                + ")</p>"
-            )
-        how = (
-            "the multisine's period-to-period scatter"
-            if m.layout is not None
-            else "a bootstrap of the recording, measured with the same estimator"
-        )
-        parts.append(
-            f"<p>x noise: a model's chi2 over what this recording's own noise gives ({how}):"
-            " 1 is noise.</p>"
-        )
-        ranking = [
-            [
-                str(i + 1),
-                c["effect"] + (" (stand-in: no named effect)" if c.get("stand_in") else ""),
-                c["path"],
-                _fmt_params(c["params"]),
-                ", ".join(
-                    f"{k} +/- {v:.2g}" if v is not None else f"{k}: not identifiable"
-                    for k, v in c["uncertainty"].items()
-                )
-                + (" (at its bound)" if c.get("at_bound") else ""),
-                f"{c['error_after_both']['camera']:.4g}",
-                f"{c['error_after_both']['motor']:.4g}",
-                f"{c['chi2_per_dof']:.3g}",
-                f"{c['noise_ratio']:.3g}" if "noise_ratio" in c else "",
-                f"{max(c['delta_bic'], 0.0):.1f}",  # ties can round below 0
-                "yes" if c["indistinguishable"] else "",
-            ]
-            for i, c in enumerate(diagnosis.get("candidates", []))
-        ]
-        parts += [
-            "<h2>Ranking</h2>",
-            _table(
-                [
-                    "#",
-                    "effect",
-                    "path",
-                    "fitted",
-                    "1 sd",
-                    "camera error after",
-                    "motor error after",
-                    "chi2/dof",
-                    "x noise",
-                    "delta BIC",
-                    "indistinguishable",
-                ],
-                ranking,
-            ),
-        ]
+        parts += _diagnosis_html(diagnosis, m.layout is not None)
     parts += ["<h2>Figures</h2>", *(_img(f) for f in figs)]
     if diagnosis is not None:
         parts.append(
             "<h2>Diagnosis JSON</h2><pre>"
-            + html.escape(json.dumps(diagnosis, indent=1, default=float))
+            + html.escape(json.dumps(diagnosis.to_json(), indent=1, default=float))
             + "</pre>"
         )
     page = (

@@ -350,11 +350,12 @@ def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float | str]:
         compare(m, builtin("paper", fs))
         t_compare = time.perf_counter() - t0
         t0 = time.perf_counter()
-        result, _ = diagnose(m, builtin("paper", fs))
+        result = diagnose(m, builtin("paper", fs))
         t_diag = time.perf_counter() - t0
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
-    best = result["candidates"][0] if result["candidates"] else {"effect": "none", "params": {}}
+    best = result.candidates[0] if result.candidates else None
+    found = f"{best.effect} {best.params}" if best else "none {}"
     return {
         "minutes": n / fs / 60.0,
         "frames": float(n),
@@ -368,7 +369,7 @@ def bench_analysis(minutes: float, fs: float = 500.0) -> dict[str, float | str]:
         "diagnose_s": t_diag,
         "compare_vs_read": t_compare / t_read,
         "diagnose_vs_read": t_diag / t_read,
-        "found": f"{best['effect']} {best['params']}",
+        "found": found,
     }
 
 

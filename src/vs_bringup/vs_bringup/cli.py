@@ -368,53 +368,14 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     model = model_from_args(args)
     m = _measure(args)
     quiet = args.json == "-"
-    result, improved = diagnose(
+    result = diagnose(
         m, model, args.fixed_gains, progress=None if quiet else lambda t: print(f"  {t}")
     )
+    improved = result.improved
     if not quiet:
-        print(f"model: {result['model']}")
-        base = result["baseline_error"]
-        print(f"baseline error: camera {base['camera']:.4f}, motor {base['motor']:.4f}")
-        if result["candidates"]:
-            print(
-                " rank  effect                path    fitted                        "
-                "err_camera  err_motor    dBIC  x noise"
-            )
-            for i, c in enumerate(result["candidates"]):
-                params = ", ".join(f"{k}={c['params'][k]:.4g}" for k in c["fitted"]) or "-"
-                if any(v is None for v in c["uncertainty"].values()):
-                    params += " (not identifiable)"
-                elif c["at_bound"]:
-                    params += " (at its bound)"
-                twin = "  (indistinguishable)" if c["indistinguishable"] else ""
-                if c.get("stand_in"):
-                    twin = "  (stand-in: no named effect)"
-                both = c["error_after_both"]
-                print(
-                    f" {i + 1:4d}  {c['effect']:20s}  {c['path']:6s}  {params:29s} "
-                    f"{both['camera']:10.4f} {both['motor']:10.4f} "
-                    f"{max(c['delta_bic'], 0.0):7.1f} {c['noise_ratio']:8.3g}{twin}"
-                )
-            print(
-                " (err: rms of |H_measured / H_model - 1| over the path's points, 0.1 = 10 % in "
-                "gain or 6 deg in phase; dBIC: penalised misfit above the best; x noise: chi2 "
-                "over what this recording's noise gives, 1 = noise)"
-            )
-        print(f"explained by the best effect alone: {str(result['explained']).lower()}")
-        print(result["explanation"])
-        if result.get("residual"):
-            print(f"remaining after the best effect alone: {result['residual']}")
-        if result["final"].get("residual"):
-            print(f"remaining after the combination: {result['final']['residual']}")
-        fin = result["final"]
-        if fin["effects"]:
-            print(
-                f"final model: {fin['model']}; error camera {fin['error']['camera']:.4f}, "
-                f"motor {fin['error']['motor']:.4f}, {fin['noise_ratio']:.3g} times what noise "
-                f"gives, explained {str(fin['explained']).lower()}"
-            )
+        print(result.text())
     if args.write_model:
-        if not result["final"]["effects"]:
+        if not result.final.effects:
             print("nothing to add: the model file is the input model", file=sys.stderr)
         save(improved.with_frame_rate(m.fs) if args.fs is None else improved, args.write_model)
         if not quiet:
@@ -430,12 +391,12 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
             args.bag,
             m,
             model,
-            improved if result["final"]["effects"] else None,
+            improved if result.final.effects else None,
             result,
         )
         if not quiet:
             print(f"report: {page}")
-    write_json(result, args.json)
+    write_json(result.to_json(), args.json)
     return 0
 
 

@@ -361,16 +361,17 @@ def _discrepancy(out: Path) -> dict[str, Any]:
         raise RuntimeError(f"the identification graph failed (exit {code}): see {out}/ident_logs")
     m = measure(bag)
     paper = builtin("paper", m.fs)
-    result, improved = diagnose(m, paper, progress=lambda t: print(f"  {t}"))
+    result = diagnose(m, paper, progress=lambda t: print(f"  {t}"))
+    improved = result.improved
     save(improved, out / "improved.yaml")
     before, after = compare(m, paper), compare(m, improved)
     page = write_report(out / "report", str(bag), m, paper, improved, result)
     print(f"recorded {bag}: {len(m.camera)} frequencies, {m.drops} frames missing")
-    best = result["candidates"][0] if result["candidates"] else None
+    best = result.candidates[0] if result.candidates else None
     if best:
-        params = ", ".join(f"{k}={v:.4g}" for k, v in best["params"].items())
-        print(f"diagnosis: {best['effect']} ({params}); explained: {result['explained']}")
-    print(result["explanation"])
+        params = ", ".join(f"{k}={v:.4g}" for k, v in best.params.items())
+        print(f"diagnosis: {best.effect} ({params}); explained: {result.explained}")
+    print(result.explanation)
     print(f"{'error':8s} {'before (paper)':>15s} {'after (' + improved.name + ')':>22s}")
     for path in ("camera", "motor"):
         b, a = before[path]["error"], after[path]["error"]
@@ -378,8 +379,8 @@ def _discrepancy(out: Path) -> dict[str, Any]:
     print(f"improved model: {out / 'improved.yaml'}; report: {page}")
     return {
         "hidden": HIDDEN,
-        "diagnosis": best,
-        "explained": result["explained"],
+        "diagnosis": best.to_json() if best else None,
+        "explained": result.explained,
         "error_before": {p: before[p]["error"] for p in ("camera", "motor")},
         "error_after": {p: after[p]["error"] for p in ("camera", "motor")},
     }
@@ -411,8 +412,8 @@ def _multisine(out: Path) -> dict[str, Any]:
         raise RuntimeError(f"the multisine graph failed (exit {code}): see {out}/multisine_logs")
     m = measure(bag)
     paper = builtin("paper", m.fs)
-    result, improved = diagnose(m, paper)
-    page = write_report(out / "multisine_report", str(bag), m, paper, improved, result)
+    result = diagnose(m, paper)
+    page = write_report(out / "multisine_report", str(bag), m, paper, result.improved, result)
     frames = int(np.count_nonzero(np.isfinite(m.encoder)))
     print(f"recorded {bag}: {len(m.camera)} lines, {frames} frames")
     for path, b in m.bla.items():
@@ -421,17 +422,17 @@ def _multisine(out: Path) -> dict[str, Any]:
             f" and odd detection lines {b.level_excited_db - b.level_odd_db:.1f} dB below the"
             f" excited lines, noise {b.level_excited_db - b.noise_even_db:.1f} dB below"
         )
-    best = result["candidates"][0] if result["candidates"] else None
+    best = result.candidates[0] if result.candidates else None
     if best:
-        params = ", ".join(f"{k}={v:.4g}" for k, v in best["params"].items())
-        print(f"diagnosis: {best['effect']} ({params}); explained: {result['explained']}")
+        params = ", ".join(f"{k}={v:.4g}" for k, v in best.params.items())
+        print(f"diagnosis: {best.effect} ({params}); explained: {result.explained}")
     print(f"report: {page}")
     return {
         "hidden": MULTISINE_HIDDEN,
         "frames": frames,
         "nonlinearity": m.nonlinearity,
-        "diagnosis": best,
-        "explained": result["explained"],
+        "diagnosis": best.to_json() if best else None,
+        "explained": result.explained,
     }
 
 

@@ -1,4 +1,4 @@
-"""vs_analysis.diagnose: the pieces that need no recording."""
+"""vs_analysis.search: the pieces that need no recording."""
 
 from __future__ import annotations
 
@@ -7,8 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vs_analysis.diagnose import describe_misfit, encoder_counts
-from vs_analysis.frequency import Point
+from vs_analysis.search import Joint, encoder_counts
 
 
 def test_encoder_counts_from_the_lattice_of_readings():
@@ -18,30 +17,11 @@ def test_encoder_counts_from_the_lattice_of_readings():
     assert encoder_counts(x) is None  # a continuous signal has no lattice
 
 
-def _pts(f):
-    return [Point(fi, 1 + 0j, 0.0, 0.0, 5, 1.0, 0.0, 0.0, 0.1) for fi in f]
-
-
-def test_a_pure_delay_is_described_as_linear_phase_at_the_same_gain():
-    f = np.arange(1.0, 21.0)
-    r = 1j * (-2 * np.pi * f * 1.3e-3)  # ln(H_meas / H_model) of a 1.3 ms delay
-    text = describe_misfit("camera", f, r, _pts(f))
-    assert "phase lag growing linearly with frequency (-9.4 deg at 20 Hz)" in text
-    assert "at the same gain" in text
-
-
-def test_a_gain_peak_is_described():
-    f = np.arange(1.0, 21.0)
-    r = np.log(1 + 0.3 * (f / 20) ** 2) + 0j
-    assert "gain rising by up to 2.28 dB (at 20 Hz)" in describe_misfit("motor", f, r, _pts(f))
-
-
 def test_a_trade_off_names_the_combination_the_data_determines():
     """Delay and exposure on a piecewise-linear motion: only d + a T/2 is seen (T = 2 ms).
     A covariance that determines d + 0.001 a to 2.5 us and leaves a free along d = 1.3 ms -
     0.001 a (sd 0.1): the pair is reported with correlation -1, the combination, its value
     (0.8 ms + 0.5 x 1 ms = 1.3 ms) and its sd; an uncorrelated pair is not reported."""
-    from vs_analysis.diagnose import Joint
     from vs_model.effects import parse_effect
     from vs_model.modelfile import builtin
 
@@ -55,10 +35,10 @@ def test_a_trade_off_names_the_combination_the_data_determines():
     cov = 0.1**2 * np.outer(m, m) + (2.5e-6) ** 2 * np.outer(n, n)
     params = [("delay", "seconds"), ("exposure", "fraction")]
     (t,) = Joint(model, None, 4, params, cov).trade_offs()
-    assert t["parameters"] == ["delay.seconds", "exposure.fraction"]
-    assert t["correlation"] < -0.999
-    assert t["determined"] == "delay.seconds + 0.001 x exposure.fraction"
-    assert t["value"] == pytest.approx(0.0013, rel=1e-9)
-    assert t["sd"] == pytest.approx(2.5e-6, rel=0.01)
+    assert t.parameters == ("delay.seconds", "exposure.fraction")
+    assert t.correlation < -0.999
+    assert t.determined == "delay.seconds + 0.001 x exposure.fraction"
+    assert t.value == pytest.approx(0.0013, rel=1e-9)
+    assert t.sd == pytest.approx(2.5e-6, rel=0.01)
     independent = np.diag([1e-10, 1e-4])
     assert Joint(model, None, 4, params, independent).trade_offs() == []
