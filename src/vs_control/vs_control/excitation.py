@@ -1,0 +1,113 @@
+"""A small excitation while servoing: an odd random-phase multisine (vs_control.multisine) added
+to the image-space reference, so a monitor can measure the loop's camera and motor paths at
+its lines while the loop runs (issue 25).
+
+One realisation, repeated for the whole run: any window of whole periods, wherever it starts
+on the period grid, is a multisine record of that many periods (the period-to-period scatter
+is the noise), so a sliding window needs nothing else.
+
+The band: from the first line f0 = 1 / period up to the loop's sensitivity bandwidth, the
+lowest frequency where the design's sensitivity |S| = |A S_c / (A S_c + B R)| reaches
+1 / sqrt(2). Below it the loop follows the reference (the motion carries the lines to the
+encoder) and attenuates the tracker's noise; above it the loop amplifies that noise and the
+motion no longer follows the excitation.
+
+The amplitude is the peak in pixels. The default, 1 px, keeps the lines above the rig's
+coarsest sensor within a few periods: at K_I = 100 px/rad the 2000-count encoder reads 0.31
+px a count, so 1 px moves the motor by 3.2 counts peak; at 0.5 px the encoder's lattice left
+up to 2.1 times what noise gives on an unchanged run (3 periods of 1 s, 200 frames/s), at 1 px
+at most 1.1 (the tracker's own noise, 0.04 px sd, is far below either).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from vs_model.errors import ModelError
+from vs_model.transfer import pmul
+
+from .multisine import Multisine, odd_multisine
+from .synthesis import Controller
+
+DEFAULT_AMPLITUDE_PX = 1.0
+DEFAULT_PERIOD_S = 1.0
+BANDWIDTH_LEVEL = 1.0 / math.sqrt(2.0)  # |S| at the sensitivity bandwidth (-3 dB)
+
+
+def sensitivity(controller: Controller, f_hz: np.ndarray) -> np.ndarray:
+    """|S| of the loop on the controller's design plant at f_hz: A S_c / (A S_c + B R)."""
+    p = controller.plant
+    if p is None:
+        raise ModelError("the controller has no design plant to close the loop on")
+    w = 2.0 * math.pi * np.asarray(f_hz, float) * controller.dt
+    z1 = np.exp(-1j * w)  # z^-1
+
+    def at(c: np.ndarray) -> np.ndarray:
+        return np.polynomial.polynomial.polyval(z1, np.asarray(c, float))
+
+    return np.asarray(np.abs(at(pmul(p.den, controller.s)) / at(controller.characteristic())))
+
+
+def sensitivity_bandwidth(controller: Controller, fs: float) -> float:
+    """The lowest frequency (Hz) where |S| reaches BANDWIDTH_LEVEL (fs / 2 if never)."""
+    f = np.linspace(0.0, fs / 2.0, 2001)[1:]
+    above = np.nonzero(sensitivity(controller, f) >= BANDWIDTH_LEVEL)[0]
+    return float(f[above[0]]) if above.size else fs / 2.0
+
+
+@dataclass(frozen=True)
+class ServoExcitation:
+    """One multisine period (pixels) repeated from frame 0 of the run, and its plan."""
+
+    plan: Multisine
+
+    @property
+    def period(self) -> int:
+        """Frames per period."""
+        return self.plan.period
+
+    def offset(self, k: int) -> float:
+        """The excitation at frame k of the run, pixels."""
+        return float(self.plan.one_periods[0][k % self.plan.period])
+
+    def series(self, n: int) -> np.ndarray:
+        """The excitation's first n frames, pixels."""
+        return np.resize(self.plan.one_periods[0], n)
+
+    def rms(self) -> float:
+        """The excitation's rms, pixels."""
+        return float(np.sqrt(np.mean(self.plan.one_periods[0] ** 2)))
+
+    def metadata(self) -> dict[str, object]:
+        """What a bag records so the monitor need not guess (JSON-able): the plan's keys with
+        `signal` = `servo_multisine`, `periods` null (repeated until the run ends) and the
+        excitation's first frame."""
+        meta = self.plan.metadata()
+        meta.update(signal="servo_multisine", periods=None, start_frame=0, seed=self.plan.seed)
+        meta["amplitude_px"] = meta.pop("amplitude")
+        return meta
+
+
+def servo_excitation(
+    controller: Controller,
+    fs: float,
+    amplitude_px: float = DEFAULT_AMPLITUDE_PX,
+    period_s: float = DEFAULT_PERIOD_S,
+    seed: int = 0,
+    group: int = 4,
+) -> ServoExcitation:
+    """The excitation for a loop: odd lines of 1 / period_s Hz from the first up to the
+    controller's sensitivity bandwidth, one in each `group` left out (detection lines),
+    `amplitude_px` peak, reproducible from `seed`."""
+    f0 = 1.0 / period_s
+    f_max = min(sensitivity_bandwidth(controller, fs), fs / 2.0 - f0)
+    if f_max < 3.0 * f0:
+        raise ModelError(
+            f"the loop's bandwidth ({f_max:.3g} Hz) leaves no band for lines of {f0:.3g} Hz:"
+            " lengthen the period"
+        )
+    plan = odd_multisine(fs, f0, f_max, amplitude_px, 2, 1, 0, group, seed)
+    return ServoExcitation(plan)
