@@ -1,0 +1,238 @@
+"""Model health while servoing: does the design model still fit the loop, window by window?
+
+A servo run carries a small multisine on its reference (vs_control.excitation: one period
+repeated). Over sliding windows of whole periods (`window_s`, moved by `hop_s`, both rounded to
+periods) each window is a multisine record: the best linear approximation of the camera path
+(encoder -> centroid) and the motor path (command -> encoder) at the excited lines, with the
+noise from the period-to-period scatter (vs_analysis.multisine). Its error against the design
+model is the diagnosis' own score (vs_analysis.scoring.Scoring): `noise_ratio`, chi2 per dof
+in the units of what noise gives, and `fits` = the diagnosis' `explained` (p > P_EXPLAINED).
+
+A window that does not fit is diagnosed (vs_analysis.diagnose) and the best-ranked effect is
+named with its parameters. The search (seconds a window) runs again on a window that overlaps
+the last diagnosed one only when the model that diagnosis found does not fit it; otherwise
+that diagnosis names the window's effect. A window after the last diagnosed one is diagnosed
+afresh: a change is named first from the window that saw it, then from the data after it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.stats import chi2 as chi2_dist
+
+from vs_model.loop import LoopModel
+
+from . import multisine
+from .compare import Measurement
+from .diagnose import DiagnosisResult, diagnose
+from .frequency import AnalysisError, Segment
+from .scoring import P_EXPLAINED, Scoring
+
+DEFAULT_WINDOW_S = 3.0
+TRANSIENT_PERIODS = 1  # periods left out at the start: the loop's transient
+
+
+@dataclass(frozen=True)
+class ExcitedLines:
+    """The excitation's period (frames), its excited and detection lines (DFT bins of a
+    period) and a frame where a period starts (frames from the first)."""
+
+    period: int
+    lines: tuple[int, ...]
+    detection: tuple[int, ...]
+    start: int = 0
+
+    @staticmethod
+    def from_metadata(meta: dict[str, object]) -> ExcitedLines:
+        """The lines an excitation's metadata states (vs_control.excitation, or a multisine
+        plan)."""
+        lines = meta["lines"]
+        detection = meta.get("detection_lines", ())
+        assert isinstance(lines, list | tuple) and isinstance(detection, list | tuple)
+        start = meta.get("start_frame", meta.get("transient_frames", 0))
+        period = meta["period_frames"]
+        assert isinstance(period, int | float) and isinstance(start, int | float)
+        return ExcitedLines(
+            int(period), tuple(int(k) for k in lines), tuple(int(k) for k in detection), int(start)
+        )
+
+
+def find_lines(reference: np.ndarray) -> ExcitedLines:
+    """The excitation in a recorded reference (frames from the first): its period and lines
+    from the reference's spectrum (multisine.find_layout: it must repeat exactly over most of
+    the record, NaN frames at its ends are skipped)."""
+    x = np.asarray(reference, float)
+    finite = np.nonzero(np.isfinite(x))[0]
+    if finite.size < 16:
+        raise AnalysisError("no reference recorded: give the excitation's lines")
+    first, last = int(finite[0]), int(finite[-1]) + 1
+    if finite.size < last - first:
+        raise AnalysisError("the reference has gaps: give the excitation's lines")
+    layout = multisine.find_layout(x[first:last])
+    return ExcitedLines(layout.period, layout.lines, layout.detection, layout.starts[0] + first)
+
+
+@dataclass(frozen=True)
+class ServoSeries:
+    """A servo run on the frame grid (NaN where a frame is missing): frame rate (Hz), the
+    centroid x (px), the encoder (rad), the command and the reference (px, optional)."""
+
+    fs: float
+    centroid: np.ndarray
+    encoder: np.ndarray
+    command: np.ndarray
+    reference: np.ndarray | None = None
+
+    @property
+    def frames(self) -> int:
+        return int(self.centroid.size)
+
+
+@dataclass(frozen=True)
+class WindowVerdict:
+    """One window [start_s, end_s) (s from the first frame): whether the model fits, its
+    noise ratio and the ratio's limit (`threshold`: fits below it), and, when it does not
+    fit, the effect the diagnosis names with its parameters (and that diagnosis)."""
+
+    start_s: float
+    end_s: float
+    fits: bool
+    noise_ratio: float
+    threshold: float
+    effect: str | None = None
+    params: dict[str, float] | None = None
+    diagnosis: DiagnosisResult | None = field(default=None, compare=False, repr=False)
+
+    def to_json(self) -> dict[str, object]:
+        """{"start_s", "end_s", "fits", "noise_ratio", "effect", "params"}."""
+        return {
+            "start_s": self.start_s,
+            "end_s": self.end_s,
+            "fits": self.fits,
+            "noise_ratio": self.noise_ratio,
+            "effect": self.effect,
+            "params": dict(self.params) if self.params is not None else None,
+        }
+
+
+@dataclass(frozen=True)
+class MonitorReplay:
+    """Every window's verdict over a run, the window and hop (s) and the excited lines."""
+
+    windows: tuple[WindowVerdict, ...]
+    window_s: float
+    hop_s: float
+    lines: ExcitedLines
+    fs: float
+
+    def to_json(self) -> dict[str, object]:
+        """{"windows": [...]}."""
+        return {"windows": [w.to_json() for w in self.windows]}
+
+    def changes(self) -> list[float]:
+        """The start (s) of each window whose verdict differs from the window before."""
+        w = self.windows
+        return [b.start_s for a, b in zip(w, w[1:]) if a.fits != b.fits]
+
+
+def window_measurement(
+    s: ServoSeries, lines: ExcitedLines, first: int, periods: int
+) -> Measurement:
+    """The multisine measurement of `periods` whole periods from frame `first` (a period
+    start): both paths' BLA at the lines (AnalysisError when a frame is missing there)."""
+    n = periods * lines.period
+    sl = slice(first, first + n)
+    e, c, u = (np.asarray(x[sl], float) for x in (s.encoder, s.centroid, s.command))
+    layout = multisine.Layout(lines.period, lines.lines, lines.detection, periods, (0,))
+    camera, motor = multisine.bla(e, c, layout, s.fs), multisine.bla(u, e, layout, s.fs)
+    for path in (camera, motor):
+        if not np.all(np.isfinite(path.frf)) or not np.all(path.sd_noise > 0):
+            raise AnalysisError("a line carries no excitation in this window")
+    return Measurement(
+        s.fs,
+        0,
+        multisine.points(camera, layout),
+        multisine.points(motor, layout),
+        "multisine",
+        e,
+        c,
+        u,
+        [Segment(s.fs / lines.period, (0, n))],
+        [],
+        {"camera": camera.nonlinearity(), "motor": motor.nonlinearity()},
+        layout,
+        {"camera": camera, "motor": motor},
+    )
+
+
+def judge(m: Measurement, model: LoopModel) -> tuple[bool, float, float]:
+    """(fits, noise_ratio, threshold) of the model on a measurement, as the diagnosis scores
+    the model as given (no fitted parameter; K_I and K_M calibrated)."""
+    score = Scoring(m)
+    fit = score.fit(model.with_frame_rate(m.fs))
+    dof = score.dof(0)
+    threshold = float(chi2_dist.isf(P_EXPLAINED, dof)) / dof
+    return bool(score.explained(fit, 0)), float(score.noise_ratio(fit, 0)), threshold
+
+
+def monitor(
+    s: ServoSeries,
+    model: LoopModel,
+    window_s: float = DEFAULT_WINDOW_S,
+    hop_s: float | None = None,
+    lines: ExcitedLines | None = None,
+    name_effects: bool = True,
+    progress: Callable[[WindowVerdict], None] | None = None,
+) -> MonitorReplay:
+    """The verdict of every window of `window_s` (at least 2 periods) moved by `hop_s`
+    (default one period) over the run, after TRANSIENT_PERIODS periods; the lines found from
+    the reference when not given. Windows with a missing frame are left out; with
+    `name_effects` False no window is diagnosed."""
+    if lines is None:
+        if s.reference is None:
+            raise AnalysisError("no reference recorded: give the excitation's lines")
+        lines = find_lines(s.reference)
+    n = lines.period
+    periods = int(math.floor(window_s * s.fs / n + 1e-9))
+    if periods < 2:
+        raise AnalysisError(
+            f"a window of {window_s:g} s holds fewer than 2 periods of {n / s.fs:g} s"
+        )
+    hop = max(1, int(round((hop_s if hop_s is not None else n / s.fs) * s.fs / n)))
+    model = model.with_frame_rate(s.fs)
+    last: DiagnosisResult | None = None
+    last_end = 0  # the frame after the last diagnosed window
+    out = []
+    first = lines.start + TRANSIENT_PERIODS * n  # the loop's response becomes periodic
+    while first + periods * n <= s.frames:
+        try:
+            m = window_measurement(s, lines, first, periods)
+        except AnalysisError:
+            first += hop * n
+            continue
+        fits, ratio, threshold = judge(m, model)
+        effect, params = None, None
+        if not fits and name_effects:
+            if last is None or first >= last_end or not judge(m, last.improved)[0]:
+                last, last_end = diagnose(m, model), first + periods * n
+            if last.candidates:
+                effect, params = last.candidates[0].effect, dict(last.candidates[0].params)
+        verdict = WindowVerdict(
+            first / s.fs,
+            (first + periods * n) / s.fs,
+            fits,
+            ratio,
+            threshold,
+            effect,
+            params,
+            last if effect is not None else None,
+        )
+        out.append(verdict)
+        if progress is not None:
+            progress(verdict)
+        first += hop * n
+    return MonitorReplay(tuple(out), periods * n / s.fs, hop * n / s.fs, lines, s.fs)
