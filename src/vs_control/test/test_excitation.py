@@ -34,7 +34,7 @@ def test_one_period_repeats_from_frame_zero_at_its_peak_amplitude():
     assert np.array_equal(x[:200], x[600:800])
     assert [e.offset(k) for k in (0, 201, 999)] == [x[0], x[1], x[199]]
     assert np.max(np.abs(x)) == pytest.approx(DEFAULT_AMPLITUDE_PX)
-    assert e.rms() == pytest.approx(0.66, abs=0.01)
+    assert e.rms() == pytest.approx(1.32, abs=0.01)
 
 
 def test_a_seed_repeats_the_phases_and_another_changes_them():

@@ -12,11 +12,13 @@ lowest frequency where the design's sensitivity |S| = |A S_c / (A S_c + B R)| re
 encoder) and attenuates the tracker's noise; above it the loop amplifies that noise and the
 motion no longer follows the excitation.
 
-The amplitude is the peak in pixels. The default, 1 px, keeps the lines above the rig's
-coarsest sensor within a few periods: at K_I = 100 px/rad the 2000-count encoder reads 0.31
-px a count, so 1 px moves the motor by 3.2 counts peak; at 0.5 px the encoder's lattice left
-up to 2.1 times what noise gives on an unchanged run (3 periods of 1 s, 200 frames/s), at 1 px
-at most 1.1 (the tracker's own noise, 0.04 px sd, is far below either).
+The amplitude is the peak in pixels. The default, 2 px (1.32 px rms), keeps the lines above the
+rig's coarsest sensor: at K_I = 100 px/rad the 2000-count encoder reads 0.31 px a count, and
+its lattice is a misfit the period-to-period scatter does not see (the motion repeats, so do
+its counts). On unchanged 60 s runs at 200 frames/s (windows of 3 periods of 1 s, fits below
+1.6 times what noise gives) the largest noise ratio of 57 windows was 0.33 to 0.63 at 2 px
+(3 seeds, no alarm), 1.2 to 1.9 at 1.5 px (0 to 2 alarms), 1.6 at 1 px (1 alarm); the
+tracker's own noise (0.04 px sd) is far below any of them.
 """
 
 from __future__ import annotations
@@ -32,7 +34,7 @@ from vs_model.transfer import pmul
 from .multisine import Multisine, odd_multisine
 from .synthesis import Controller
 
-DEFAULT_AMPLITUDE_PX = 1.0
+DEFAULT_AMPLITUDE_PX = 2.0
 DEFAULT_PERIOD_S = 1.0
 BANDWIDTH_LEVEL = 1.0 / math.sqrt(2.0)  # |S| at the sensitivity bandwidth (-3 dB)
 
