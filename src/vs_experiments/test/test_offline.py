@@ -3,11 +3,21 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from vs_bags.reader import read_series
+from vs_control.excitation import servo_excitation
 from vs_control.identification import SteppedSine
-from vs_control.servo import ServoSettings
-from vs_experiments.offline import TOPICS, sim_model, simulate_ident, simulate_servo, write_bag
+from vs_control.servo import ServoSettings, build_controller
+from vs_experiments.offline import (
+    SERVO_TOPICS,
+    TOPICS,
+    sim_model,
+    simulate_ident,
+    simulate_servo,
+    write_bag,
+    write_servo_bag,
+)
 
 
 def test_run_round_trips_through_the_bag(tmp_path):
@@ -43,3 +53,41 @@ def test_rst_with_a_thresholded_integrator_holds_still_then_settles_within_the_t
     for end in (0.69, 1.19):
         tail = np.abs(e[int((end - 0.1) * 500) : int(end * 500)])
         assert np.max(tail) < 0.5, (end, np.max(tail))
+
+
+def test_the_physics_switches_mid_run_and_the_motion_goes_on():
+    # the camera's exposure halves at 0.5 s: from that frame on the image integrates half the
+    # motion of the frame, while the arm moves on from where it was
+    fs = 200.0
+    s = ServoSettings(frame_rate=fs, reference="step")
+    before, after = sim_model(fs), sim_model(fs, ["exposure:fraction=0.5"])
+    same = simulate_servo(before, s, [0.1, 10.0], 1.0)
+    run = simulate_servo(before, s, [0.1, 10.0], 1.0, switches=((0.5, after),))
+    k = int(0.5 * fs)
+    np.testing.assert_array_equal(run.centroid[:k], same.centroid[:k])
+    # the motion up to frame k's instant is the old physics' (no jump), its image the new one's
+    np.testing.assert_array_equal(run.position[: k + 1], same.position[: k + 1])
+    assert run.centroid[k] != same.centroid[k]
+    assert abs(run.centroid[-1] - run.reference[-1]) < 0.1  # the loop holds on
+    with pytest.raises(ValueError, match="order"):
+        simulate_servo(
+            before, s, [], 0.1, switches=((0.05, sim_model(fs, ["motor_lag:tau=0.003"])),)
+        )
+
+
+def test_a_servo_run_with_its_excitation_round_trips_through_the_bag(tmp_path):
+    fs = 200.0
+    s = ServoSettings(frame_rate=fs, reference="step")
+    excite = servo_excitation(build_controller(s), fs)
+    run = simulate_servo(sim_model(fs), s, [], 2.0, excitation=excite)
+    np.testing.assert_array_equal(run.excitation, excite.series(run.stamp.size))
+    np.testing.assert_allclose(run.reference - run.reference[0], run.excitation - run.excitation[0])
+    write_servo_bag(run, tmp_path / "servo")
+    fields = {"reference": "point.x", "encoder": "position[0]", "command": "velocity[0]"}
+    fields["centroid"] = "point.x"
+    data = read_series(tmp_path / "servo", {SERVO_TOPICS[r][0]: f for r, f in fields.items()})
+    for role in fields:
+        np.testing.assert_allclose(
+            data[SERVO_TOPICS[role][0]].value, getattr(run, role), atol=1e-12
+        )
+    assert 1.1 < np.std(run.centroid) < 1.5  # the loop follows the 1.32 px rms excitation

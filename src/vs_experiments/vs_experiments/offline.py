@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -22,6 +22,7 @@ from vs_bags.typestore import typestore
 from vs_bags.writer import header, joint_state, mcap_writer, mono8, point_stamped, serialize
 from vs_common import topics as T
 from vs_common.camera_info import OPTICAL_FRAME
+from vs_control.excitation import ServoExcitation
 from vs_control.identification import SteppedSine, encoder_loop_gain
 from vs_control.multisine import Multisine
 from vs_control.servo import ServoSettings, VisualServo, build_controller, reference_schedule
@@ -165,7 +166,8 @@ def sim_model(
 
 @dataclass
 class ServoRun:
-    """Per frame: stamp (s), reference and centroid (px), command, applied drive, true position."""
+    """Per frame: stamp (s), reference and centroid (px), command, applied drive, true position;
+    the encoder (rad) and the excitation added to the reference (px, zero without one)."""
 
     fs: float
     stamp: np.ndarray
@@ -175,6 +177,26 @@ class ServoRun:
     applied: np.ndarray
     position: np.ndarray
     reasons: dict[str, int]
+    encoder: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    excitation: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+def switch_physics(rig: SimRig, model: LoopModel) -> SimRig:
+    """A rig with `model`'s physics that goes on from `rig`'s state: the motion, the commands
+    pending and held, the frames awaiting delivery, the sensor and its noise stream. The
+    motion's order must stay (an effect adding motor dynamics cannot switch mid-run)."""
+    if model.frame_rate != rig.model.frame_rate:
+        raise ValueError("the physics can switch mid-run only at the same frame rate")
+    new = SimRig(model, rig.sensor.config, centre=rig.centre, board_watchdog=rig.board_watchdog)
+    if new.motion.order != rig.motion.order:
+        raise ValueError("the new physics changes the motion's order: it cannot switch mid-run")
+    new.sensor = rig.sensor
+    for name in ("k", "skipped", "board_stops", "last_board_stop", "_held"):
+        setattr(new, name, getattr(rig, name))
+    new._seg_t, new._seg_x, new._seg_u = list(rig._seg_t), list(rig._seg_x), list(rig._seg_u)
+    new._pending = list(rig._pending)
+    new._exposed = rig._exposed.copy()
+    return new
 
 
 def simulate_servo(
@@ -185,30 +207,44 @@ def simulate_servo(
     limits: Limits | None = None,
     command_limit: float = math.inf,
     seed: int = 0,
+    excitation: ServoExcitation | None = None,
+    switches: tuple[tuple[float, LoopModel], ...] = (),
 ) -> ServoRun:
     """The visual loop of `vs launch servo --sim --clock lockstep`, in one process.
 
     Frame k: the rig exposes and samples, the tracker measures, the servo (designed from
     `settings`) commands from the centroid against `reference_schedule(steps)` relative to the
-    first centroid, the actuator's safety logic decides the drive, applied from t_k +
-    compute_delay.
+    first centroid plus the `excitation` at frame k, the actuator's safety logic decides the
+    drive, applied from t_k + compute_delay. Each of `switches` (time s, physics) replaces the
+    rig's physics from the first frame at or after that time on (switch_physics), as a
+    camera's auto-exposure would.
     """
     rig = SimRig(rig_model, seed=seed)
+    pending = sorted(switches, key=lambda s: s[0])
     tracker = CentroidTracker()
     servo = VisualServo(build_controller(settings), settings.threshold, limit=command_limit)
     safety = ActuatorSafety(limits or Limits(frame_period=1.0 / settings.frame_rate))
     n = int(round(duration * settings.frame_rate))
+
     def unset() -> np.ndarray:
         return np.full(n, np.nan)
 
     out = ServoRun(settings.frame_rate, unset(), unset(), unset(), unset(), unset(), unset(), {})
+    out.encoder = unset()
+    out.excitation = excitation.series(n) if excitation is not None else np.zeros(n)
     origin = math.nan
     for k in range(n):
+        while pending and pending[0][0] <= k / settings.frame_rate + 1e-9:
+            rig = switch_physics(rig, pending.pop(0)[1])
         frame = rig.advance()
         c = tracker.update(frame.image).x
         if not math.isfinite(origin) and math.isfinite(c):
             origin = c
-        ref = reference_schedule(steps, origin, frame.stamp) if math.isfinite(origin) else c
+        ref = (
+            reference_schedule(steps, origin, frame.stamp) + out.excitation[k]
+            if math.isfinite(origin)
+            else c
+        )
         if math.isfinite(ref):
             servo.set_reference(ref)
         u = servo.update(c).command
@@ -218,4 +254,43 @@ def simulate_servo(
         rig.respond(decision.output)
         out.stamp[k], out.reference[k], out.centroid[k] = frame.stamp, ref, c
         out.command[k], out.applied[k], out.position[k] = u, decision.output, frame.true_position
+        out.encoder[k] = frame.encoder
     return out
+
+
+SERVO_TOPICS = {  # the roles of a servo bag, from the topic table (root namespace)
+    role: (t.absolute, t.msgtype)
+    for role, t in (
+        ("reference", T.REFERENCE_ACTIVE),
+        ("encoder", T.ENCODER),
+        ("command", T.COMMAND),
+        ("centroid", T.CENTROID),
+    )
+}
+
+
+def write_servo_bag(run: ServoRun, bag: str | Path, origin: float = 1000.0) -> None:
+    """A servo run as an MCAP bag with the graph's topics (stamps offset by `origin` s): the
+    centroid, the encoder, the command and the reference in force at each frame (the
+    excitation included) on control/reference_active."""
+    if run.encoder.size != run.stamp.size:
+        raise ValueError("the run has no encoder readings: simulate it with simulate_servo")
+    writer = mcap_writer(bag)
+    try:
+        conns = {
+            role: writer.add_connection(topic, msgtype, typestore=typestore())
+            for role, (topic, msgtype) in SERVO_TOPICS.items()
+        }
+        for k in range(run.stamp.size):
+            s = origin + float(run.stamp[k])
+            h, ns = header(s), int(round(s * 1e9))
+            msgs = {
+                "reference": point_stamped(h, float(run.reference[k])),
+                "encoder": joint_state(h, float(run.encoder[k]), None),
+                "command": joint_state(h, None, float(run.command[k])),
+                "centroid": point_stamped(h, float(run.centroid[k])),
+            }
+            for role, msg in msgs.items():
+                writer.write(conns[role], ns, serialize(msg, SERVO_TOPICS[role][1]))
+    finally:
+        writer.close()
