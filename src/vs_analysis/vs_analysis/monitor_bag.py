@@ -127,7 +127,7 @@ def _params(params: dict[str, float] | None) -> str:
 
 def main_monitor(
     bag: str | Path,
-    model_spec: str,
+    model_spec: str | LoopModel,
     json_out: str | None,
     report_dir: str | Path | None = None,
     window_s: float = DEFAULT_WINDOW_S,
@@ -137,7 +137,11 @@ def main_monitor(
     `report_dir`, `monitor.png` there. 0 when done, 2 for bad input (one line on stderr)."""
     try:
         series = read_servo(bag)
-        model = load(model_spec, series.fs)
+        model = (
+            model_spec.with_frame_rate(series.fs)
+            if isinstance(model_spec, LoopModel)
+            else load(model_spec, series.fs)
+        )
 
         def say(v: WindowVerdict) -> None:
             if json_out != "-":

@@ -32,7 +32,8 @@ def points(path: PathBLA, layout: Layout) -> list[Point]:
     nonlinearity reproduces their distortion, and one without it is told apart from it (the
     distortion's level is the path's `nonlinearity`)."""
     # pooled over the lines: each line's own sd has few degrees of freedom
-    noise_rel = float(np.sqrt(np.mean((path.sd_noise / np.abs(path.frf)) ** 2)))
+    with np.errstate(divide="ignore", invalid="ignore"):  # a model with no response: NaN
+        noise_rel = float(np.sqrt(np.mean((path.sd_noise / np.abs(path.frf)) ** 2)))
     out = []
     for k, f, h in zip(layout.lines, path.f_hz, path.frf):
         out.append(

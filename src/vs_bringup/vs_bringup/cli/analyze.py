@@ -10,7 +10,7 @@ import numpy as np
 
 from vs_model.modelfile import load
 
-from .common import Parser, add_model_args, model_from_args, write_json
+from .common import Parser, add_model_args, model_from_args, positive, write_json
 
 
 def _topics(args: argparse.Namespace) -> dict[str, str]:
@@ -114,6 +114,13 @@ def cmd_analyze(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_monitor(args: argparse.Namespace) -> int:
+    from vs_analysis.monitor_bag import main_monitor
+
+    model = model_from_args(args)  # a bad model is reported before the bag is read
+    return main_monitor(args.bag, model, args.json, args.report, args.window, args.hop)
+
+
 def cmd_diagnose(args: argparse.Namespace) -> int:
     from vs_analysis.diagnose import diagnose
     from vs_model.modelfile import save
@@ -183,3 +190,13 @@ def add(sub: argparse._SubParsersAction) -> None:
     co.set_defaults(func=cmd_analyze)
     dg.add_argument("--write-model", metavar="FILE", help="write the improved model file")
     dg.set_defaults(func=cmd_diagnose)
+    mo = an_sub.add_parser(
+        "monitor", help="replay a servo recording: does the model still fit, window by window"
+    )
+    mo.add_argument("bag", help="rosbag2 folder with centroid, encoder, command and reference")
+    add_model_args(mo)  # the controller's design model
+    mo.add_argument("--window", type=positive, default=3.0, help="window, s (whole periods)")
+    mo.add_argument("--hop", type=positive, help="s between windows' starts (default: a period)")
+    mo.add_argument("--report", metavar="DIR", help="draw monitor.png there")
+    mo.add_argument("--json", metavar="FILE", help="write JSON ('-' for stdout)")
+    mo.set_defaults(func=cmd_monitor)

@@ -57,6 +57,69 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _switch(text: str) -> tuple[float, str]:
+    """argparse type: T:EFFECT[:NAME=VALUE,...], the rig's physics from T seconds on."""
+    when, _, effect = text.partition(":")
+    try:
+        t = float(when)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"'{text}' is not T:EFFECT (T in s)") from None
+    if not (np.isfinite(t) and t >= 0 and effect):
+        raise argparse.ArgumentTypeError(f"'{text}' is not T:EFFECT with T >= 0 s")
+    return t, effect
+
+
+def cmd_simulate_servo(args: argparse.Namespace) -> int:
+    from vs_control.excitation import servo_excitation
+    from vs_control.servo import ServoSettings, build_controller
+    from vs_experiments.offline import sim_model, simulate_servo, write_servo_bag
+
+    if Path(args.record).exists():
+        raise UsageError(f"{args.record} exists: choose a new bag name")
+    settings = ServoSettings(frame_rate=args.fs, reference=args.reference)
+    excite = servo_excitation(build_controller(settings), args.fs, args.excite, seed=args.seed)
+    rig = sim_model(args.fs, args.effect)
+    switches = tuple((t, sim_model(args.fs, [*args.effect, e])) for t, e in args.switch)
+    print(
+        f"simulating the {args.reference} deadbeat on {rig.describe()}: {args.duration:g} s,"
+        f" excitation {args.excite:g} px on {len(excite.plan.lines)} lines"
+        + "".join(f"; from {t:g} s: {e}" for t, e in args.switch)
+    )
+    run = simulate_servo(
+        rig, settings, [], args.duration, seed=args.seed, excitation=excite, switches=switches
+    )
+    write_servo_bag(run, args.record)
+    print(f"wrote {args.record}")
+    return 0
+
+
+def _add_servo(si_sub: argparse._SubParsersAction) -> None:
+    """`vs simulate servo`: the visual loop with a small excitation, to a bag."""
+    sv = si_sub.add_parser("servo", help="the visual loop with a small excitation, to a bag")
+    sv.add_argument("--record", required=True, metavar="BAG", help="new bag to write")
+    sv.add_argument("--fs", type=positive, default=200.0, help="frame rate, Hz")
+    sv.add_argument("--duration", type=positive, default=12.0, help="s")
+    sv.add_argument("--reference", choices=("step", "ramp"), default="step", help="deadbeat")
+    sv.add_argument("--excite", type=positive, default=2.0, metavar="PX", help="peak, px")
+    sv.add_argument(
+        "--effect",
+        action="append",
+        default=[],
+        metavar="EFFECT[:NAME=VALUE,...]",
+        help="a physical effect of the simulated rig from the start (repeatable)",
+    )
+    sv.add_argument(
+        "--switch",
+        type=_switch,
+        action="append",
+        default=[],
+        metavar="T:EFFECT[:NAME=VALUE,...]",
+        help="add an effect to the rig from T s on, as an auto-exposure would (repeatable)",
+    )
+    sv.add_argument("--seed", type=int, default=0, help="noise seed and excitation phases")
+    sv.set_defaults(func=cmd_simulate_servo)
+
+
 def add(sub: argparse._SubParsersAction) -> None:
     """The `vs simulate` verb's part of the parser."""
     si = sub.add_parser("simulate", help="run an experiment on the simulated rig, no ROS")
@@ -88,3 +151,4 @@ def add(sub: argparse._SubParsersAction) -> None:
     sid.add_argument("--periods", type=int, default=2, help="multisine: measured periods")
     sid.add_argument("--realisations", type=int, default=2, help="multisine: realisations")
     sid.set_defaults(func=cmd_simulate, amplitude=None)
+    _add_servo(si_sub)
