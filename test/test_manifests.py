@@ -24,6 +24,9 @@ KEYS = {
     "matplotlib": "python3-matplotlib",
     "rosbags": "python3-rosbags-pip",  # rosdep's key (a pip package; no Debian package)
     "pytest": "python3-pytest",
+    # pip's mcap has no rosdep key of its own; mcap-ros2-support (a pip key) requires it
+    "mcap": "mcap-ros2-support",
+    "ruamel": "python3-ruamel.yaml",  # rosbags' YAML library
 }
 
 
@@ -100,6 +103,8 @@ ROSDEP_SYSTEM_KEYS = {
     "python3-matplotlib",
     "python3-pytest",
     "python3-rosbags-pip",
+    "mcap-ros2-support",
+    "python3-ruamel.yaml",
 }
 ROS_PACKAGES = ROS_MODULES  # the ROS 2 packages a ROS-free install lacks (vs_common.entry)
 

@@ -9,7 +9,11 @@
 
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>python3-ruamel.yaml</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <!-- the independent MCAP reader of the repair tests (pip `mcap`): rosdep has no key of
+       its own for it; mcap-ros2-support, which it has, requires it -->
+  <test_depend>mcap-ros2-support</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

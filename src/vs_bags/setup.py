@@ -11,7 +11,7 @@ setup(
         ("share/" + PACKAGE, ["package.xml"]),
     ],
     # what pip installs (no ROS: rosbags reads and writes bags without it)
-    install_requires=["setuptools", "numpy", "rosbags"],
+    install_requires=["setuptools", "numpy", "rosbags", "ruamel.yaml"],
     zip_safe=True,
     description="Bag I/O, ROS-free: the reader, the writer's messages, one typestore (rosbags).",
     license="Apache-2.0",

@@ -1,4 +1,4 @@
-"""Writing bags as the graph's recorder would: an MCAP writer and the messages of the loop's
+"""Writing bags as the graph's recorder would: an MCAP writer (flushed), the messages of the loop's
 topics (headers stamped in seconds, JointState, PointStamped, mono8 Image)."""
 
 from __future__ import annotations
@@ -68,3 +68,16 @@ def mono8(h: Any, pixels: np.ndarray) -> Any:
 def serialize(msg: Any, msgtype: str) -> bytes:
     """The message's CDR bytes, as a recorder stores them."""
     return bytes(typestore().serialize_cdr(msg, msgtype))
+
+
+def flush(writer: Writer) -> None:
+    """Write the MCAP writer's pending chunk and flush its file: a process killed afterwards
+    leaves every message written so far on disk (rosbags otherwise holds up to 1 MiB of
+    them in memory until the chunk fills or the bag closes). OSError if the disk is full."""
+    storage: Any = writer.storage
+    chunk = getattr(storage, "chunk", None)
+    if chunk is None:
+        return  # not rosbags' MCAP writer (or closed): nothing known to flush
+    if chunk.msgs:
+        storage.close_chunk()
+    storage.bio.flush()
