@@ -10,14 +10,19 @@ the graph discovers itself; any other topic is subscribed once a publisher offer
 from the graph, a QoS compatible with every publisher). Each topic's connection holds the QoS
 its publishers offer (a latched topic replays latched); metadata.yaml names the ROS
 distribution (ROS_DISTRO). The recorder keeps out of the loop's way: it lowers its own CPU
-priority (`niceness`) and the callbacks only queue what arrives, a writer thread writes it. The
-bag is closed (summary and metadata written) on Ctrl-C, SIGTERM or after `duration`; the
-closing line counts, per frame topic, the stamps missing between those recorded, and names the
-requested topics nobody offered.
+priority (`niceness`) and the callbacks only queue what arrives, a writer thread writes it,
+flushing the file every FLUSH_PERIOD: a recorder killed (SIGKILL) loses at most the messages of
+its last FLUSH_PERIOD, and `vs bag repair BAG` makes the rest readable. The bag is closed
+(summary and metadata written) on Ctrl-C, SIGTERM or after `duration`; the closing line counts,
+per frame topic, the stamps missing between those recorded, and names the requested topics
+nobody offered. A write that fails (a full disk, a file size limit) stops the recording: one
+line says why, the bag is closed with what reached the disk, and the node stays up, its
+/diagnostics status an error, until it is stopped.
 """
 
 from __future__ import annotations
 
+import errno
 import os
 import queue
 import struct
@@ -40,7 +45,9 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from std_msgs.msg import Empty
 
+from vs_bags.repair import RepairError, close_in_place, unclosed
 from vs_bags.typestore import typestore
+from vs_bags.writer import flush
 from vs_common import topics as T
 from vs_common.diagnostics import StampGaps, StatusPublisher
 from vs_common.node import VsNode, run
@@ -133,6 +140,14 @@ READY_TOPIC = T.RECORDER_READY.name
 # best effort); only the depth of this side's queue changes. Images: 100 (6.5 MB at 256x256).
 DEPTH = 2000
 IMAGE_DEPTH = 100
+# The writer thread writes rosbags' pending chunk and flushes the file this often (s): what a
+# kill loses. rosbags alone holds up to 1 MiB in memory until its chunk fills or the bag closes.
+FLUSH_PERIOD = 1.0
+WRITE_FAILURES = {
+    errno.ENOSPC: "the disk is full",
+    errno.EFBIG: "the file size limit was hit",
+    errno.EDQUOT: "the disk quota is exceeded",
+}
 
 
 PARAMETERS = ParameterSchema(
@@ -172,6 +187,11 @@ class RecorderNode(VsNode):
         self.required = [t for t in v.sequence("ready_when_matched") if t]
         if not bag:
             raise StartupError("parameter 'bag' is required (the output folder)")
+        if unclosed(bag):
+            raise StartupError(
+                f"bag {bag} exists and was never closed (its recorder killed?):"
+                f" `vs bag repair {bag}` rebuilds it; record to a new name"
+            )
         if Path(bag).exists():
             raise StartupError(f"bag {bag} already exists: choose a new name")
         self.typestore = typestore()
@@ -212,6 +232,7 @@ class RecorderNode(VsNode):
             self.ready_timer = self.create_timer(0.02, self.check_ready)
         self.started = time.monotonic()
         self.closed = False
+        self.failed = ""  # why writing stopped (a full disk), once it has
         self.writer_thread.start()
         self.status = StatusPublisher(self, self.diagnostics)
         if self.duration > 0:
@@ -253,6 +274,8 @@ class RecorderNode(VsNode):
         values["queued"] = self.inbox.qsize()
         if self.pending:
             values["never_offered"] = ", ".join(self.names[t] for t in self.pending)
+        if self.failed:
+            return "error", self.failed, values
         return "ok", f"recording to {self.bag}", values
 
     def own_diagnostics(self, data: bytes) -> bool:
@@ -304,34 +327,79 @@ class RecorderNode(VsNode):
     def on_message(self, topic: str, data: bytes) -> None:
         if topic == T.DIAGNOSTICS and not self.own_diagnostics(data):
             return  # another instrument's status on the stack's shared topic
-        if not self.closed:
+        if not self.closed and not self.failed:
             self.inbox.put((topic, time.time_ns(), data))
 
     def write_loop(self) -> None:
-        """Write what the callbacks queued, until a None arrives."""
-        while (item := self.inbox.get()) is not None:
-            topic, received, data = item
-            if topic in self.previous:
-                data = bytes(data)
-                if data == self.previous[topic]:
-                    self.resent[topic] += 1
-                    continue
-                self.previous[topic] = data
-            conn = self.connections.get(topic)
-            if conn is None:  # the first message: the publishers' QoS into the metadata
-                conn = self.connections[topic] = self.writer.add_connection(
-                    self.names[topic],
-                    self.types[topic],
-                    typestore=self.typestore,
-                    offered_qos_profiles=self.offered_qos(topic),
-                )
-            self.writer.write(conn, received, data)
-            self.counts[topic] += 1
-            if topic in self.gaps:
+        """Write what the callbacks queued, flushing every FLUSH_PERIOD, until a None arrives
+        or a write fails."""
+        due = time.monotonic() + FLUSH_PERIOD
+        try:
+            while True:
                 try:
-                    self.gaps[topic].add(header_stamp(data))
-                except struct.error:
-                    pass  # shorter than a header: recorded, not counted
+                    item = self.inbox.get(timeout=max(0.0, due - time.monotonic()))
+                except queue.Empty:
+                    item = ()
+                if item is None:
+                    return
+                if item:
+                    self.store(*item)
+                if time.monotonic() >= due:
+                    flush(self.writer)
+                    due = time.monotonic() + FLUSH_PERIOD
+        except OSError as exc:
+            self.stop_writing(exc)
+
+    def stop_writing(self, exc: OSError) -> None:
+        """A write failed: stop recording, close the bag with what reached the disk (cut after
+        its last complete chunk), and say so in one line."""
+        why = WRITE_FAILURES.get(exc.errno or 0, exc.strerror or str(exc))
+        self.failed = f"recording stopped: {why} (writing {self.bag})"
+        storage: Any = self.writer.storage
+        self.writer.storage = None  # closed here, not again by destroy_node
+        try:
+            if storage is not None:
+                storage.bio.close()  # what it still buffers cannot be written either
+        except OSError:
+            pass
+        try:
+            kept = close_in_place(self.bag).messages
+        except RepairError as err:
+            self.failed += f"; the bag is left unclosed ({err}): run `vs bag repair {self.bag}`"
+        else:
+            set_distribution(self.bag, os.environ.get("ROS_DISTRO", "jazzy"))
+            lost = sum(self.counts.values()) - sum(kept.values())
+            for t in self.counts:
+                self.counts[t] = kept.get(self.names[t], 0)
+            self.failed += (
+                f"; the bag is closed with the {sum(kept.values())} messages on disk"
+                f" ({lost} written since the last flush are lost)"
+            )
+        self.get_logger().error(self.failed)
+
+    def store(self, topic: str, received: int, data: bytes) -> None:
+        """Write one received message (a resent frame is counted, not stored)."""
+        if topic in self.previous:
+            data = bytes(data)
+            if data == self.previous[topic]:
+                self.resent[topic] += 1
+                return
+            self.previous[topic] = data
+        conn = self.connections.get(topic)
+        if conn is None:  # the first message: the publishers' QoS into the metadata
+            conn = self.connections[topic] = self.writer.add_connection(
+                self.names[topic],
+                self.types[topic],
+                typestore=self.typestore,
+                offered_qos_profiles=self.offered_qos(topic),
+            )
+        self.writer.write(conn, received, data)
+        self.counts[topic] += 1
+        if topic in self.gaps:
+            try:
+                self.gaps[topic].add(header_stamp(data))
+            except struct.error:
+                pass  # shorter than a header: recorded, not counted
 
     def offered_qos(self, topic: str) -> list:
         """The QoS each publisher of `topic` offers, as rosbag2 metadata holds it (a latched
@@ -351,8 +419,13 @@ class RecorderNode(VsNode):
             self.closed = True
             self.inbox.put(None)
             self.writer_thread.join()
-            self.writer.close()
-            set_distribution(self.bag, os.environ.get("ROS_DISTRO", "jazzy"))
+            if not self.failed:
+                try:
+                    self.writer.close()
+                except OSError as exc:  # the disk filled as the summary was written
+                    self.stop_writing(exc)
+                else:
+                    set_distribution(self.bag, os.environ.get("ROS_DISTRO", "jazzy"))
             summary = ", ".join(
                 f"{t} {n}"
                 + (f" ({self.gaps[t].missing} missing)" if t in self.gaps else "")
