@@ -20,8 +20,11 @@ from .mcap_scan import MAGIC
 
 OP_HEADER, OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 1, 2, 3, 4, 5, 6
 OP_MESSAGE_INDEX, OP_CHUNK_INDEX, OP_STATISTICS, OP_SUMMARY_OFFSET, OP_DATA_END = 7, 8, 11, 14, 15
-OP_ATTACHMENT, OP_METADATA = 9, 12
-SUMMARY_OPS = {OP_FOOTER, OP_CHUNK_INDEX, 10, OP_STATISTICS, 13, OP_SUMMARY_OFFSET}
+OP_ATTACHMENT, OP_ATTACHMENT_INDEX, OP_METADATA, OP_METADATA_INDEX = 9, 10, 12, 13
+SUMMARY_OPS = {
+    OP_FOOTER, OP_CHUNK_INDEX, OP_ATTACHMENT_INDEX, OP_STATISTICS, OP_METADATA_INDEX,
+    OP_SUMMARY_OFFSET,
+}  # fmt: skip
 FOOTER_SIZE = 9 + 20 + len(MAGIC)  # footer record (summary start, its offsets, crc) and magic
 _OP_LEN = struct.Struct("<BQ")
 _CHUNK_HEAD = struct.Struct("<QQQI")  # message start, end, uncompressed size, crc
@@ -283,7 +286,7 @@ def scan(path: Path, salvage: bool = True) -> Scan:
     with open(path, "rb") as f:
         size = f.seek(0, 2)
         if size == 0:
-            raise McapDamage(f"{path.name} is empty (its recorder stopped before writing)")
+            raise McapDamage(f"{path.name} is empty: nothing was recorded (delete the bag)")
         with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
             return _scan(path, buf, size, salvage)
 

@@ -87,7 +87,7 @@ def open_reader(bag: str | Path) -> Reader:
     except Exception as exc:  # rosbags raises several types for broken bags
         raise BagError(
             f"cannot open bag {bag}: {str(exc).splitlines()[0]} "
-            "(is it complete? a bag killed with SIGKILL may lack its index)"
+            f"(is it complete? a bag whose recorder was killed: `vs bag repair {bag}`)"
         ) from None
     return reader
 

@@ -104,7 +104,10 @@ def unclosed(bag: str | Path) -> bool:
         return True
     for f in files:
         with open(f, "rb") as fh:
-            if fh.seek(0, 2) < len(MAGIC) or (fh.seek(-len(MAGIC), 2), fh.read())[1] != MAGIC:
+            if fh.seek(0, 2) < 2 * len(MAGIC):
+                return True
+            fh.seek(-len(MAGIC), 2)
+            if fh.read() != MAGIC:  # a closed MCAP file ends with its magic
                 return True
     return False
 
