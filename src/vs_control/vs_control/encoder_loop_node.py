@@ -32,6 +32,7 @@ import yaml
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
 from rclpy.clock import Clock, ClockType
+from rclpy.duration import Duration
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header, String
@@ -53,6 +54,7 @@ from .identification import Segment, SteppedSine, encoder_loop_gain, format_resu
 from .multisine import Multisine, odd_multisine
 
 CENTROID_WAIT_S = 5.0  # the longest an experiment holds still for the tracker's centroids
+RESULT_ACK_S = 2.0  # s the result may wait for its subscribers' acknowledgement
 CENTROID_QUEUE = 2000  # centroids the subscription keeps when they come in a burst
 
 
@@ -210,8 +212,14 @@ class EncoderLoopNode(VsNode):
         raise NotImplementedError
 
     def publish_result(self, result: Mapping[str, object]) -> None:
-        """The result, latched on `<name>/result` as JSON."""
+        """The result, latched on `<name>/result` as JSON, acknowledged by every subscriber
+        matched now (at most RESULT_ACK_S s): the node may end right after, and a message
+        still in flight from a process gone is lost (a loaded host lost it)."""
         self.pub_result.publish(String(data=json.dumps(result)))
+        if not self.pub_result.wait_for_all_acked(Duration(seconds=RESULT_ACK_S)):
+            self.get_logger().warning(
+                f"the result was not acknowledged within {RESULT_ACK_S:g} s by every subscriber"
+            )
 
     def frame_of(self, stamp: float) -> int:
         return round(stamp * self.fs)
