@@ -194,6 +194,7 @@ def test_the_analysis_reads_the_topics_of_the_table():
     """vs_analysis runs without ROS (no vs_common import), so it keeps its own copy of the
     names; it must be the table's."""
     from vs_analysis.compare import TOPICS as ANALYSIS
+    from vs_analysis.monitor_bag import REFERENCE_TOPIC
     from vs_common import topics as T
     from vs_experiments.offline import TOPICS as OFFLINE
 
@@ -204,6 +205,7 @@ def test_the_analysis_reads_the_topics_of_the_table():
         "reference": T.IDENT_REFERENCE.absolute,
         "plan": T.IDENT_PLAN.absolute,
     }
+    assert REFERENCE_TOPIC == T.REFERENCE_ACTIVE.absolute  # the monitor's reference
     # the offline rig records no plan: its multisine bags are read as a user's own are
     assert {k: v[0] for k, v in OFFLINE.items()} == {
         k: v for k, v in ANALYSIS.items() if k != "plan"
