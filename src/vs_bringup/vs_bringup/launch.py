@@ -25,7 +25,7 @@ from vs_common.loop_timing import default_actuation_delay
 from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
 from vs_model.errors import ModelError
 
-from .nodes import NAMES
+from .nodes import CLASSES, NAMES
 from .processes import Processes, node_environment, ros_environment
 from .shm import remove_stale
 
@@ -278,11 +278,31 @@ def _configured(
     for n in nodes:
         if not lock:
             n.env.setdefault(RT_PRIORITY_ENV, str(rt_priority))
+        else:
+            n.params.update(lockstep_qos(n.exe))
         n.namespace = namespace
         n.params.update({k: v for k, v in common.items()})
         n.params.update(per.get(n.name, {}))
         n.params_files = list(params_files or [])
     return nodes
+
+
+def lockstep_qos(exe: str) -> dict[str, str]:
+    """In lockstep every best-effort topic of the node is reliable: time waits for the
+    computation, so latency costs nothing, and a datagram a loaded host drops (a best-effort
+    reader's socket full) would be a frame missing from the recording (the recorder then
+    subscribes reliable too: vs_recorder.recorder_node.compatible_qos)."""
+    import importlib
+
+    if exe not in CLASSES:
+        return {}
+    module, _, cls = CLASSES[exe].partition(":")
+    schema = getattr(importlib.import_module(module), cls).PARAMETERS
+    return {
+        p.name: "reliable"
+        for p in schema.params
+        if p.name.startswith("qos.") and p.default in ("best_effort", "sensor_data")
+    }
 
 
 def config_file(name: str) -> Path:
