@@ -212,16 +212,25 @@ def test_killing_the_actuator_the_motor_boards_own_watchdog_stops_the_motor(
         JointState, "/sim/drive", lambda m: drives.append(time.time()), qos_profile_sensor_data
     )
     pub = node.create_publisher(JointState, "/control/command", qos_profile_sensor_data)
+    t0, sent = time.time(), [-1]
 
     def command() -> None:
-        msg = JointState()
-        msg.header.stamp = to_stamp(time.time())
-        msg.velocity = [0.5]  # K_M = 1 rad/s per unit: the arm turns at 0.5 rad/s
-        pub.publish(msg)
+        # one command per frame of the 100 frames/s grid, stamped with the frame's instant as
+        # a controller stamps it with its image's, the frames a late timer missed sent with
+        # it: the stamps' spacing is the frame period (a loaded Python peer's gaps of 15 ms
+        # made the actuator's frame-rate check latch a stop before the arm ever turned)
+        k = round((time.time() - t0) / 0.01)
+        for j in range(max(sent[0] + 1, k - 20), k + 1):
+            msg = JointState()
+            msg.header.stamp = to_stamp(t0 + j * 0.01)
+            msg.velocity = [0.5]  # K_M = 1 rad/s per unit: the arm turns at 0.5 rad/s
+            pub.publish(msg)
+        sent[0] = max(sent[0], k)
 
     timer = node.create_timer(0.01, command)
     # the arm turning, not only messages flowing (the sim may match the actuator last)
-    assert peer.spin_until(lambda: len(drives) > 50 and truth and truth[-1][1] > 0.05, 60.0)
+    ok = peer.spin_until(lambda: len(drives) > 50 and truth and truth[-1][1] > 0.05, 60.0)
+    assert ok, (tmp_path / "actuator.log").read_text()
     killed_at = time.time()
     actuator.send_signal(signal.SIGKILL)
     # frames well past the kill (a held sim process delivers them late, with their stamps)
