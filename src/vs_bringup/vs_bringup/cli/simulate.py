@@ -93,6 +93,17 @@ def cmd_simulate_servo(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_effect(p: argparse.ArgumentParser, note: str) -> None:
+    """--effect EFFECT[:NAME=VALUE,...], repeatable: the simulated rig's physics."""
+    p.add_argument(
+        "--effect",
+        action="append",
+        default=[],
+        metavar="EFFECT[:NAME=VALUE,...]",
+        help=f"a physical effect of the simulated rig (repeatable; {note})",
+    )
+
+
 def _add_servo(si_sub: argparse._SubParsersAction) -> None:
     """`vs simulate servo`: the visual loop with a small excitation, to a bag."""
     sv = si_sub.add_parser("servo", help="the visual loop with a small excitation, to a bag")
@@ -101,13 +112,7 @@ def _add_servo(si_sub: argparse._SubParsersAction) -> None:
     sv.add_argument("--duration", type=positive, default=12.0, help="s")
     sv.add_argument("--reference", choices=("step", "ramp"), default="step", help="deadbeat")
     sv.add_argument("--excite", type=positive, default=2.0, metavar="PX", help="peak, px")
-    sv.add_argument(
-        "--effect",
-        action="append",
-        default=[],
-        metavar="EFFECT[:NAME=VALUE,...]",
-        help="a physical effect of the simulated rig from the start (repeatable)",
-    )
+    _add_effect(sv, "from the start")
     sv.add_argument(
         "--switch",
         type=_switch,
@@ -127,13 +132,7 @@ def add(sub: argparse._SubParsersAction) -> None:
     sid = si_sub.add_parser("ident", help="the closed-loop identification, to a bag")
     sid.add_argument("--record", required=True, metavar="BAG", help="new bag to write")
     sid.add_argument("--fs", type=positive, default=100.0, help="frame rate, Hz")
-    sid.add_argument(
-        "--effect",
-        action="append",
-        default=[],
-        metavar="EFFECT[:NAME=VALUE,...]",
-        help="a physical effect of the simulated rig (repeatable; hidden from the analysis)",
-    )
+    _add_effect(sid, "hidden from the analysis")
     sid.add_argument("--amplitude", type=positive, action="append", help="rad (repeatable)")
     sid.add_argument("--frequencies", type=int, default=20, help="number of frequencies")
     sid.add_argument("--f-min", type=positive, default=0.01, help="fraction of fs")
