@@ -52,6 +52,12 @@ IDENT_PLAN = Topic("ident/plan", "std_msgs/msg/String", "latched")
 CALIBRATE_RESULT = Topic("calibrate/result", "std_msgs/msg/String", "latched")
 # the stamp of an experiment's last frame (ident, calibrate): the sim ends the run there
 LAST_FRAME = Topic("vs/last_frame", "builtin_interfaces/msg/Time", "latched")
+# the servo's excitation as JSON (vs_control.excitation metadata and its first frame's stamp)
+EXCITATION = Topic("control/excitation", "std_msgs/msg/String", "latched")
+# the model the controller is designed on, as model-file YAML (vs_model.modelfile)
+DESIGN_MODEL = Topic("control/design_model", "std_msgs/msg/String", "latched")
+# the model the monitor offers once the design model no longer fits, as model-file YAML
+MODEL_OFFER = Topic("monitor/model_offer", "std_msgs/msg/String", "latched")
 DIAGNOSTICS = "/diagnostics"  # absolute: the stack's aggregator
 
 TOPICS: tuple[Topic, ...] = (
@@ -75,6 +81,9 @@ TOPICS: tuple[Topic, ...] = (
     IDENT_PLAN,
     CALIBRATE_RESULT,
     LAST_FRAME,
+    EXCITATION,
+    DESIGN_MODEL,
+    MODEL_OFFER,
 )
 BY_NAME = {t.name: t for t in TOPICS}
 
@@ -83,6 +92,7 @@ EMERGENCY_STOP = "actuator/emergency_stop"
 RESET = "actuator/reset"
 IDENT_START = "ident/start"
 CALIBRATE_START = "calibrate/start"
+LOAD_OFFERED_MODEL = "control/load_offered_model"  # std_srvs/Trigger: redesign on the offer
 
 
 def relative(name: str) -> str:

@@ -54,3 +54,20 @@ def test_the_metadata_says_the_lines_and_that_it_repeats():
 def test_a_period_too_long_for_the_band_is_refused():
     with pytest.raises(ModelError, match="no band"):
         servo_excitation(DEADBEAT_200, 200.0, period_s=0.1)
+
+
+def test_a_slow_loop_gets_a_longer_period():
+    """The RST at 200 frames/s with 6 ms (natural period 10 frames) reaches |S| = -3 dB at
+    2.55 Hz: 1 s lines would leave one line below it, 2 s lines put 3 (0.5, 1.5, 2.5 Hz);
+    the deadbeat's 13 Hz band keeps the 1 s default."""
+    from vs_control.excitation import excitation_period, sensitivity_bandwidth, servo_excitation
+    from vs_control.servo import ServoSettings, build_controller
+
+    rst = build_controller(
+        ServoSettings(kind="rst", integrator=True, frame_rate=200.0, actuation_delay=0.006)
+    )
+    assert sensitivity_bandwidth(rst, 200.0) == pytest.approx(2.55, abs=0.01)
+    assert excitation_period(rst, 200.0) == 2.0
+    assert servo_excitation(rst, 200.0, period_s=None).plan.f_hz.tolist() == [0.5, 1.5, 2.5]
+    db = build_controller(ServoSettings(kind="deadbeat", frame_rate=200.0, reference="step"))
+    assert excitation_period(db, 200.0) == 1.0

@@ -154,3 +154,54 @@ def test_a_gap_longer_than_max_missed_restarts_the_law_from_the_measurement():
     assert out.command == pytest.approx(0.0, abs=1e-12) and servo.bridged == 0
     servo.update(50.0, missed=2)
     assert servo.bridged == 2
+
+
+def _servo_loop(servo, plant, frames, reference, switch_at=None, new=None):
+    """The servo on its design plant A y = B u (z^-1 polynomials) toward `reference` px from
+    0; `new` takes over at frame `switch_at`. Returns the commands and the centroids."""
+    a, b = np.asarray(plant.den, float), np.asarray(plant.num, float)
+    ys, us = [0.0] * a.size, [0.0] * b.size  # newest first
+    commands, centroids = [], []
+    for k in range(frames):
+        y = (b[1:] @ us[: b.size - 1] - a[1:] @ ys[: a.size - 1]) / a[0]  # b_0 = 0: causal
+        ys.insert(0, y)
+        if k == switch_at:
+            servo.switch(new)
+        servo.set_reference(reference)
+        us.insert(0, servo.update(float(y)).command)
+        commands.append(us[0])
+        centroids.append(y)
+    return np.array(commands), np.array(centroids)
+
+
+@pytest.mark.parametrize("kind", ["deadbeat", "rst"])
+def test_a_switch_to_the_same_law_changes_no_command(kind):
+    """The switch replays the loop's own signals: the law goes on as if never switched."""
+    s = ServoSettings(kind=kind, frame_rate=200.0, integrator=kind == "rst", reference="step")
+    c = build_controller(s)
+    same, y = _servo_loop(VisualServo(c), c.plant, 400, 10.0)
+    assert y[-1] == pytest.approx(10.0, abs=1e-3)  # the loop closes and settles
+    switched, _ = _servo_loop(VisualServo(c), c.plant, 400, 10.0, 7, build_controller(s))
+    np.testing.assert_allclose(switched, same, rtol=0, atol=1e-9)
+
+
+def test_a_switch_to_a_redesigned_law_at_rest_commands_nothing():
+    """Settled (r = y, u = 0): the new law, designed for half the exposure, starts from rest."""
+    s = ServoSettings(kind="rst", frame_rate=200.0, integrator=True, interaction_gain=100.0)
+    servo = VisualServo(build_controller(s))
+    servo.set_reference(127.5)
+    for _ in range(20):
+        servo.update(127.5)
+    servo.switch(build_controller(replace(s, natural_period=4.0)))
+    assert np.allclose([servo.update(127.5).command for _ in range(10)], 0.0, atol=1e-12)
+
+
+def test_a_thresholded_law_switches_without_a_kick():
+    s = ServoSettings(kind="rst", frame_rate=500.0, integrator=True, threshold=0.5)
+    c = build_controller(s)
+    servo = VisualServo(c, threshold=0.5)
+    servo.set_reference(3.0)
+    for _ in range(30):
+        servo.update(3.0)
+    servo.switch(c)
+    assert servo.update(3.0).command == pytest.approx(0.0, abs=1e-12)

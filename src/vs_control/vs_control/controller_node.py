@@ -17,11 +17,15 @@ to servo: zero commands, one error line, an error on /diagnostics, until the nod
 
 from __future__ import annotations
 
+import json
 import math
 
+import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
 
 from vs_common import topics as T
 from vs_common.callbacks import CommandAnswer
@@ -31,6 +35,7 @@ from vs_common.node import VsNode, run
 from vs_common.parameters import (
     Parameter,
     ParameterSchema,
+    ParameterValues,
     StartupError,
     actuation_delay_parameter,
     qos_parameter,
@@ -38,16 +43,21 @@ from vs_common.parameters import (
 from vs_common.qos import profile
 from vs_common.stamps import from_stamp
 from vs_model.errors import ModelError
+from vs_model.loop import LoopModel
+from vs_model.modelfile import from_dict, to_dict
 from vs_model.testbed import TESTBED
 
+from .excitation import ServoExcitation, servo_excitation
 from .servo import (
     KINDS,
     ServoSettings,
     VisualServo,
     build_controller,
+    design_model,
     reference_schedule,
     resolve_kind,
 )
+from .synthesis import Controller
 
 PARAMETERS = ParameterSchema(
     Parameter(
@@ -78,6 +88,17 @@ PARAMETERS = ParameterSchema(
     Parameter(
         "reference_steps", [0.2, 10.0, 0.7, 0.0], "[t, offset px, ...] after the first centroid"
     ),
+    Parameter(
+        "excite",
+        0.0,
+        "a multisine added to the reference, peak px (0: none; vs_control.excitation)",
+        0.0,
+        1000.0,
+    ),
+    Parameter(
+        "excite_period", 0.0, "excitation period, s (0: from the loop's bandwidth)", 0.0, 600.0
+    ),
+    Parameter("excite_seed", 0, "excitation phases' seed", 0, 2**31 - 1),
     qos_parameter("command", "best_effort"),
     qos_parameter("reference_active", "latched"),
     qos_parameter("centroid", "best_effort"),
@@ -111,12 +132,17 @@ class ControllerNode(VsNode):
         self.steps = v.sequence("reference_steps")
         asked = s.kind
         s = resolve_kind(s)
+        self.settings = s
         try:
-            self.controller = build_controller(s)
+            self.design = design_model(s)
+            self.controller = build_controller(s, self.design)
             self.servo = VisualServo(self.controller, s.threshold, limit=limit)
+            self.excitation = excitation_of(self.controller, v, s.frame_rate)
         except ModelError as exc:
             raise StartupError(str(exc)) from None
+        self.excite_origin: float | None = None  # stamp of the excitation's frame 0
         self.fixed_reference = math.isfinite(ref)
+        self.base_reference = ref  # the reference without the excitation, px
         if self.fixed_reference:
             self.servo.set_reference(ref)
         self.origin: tuple[float, float] | None = None
@@ -151,13 +177,58 @@ class ControllerNode(VsNode):
         )
         # the actuator's state: the law is held while it is stopped or inactive
         self.actuator_state = "unknown"
-        self.counts = {"commands": 0, "held": 0, "lost": 0, "at_limit": 0}
+        self.counts = {"commands": 0, "held": 0, "lost": 0, "at_limit": 0, "redesigns": 0}
         self.limit = limit
         self.latency = LatencyWindow()  # image stamp to the command published, s
         self.status = StatusPublisher(self, self.diagnostics)
         self.create_subscription(
             DiagnosticStatus, T.ACTUATOR_STATE.name, self.on_actuator_state, profile("latched")
         )
+        self.pub_excitation = self.create_publisher(String, T.EXCITATION.name, profile("latched"))
+        self.pub_design = self.create_publisher(String, T.DESIGN_MODEL.name, profile("latched"))
+        self.publish_design()
+        self.offer: str | None = None  # the last model offered (YAML)
+        self.create_subscription(String, T.MODEL_OFFER.name, self.on_offer, profile("latched"))
+        self.create_service(Trigger, T.LOAD_OFFERED_MODEL, self.on_load_offered_model)
+        if self.excitation is not None:
+            self.get_logger().info(
+                f"exciting the reference: {self.excitation.rms():.3g} px rms on"
+                f" {len(self.excitation.plan.lines)} lines of {self.excitation.plan.f0:.3g} Hz"
+            )
+
+    # The design model: published, offered, replaced on request.
+    def publish_design(self) -> None:
+        """The model the law is designed on, as model-file YAML (latched)."""
+        self.pub_design.publish(String(data=yaml.safe_dump(to_dict(self.design), sort_keys=False)))
+
+    def on_offer(self, msg: String) -> None:
+        self.offer = msg.data
+        self.get_logger().info(
+            f"a model is offered on {T.MODEL_OFFER.name}: {T.LOAD_OFFERED_MODEL} redesigns on it"
+        )
+
+    def on_load_offered_model(
+        self, request: Trigger.Request, response: Trigger.Response
+    ) -> Trigger.Response:
+        """Redesign on the offered model and switch bumplessly (the operator's decision)."""
+        del request
+        try:
+            if self.offer is None:
+                raise ModelError(f"no model offered on {T.MODEL_OFFER.name}")
+            model = offered_model(self.offer)
+            controller = build_controller(self.settings, model)
+        except ModelError as exc:
+            response.success, response.message = False, str(exc)
+            self.get_logger().warn(f"not redesigned: {exc}")
+            return response
+        self.servo.switch(controller)
+        self.controller, self.design = controller, model.with_frame_rate(self.settings.frame_rate)
+        self.publish_design()
+        self.counts["redesigns"] += 1
+        response.success = True
+        response.message = f"redesigned on {model.describe()}: {controller.difference_equation()}"
+        self.get_logger().info(response.message + " (switched bumplessly)")
+        return response
 
     def on_actuator_state(self, msg: DiagnosticStatus) -> None:
         state = next((kv.value for kv in msg.values if kv.key == "state"), "unknown")
@@ -209,6 +280,7 @@ class ControllerNode(VsNode):
     def on_reference(self, msg: PointStamped) -> None:
         if math.isfinite(msg.point.x):
             self.servo.set_reference(msg.point.x)
+            self.base_reference = msg.point.x
             self.fixed_reference = True
         else:
             self.report("warn", "ignoring a non-finite reference")
@@ -221,9 +293,11 @@ class ControllerNode(VsNode):
         if not self.fixed_reference and math.isfinite(x):
             if self.origin is None:
                 self.origin = (t, x)
-            self.servo.set_reference(
-                reference_schedule(self.steps, self.origin[1], t - self.origin[0])
-            )
+            self.base_reference = reference_schedule(self.steps, self.origin[1], t - self.origin[0])
+        if self.excitation is not None and math.isfinite(self.base_reference):
+            self.servo.set_reference(self.base_reference + self.excitation_at(t))
+        elif not self.fixed_reference and math.isfinite(x):
+            self.servo.set_reference(self.base_reference)
         missed = 0
         if self.last_frame is not None and t > self.last_frame:
             missed = max(round((t - self.last_frame) / self.period) - 1, 0)
@@ -251,6 +325,17 @@ class ControllerNode(VsNode):
             ref.point.x = self.published_reference = self.servo.reference
             self.pub_ref.publish(ref)
 
+    def excitation_at(self, t: float) -> float:
+        """The excitation at the frame stamped t (s), px; its frame 0 is the first asked for,
+        announced on control/excitation."""
+        exc = self.excitation
+        assert exc is not None
+        if self.excite_origin is None:
+            self.excite_origin = t
+            meta = {**exc.metadata(), "start_stamp": t}
+            self.pub_excitation.publish(String(data=json.dumps(meta)))
+        return exc.offset(round((t - self.excite_origin) / self.period))
+
     def destroy_node(self) -> None:
         c = self.counts
         self.get_logger().info(
@@ -259,6 +344,32 @@ class ControllerNode(VsNode):
             " bridged" + (f"; refused to servo: {self.refused}" if self.refused else "")
         )
         super().destroy_node()
+
+
+def excitation_of(
+    controller: Controller, v: ParameterValues, fs: float
+) -> ServoExcitation | None:
+    """The excitation the parameters ask for (None with `excite` 0)."""
+    amplitude = v.number("excite")
+    if amplitude <= 0.0:
+        return None
+    period = v.number("excite_period")
+    return servo_excitation(
+        controller,
+        fs,
+        amplitude,
+        period if period > 0.0 else None,
+        v.integer("excite_seed"),
+    )
+
+
+def offered_model(text: str) -> LoopModel:
+    """The model of an offer's YAML text (ModelError if it is not a model file)."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ModelError(f"the offered model is not YAML: {str(exc).splitlines()[0]}") from None
+    return from_dict(data, name="offered")
 
 
 def main(args: list[str] | None = None) -> int:

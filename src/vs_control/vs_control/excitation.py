@@ -93,17 +93,29 @@ class ServoExcitation:
         return meta
 
 
+MIN_LINES_SPAN = 3.0  # the band reaches at least this many times its first line
+
+
+def excitation_period(controller: Controller, fs: float) -> float:
+    """The period (s) for a loop: DEFAULT_PERIOD_S, or the whole seconds beyond it that put
+    the sensitivity bandwidth at MIN_LINES_SPAN first lines (a slow loop: longer periods)."""
+    f_bw = sensitivity_bandwidth(controller, fs)
+    return max(DEFAULT_PERIOD_S, float(math.ceil(MIN_LINES_SPAN / f_bw - 1e-9)))
+
+
 def servo_excitation(
     controller: Controller,
     fs: float,
     amplitude_px: float = DEFAULT_AMPLITUDE_PX,
-    period_s: float = DEFAULT_PERIOD_S,
+    period_s: float | None = DEFAULT_PERIOD_S,
     seed: int = 0,
     group: int = 4,
 ) -> ServoExcitation:
-    """The excitation for a loop: odd lines of 1 / period_s Hz from the first up to the
-    controller's sensitivity bandwidth, one in each `group` left out (detection lines),
-    `amplitude_px` peak, reproducible from `seed`."""
+    """The excitation for a loop: odd lines of 1 / period_s Hz (None: excitation_period) from
+    the first up to the controller's sensitivity bandwidth, one in each `group` left out
+    (detection lines), `amplitude_px` peak, reproducible from `seed`."""
+    if period_s is None:
+        period_s = excitation_period(controller, fs)
     f0 = 1.0 / period_s
     f_max = min(sensitivity_bandwidth(controller, fs), fs / 2.0 - f0)
     if f_max < 3.0 * f0:

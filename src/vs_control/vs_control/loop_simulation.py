@@ -131,6 +131,21 @@ class ControlLaw:
         self._u_hist[0] = u
         return u
 
+    def replay(self, reference: np.ndarray, measurement: np.ndarray, applied: np.ndarray) -> None:
+        """Take over a running loop (bumpless transfer): primed on the oldest sample, then
+        stepped through the recorded samples (oldest first) with each one's command forced to
+        the one `applied`, so the law's histories are the loop's real signals. With histories
+        as long as the law's, a law replayed on its own signals goes on exactly as before."""
+        r, y, u = (np.asarray(x, float) for x in (reference, measurement, applied))
+        if not r.size == y.size == u.size > 0:
+            raise ModelError("a replay needs as many references, measurements and commands")
+        self.prime(float(r[0]), float(y[0]))
+        for rk, yk, uk in zip(r.tolist(), y.tolist(), u.tolist()):
+            self.update(rk, yk)
+            self._u_hist[0] = uk
+            if self.threshold > 0.0:
+                self._v_hist[0] = uk - self._x
+
     def skip(self, reference: float, measurement: float, applied: float) -> None:
         """A sample the law did not see (its frame was missed): the histories advance as if
         `measurement` had been measured and `applied` commanded (what the plant got: the

@@ -19,6 +19,7 @@ At most MAX_MISSED instants are bridged; a longer gap restarts the law from the 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -86,10 +87,11 @@ def design_model(s: ServoSettings) -> LoopModel:
     return model
 
 
-def build_controller(s: ServoSettings) -> Controller:
-    """The controller the settings ask for, synthesised from the design model."""
+def build_controller(s: ServoSettings, model: LoopModel | None = None) -> Controller:
+    """The controller the settings ask for, synthesised from the design model (`model`, at
+    the settings' frame rate, in place of design_model(s) when given: a redesign)."""
     s = resolve_kind(s)
-    model = design_model(s)
+    model = design_model(s) if model is None else model.with_frame_rate(s.frame_rate)
     if s.kind == "p":
         return proportional(s.p_gain / model.loop_gain, model.period, model.plant())
     return design(
@@ -110,6 +112,7 @@ class ServoOutput:
 
 
 MAX_MISSED = 5  # missed instants bridged by prediction; beyond, a bumpless restart
+HISTORY = 64  # samples of (reference, centroid, command) kept for a bumpless switch
 
 
 class VisualServo:
@@ -127,6 +130,12 @@ class VisualServo:
         self.reference = math.nan
         self.lost = False
         self.primed = False
+        self.bridged = 0  # missed instants stepped over by prediction
+        self._history: deque[tuple[float, float, float]] = deque(maxlen=HISTORY)
+        self._set_plant(controller)
+
+    def _set_plant(self, controller: Controller) -> None:
+        """The design plant's prediction for missed instants, from the controller's plant."""
         plant = controller.plant
         # the design plant's A y = B u (ascending powers of z^-1), for the missed instants
         self._a = np.asarray(plant.den, float) if plant is not None else np.array([1.0, -1.0])
@@ -135,13 +144,28 @@ class VisualServo:
         self._integrating = abs(float(np.sum(self._a))) <= 1e-9 * float(np.sum(np.abs(self._a)))
         self._y = np.zeros(max(self._a.size - 1, 1))  # past centroids, newest first
         self._u = np.zeros(max(self._b.size, 1))  # past commands, newest first
-        self.bridged = 0  # missed instants stepped over by prediction
 
     def _remember(self, y: float, u: float) -> None:
         self._y = np.roll(self._y, 1)
         self._y[0] = y
         self._u = np.roll(self._u, 1)
         self._u[0] = u
+        self._history.append((self.reference, y, u))
+
+    def switch(self, controller: Controller) -> None:
+        """Servo with `controller` from the next update on, bumplessly: the new law takes
+        over the loop's recorded references, centroids and commands since it was last primed
+        (ControlLaw.replay); an unprimed servo primes it on the next update as always."""
+        law = ControlLaw(controller, self.law.threshold, self.law.limit)
+        if self.primed and self._history:
+            r, y, u = np.array(self._history).T
+            law.replay(r, y, u)
+        self.law = law
+        y_past, u_past = self._y, self._u
+        self._set_plant(controller)
+        self._y[:], self._u[:] = y_past[-1], 0.0
+        n, m = min(y_past.size, self._y.size), min(u_past.size, self._u.size)
+        self._y[:n], self._u[:m] = y_past[:n], u_past[:m]
 
     def predicted(self) -> float:
         """The design plant's centroid for the next instant from the remembered ones (an
@@ -186,6 +210,7 @@ class VisualServo:
             self.law.prime(self.reference, measurement)
             self._y[:] = measurement
             self._u[:] = 0.0
+            self._history.clear()
             self.primed = True
         u = self.law.update(self.reference, measurement)
         if not math.isfinite(u):  # overflowed: no command, and a law restarted from rest

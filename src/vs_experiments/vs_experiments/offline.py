@@ -181,24 +181,6 @@ class ServoRun:
     excitation: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
-def switch_physics(rig: SimRig, model: LoopModel) -> SimRig:
-    """A rig with `model`'s physics that goes on from `rig`'s state: the motion, the commands
-    pending and held, the frames awaiting delivery, the sensor and its noise stream. The
-    motion's order must stay (an effect adding motor dynamics cannot switch mid-run)."""
-    if model.frame_rate != rig.model.frame_rate:
-        raise ValueError("the physics can switch mid-run only at the same frame rate")
-    new = SimRig(model, rig.sensor.config, centre=rig.centre, board_watchdog=rig.board_watchdog)
-    if new.motion.order != rig.motion.order:
-        raise ValueError("the new physics changes the motion's order: it cannot switch mid-run")
-    new.sensor = rig.sensor
-    for name in ("k", "skipped", "board_stops", "last_board_stop", "_held"):
-        setattr(new, name, getattr(rig, name))
-    new._seg_t, new._seg_x, new._seg_u = list(rig._seg_t), list(rig._seg_x), list(rig._seg_u)
-    new._pending = list(rig._pending)
-    new._exposed = rig._exposed.copy()
-    return new
-
-
 def simulate_servo(
     rig_model: LoopModel,
     settings: ServoSettings,
@@ -216,7 +198,7 @@ def simulate_servo(
     `settings`) commands from the centroid against `reference_schedule(steps)` relative to the
     first centroid plus the `excitation` at frame k, the actuator's safety logic decides the
     drive, applied from t_k + compute_delay. Each of `switches` (time s, physics) replaces the
-    rig's physics from the first frame at or after that time on (switch_physics), as a
+    rig's physics from the first frame at or after that time on (SimRig.switched), as a
     camera's auto-exposure would.
     """
     rig = SimRig(rig_model, seed=seed)
@@ -235,7 +217,7 @@ def simulate_servo(
     origin = math.nan
     for k in range(n):
         while pending and pending[0][0] <= k / settings.frame_rate + 1e-9:
-            rig = switch_physics(rig, pending.pop(0)[1])
+            rig = rig.switched(pending.pop(0)[1])
         frame = rig.advance()
         c = tracker.update(frame.image).x
         if not math.isfinite(origin) and math.isfinite(c):

@@ -267,3 +267,24 @@ def test_the_rigs_physics_is_built_in_one_place():
     assert names(coarse)["encoder_quantization"] == "EncoderQuantization(counts=200)"
     own = base.with_effect(make_effect("encoder_quantization", counts=500))
     assert names(rig_model(own))["encoder_quantization"] == "EncoderQuantization(counts=500)"
+
+
+def test_a_rig_switched_mid_run_exposes_the_next_frame_with_the_new_physics():
+    """Under a constant drive the exposure mean lags the sampling instant by half the
+    exposure: T/2 with the whole frame, T/4 once the exposure halves at the switch, while the
+    arm moves on from where it was (no jump)."""
+    fs, u = 100.0, 0.5
+    rig = SimRig(model(fs))
+    rig.command(u, 0.0)  # held from frame 0 on
+    for _ in range(5):
+        rig.advance()
+    rig = rig.switched(model(fs, make_effect("exposure", fraction=0.5)))
+    frame = rig.advance()
+    v = K_I * rig.model.motor_velocity_gain * u  # px/s
+    lag = frame.true_pixel[0] - frame.exposure_mean_pixel[0]
+    assert lag == pytest.approx(v / fs / 4, rel=1e-9)
+    assert frame.true_position == pytest.approx(5 * rig.model.motor_velocity_gain * u / fs)
+    with pytest.raises(ModelError, match="order"):
+        rig.switched(model(fs, make_effect("motor_lag", tau=0.003)))
+    with pytest.raises(ModelError, match="frame rate"):
+        rig.switched(model(200.0))

@@ -28,7 +28,8 @@ PARAMETERS = ParameterSchema(
         "effects",
         [""],
         "effects added to the model, NAME:PARAM=VALUE strings (one of a name the model has"
-        " replaces it)",
+        " replaces it); set at runtime, the rig switches at the next frame",
+        runtime=True,
     ),
     Parameter(
         "encoder_counts",
@@ -101,6 +102,14 @@ def sim_model(v: ParameterValues) -> LoopModel:
     except ModelError as exc:
         raise StartupError(str(exc)) from None
     return model
+
+
+def switched_model(v: ParameterValues, effects: list[str]) -> LoopModel:
+    """The rig's model with `effects` in place of the parameters' (ModelError if invalid)."""
+    try:
+        return sim_model(ParameterValues({**v, "effects": list(effects)}))
+    except StartupError as exc:
+        raise ModelError(str(exc)) from None
 
 
 def sensor_config(v: ParameterValues) -> SensorConfig:

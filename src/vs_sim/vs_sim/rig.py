@@ -128,6 +128,30 @@ class SimRig:
         self._exposed: deque[tuple[int, np.ndarray]] = deque()  # awaiting delivery (frame_delay)
         self.k = -1
 
+    def switched(self, model: LoopModel) -> SimRig:
+        """A rig with `model`'s physics that goes on from this one's state at the next frame:
+        the motion, the commands pending and held, the frames awaiting delivery, the sensor and
+        its noise stream (ModelError if the frame rate or the motion's order changes: an
+        effect adding motor dynamics cannot switch mid-run)."""
+        if model.frame_rate != self.model.frame_rate:
+            raise ModelError("the physics can switch mid-run only at the same frame rate")
+        new = SimRig(
+            model, self.sensor.config, centre=self.centre, board_watchdog=self.board_watchdog
+        )
+        if new.motion.order != self.motion.order:
+            raise ModelError(
+                "the new physics changes the motion's order (motor dynamics): it cannot switch"
+                " mid-run"
+            )
+        new.sensor = self.sensor
+        new.samples_per_sigma = self.samples_per_sigma
+        for name in ("k", "skipped", "board_stops", "last_board_stop", "_held"):
+            setattr(new, name, getattr(self, name))
+        new._seg_t, new._seg_x, new._seg_u = list(self._seg_t), list(self._seg_x), list(self._seg_u)
+        new._pending = list(self._pending)
+        new._exposed = self._exposed.copy()
+        return new
+
     # Commands.
     def drive(self, command: float) -> float:
         """The effective drive of a command after the nonlinear command maps."""

@@ -23,6 +23,7 @@ import time
 
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import PointStamped
+from rcl_interfaces.msg import SetParametersResult
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
@@ -32,11 +33,12 @@ from vs_common.diagnostics import StatusPublisher
 from vs_common.node import VsNode, run
 from vs_common.qos import profile
 from vs_common.stamps import from_stamp, to_stamp
+from vs_model.errors import ModelError
 
 from . import messages
 from .frame_clock import FrameClock
 from .lockstep import LockstepClock
-from .parameters import PARAMETERS, sensor_config, sim_model, wait_for
+from .parameters import PARAMETERS, sensor_config, sim_model, switched_model, wait_for
 from .rig import Frame, SimRig
 from .run import SimRun
 
@@ -48,7 +50,7 @@ class SimNode(VsNode):
 
     def __init__(self) -> None:
         super().__init__("sim")
-        v = PARAMETERS.declare(self)
+        v = self.values = PARAMETERS.declare(self)
         self.clock_mode = v.text("clock")
         self.frame_id = v.text("frame_id")
         self.model = model = sim_model(v)
@@ -105,6 +107,28 @@ class SimNode(VsNode):
             )
             self.frame_clock.start()
             self.create_timer(0.05, self._check_duration)
+        self.add_on_set_parameters_callback(self.on_parameters)
+
+    def on_parameters(self, params: list) -> SetParametersResult:
+        """`effects` set at runtime: the rig's physics switches at the next frame (as a
+        camera's auto-exposure or a mode change would), logged; refused with the reason when
+        the effects are invalid or change the motion's order."""
+        effects = next((p.value for p in params if p.name == "effects"), None)
+        if effects is None:
+            return SetParametersResult(successful=True)
+        try:
+            model = switched_model(self.values, list(effects))
+            with self.lock:
+                rig = self.rig.switched(model)
+                self.rig, self.model = rig, model
+                if self.clock_mode == "lockstep":
+                    self.lockstep.rig = rig
+                k = rig.k + 1
+        except ModelError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        self.values["effects"] = list(effects)
+        self.get_logger().info(f"physics switched from frame {k}: {model.describe()}")
+        return SetParametersResult(successful=True)
 
     # Realtime: frame k's instant is start + k T; commands take effect on arrival.
     def make_frame(self, k: int) -> bool:
