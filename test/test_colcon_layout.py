@@ -22,6 +22,7 @@ NODES = {
     "vs_control": "controller_node",
     "vs_actuator": "actuator_node",
     "vs_recorder": "recorder_node",
+    "vs_monitor": "monitor_node",
 }
 
 

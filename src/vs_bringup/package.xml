@@ -16,6 +16,7 @@
   <exec_depend>vs_analysis</exec_depend>
   <exec_depend>vs_bags</exec_depend>
   <exec_depend>vs_recorder</exec_depend>
+  <exec_depend>vs_monitor</exec_depend>
   <exec_depend>vs_experiments</exec_depend>
   <exec_depend>vs_common</exec_depend>
   <test_depend>python3-pytest</test_depend>

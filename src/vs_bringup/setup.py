@@ -21,6 +21,7 @@ setup(
         "vs_model",
         "vs_analysis",
         "vs_recorder",
+        "vs_monitor",
         "vs_bags",
         "vs_experiments",
         "vs_control",

@@ -434,7 +434,10 @@ def _improved(
     improved = replace(current, name=f"{model.name}+{'+'.join(accepted)}") if accepted else current
     if not score.calibrate:
         return improved, None
-    gains = {"interaction_gain": improved.interaction_gain * fit.scale["camera"]}
+    # the camera path's scale is the measured pixels per rad (LoopModel.camera is divided by
+    # the small-signal interaction): K_I in the model's proportion to it
+    k_i = improved.interaction_gain / improved.small_signal_interaction()
+    gains = {"interaction_gain": k_i * fit.scale["camera"]}
     # K_M too, unless a static map was fitted at the nominal K_M (its parameters and the
     # motion it predicts belong to that gain)
     if not improved.has_maps("map_command", "map_encoder"):

@@ -9,10 +9,11 @@ model is the diagnosis' own score (vs_analysis.scoring.Scoring): `noise_ratio`, 
 in the units of what noise gives, and `fits` = the diagnosis' `explained` (p > P_EXPLAINED).
 
 A window that does not fit is diagnosed (vs_analysis.diagnose) and the best-ranked effect is
-named with its parameters. The search (seconds a window) runs again on a window that overlaps
-the last diagnosed one only when the model that diagnosis found does not fit it; otherwise
-that diagnosis names the window's effect. A window after the last diagnosed one is diagnosed
-afresh: a change is named first from the window that saw it, then from the data after it.
+named with its parameters (WindowJudge). The search (seconds a window) runs again on a window
+that overlaps the last diagnosed one only when the model that diagnosis found does not fit it;
+otherwise that diagnosis names the window's effect. A window after the last diagnosed one is
+diagnosed afresh: a change is named first from the window that saw it, then from the data
+after it. `monitor` replays a whole run; vs_analysis.monitor_live feeds a running one.
 """
 
 from __future__ import annotations
@@ -179,6 +180,51 @@ def judge(m: Measurement, model: LoopModel) -> tuple[bool, float, float]:
     return bool(score.explained(fit, 0)), float(score.noise_ratio(fit, 0)), threshold
 
 
+class WindowJudge:
+    """The verdict on successive windows of a run against one model, naming the effect of a
+    window that does not fit. The search (seconds a window) runs again on a window that
+    overlaps the last diagnosed one only when the model that diagnosis found does not fit it."""
+
+    def __init__(self, model: LoopModel, name_effects: bool = True) -> None:
+        self.model = model
+        self.name_effects = name_effects
+        self.last: DiagnosisResult | None = None
+        self.last_end = 0  # the frame after the last diagnosed window
+
+    def verdict(self, m: Measurement, first: int, frames: int) -> WindowVerdict:
+        """The verdict on measurement `m` of frames [first, first + frames) at m.fs."""
+        fits, ratio, threshold = judge(m, self.model)
+        effect, params = None, None
+        if not fits and self.name_effects:
+            last = self.last
+            if last is None or first >= self.last_end or not judge(m, last.improved)[0]:
+                self.last, self.last_end = diagnose(m, self.model), first + frames
+            assert self.last is not None
+            if self.last.candidates:
+                best = self.last.candidates[0]
+                effect, params = best.effect, dict(best.params)
+        return WindowVerdict(
+            first / m.fs,
+            (first + frames) / m.fs,
+            fits,
+            ratio,
+            threshold,
+            effect,
+            params,
+            self.last if effect is not None else None,
+        )
+
+
+def window_periods(window_s: float, fs: float, lines: ExcitedLines) -> int:
+    """Whole periods in a window of `window_s` (AnalysisError below 2)."""
+    periods = int(math.floor(window_s * fs / lines.period + 1e-9))
+    if periods < 2:
+        raise AnalysisError(
+            f"a window of {window_s:g} s holds fewer than 2 periods of {lines.period / fs:g} s"
+        )
+    return periods
+
+
 def monitor(
     s: ServoSeries,
     model: LoopModel,
@@ -197,15 +243,9 @@ def monitor(
             raise AnalysisError("no reference recorded: give the excitation's lines")
         lines = find_lines(s.reference)
     n = lines.period
-    periods = int(math.floor(window_s * s.fs / n + 1e-9))
-    if periods < 2:
-        raise AnalysisError(
-            f"a window of {window_s:g} s holds fewer than 2 periods of {n / s.fs:g} s"
-        )
+    periods = window_periods(window_s, s.fs, lines)
     hop = max(1, int(round((hop_s if hop_s is not None else n / s.fs) * s.fs / n)))
-    model = model.with_frame_rate(s.fs)
-    last: DiagnosisResult | None = None
-    last_end = 0  # the frame after the last diagnosed window
+    judge_ = WindowJudge(model.with_frame_rate(s.fs), name_effects)
     out = []
     first = lines.start + TRANSIENT_PERIODS * n  # the loop's response becomes periodic
     while first + periods * n <= s.frames:
@@ -214,23 +254,7 @@ def monitor(
         except AnalysisError:
             first += hop * n
             continue
-        fits, ratio, threshold = judge(m, model)
-        effect, params = None, None
-        if not fits and name_effects:
-            if last is None or first >= last_end or not judge(m, last.improved)[0]:
-                last, last_end = diagnose(m, model), first + periods * n
-            if last.candidates:
-                effect, params = last.candidates[0].effect, dict(last.candidates[0].params)
-        verdict = WindowVerdict(
-            first / s.fs,
-            (first + periods * n) / s.fs,
-            fits,
-            ratio,
-            threshold,
-            effect,
-            params,
-            last if effect is not None else None,
-        )
+        verdict = judge_.verdict(m, first, periods * n)
         out.append(verdict)
         if progress is not None:
             progress(verdict)

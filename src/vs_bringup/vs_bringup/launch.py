@@ -24,6 +24,7 @@ from vs_common import topics as T
 from vs_common.loop_timing import default_actuation_delay
 from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
 from vs_model.errors import ModelError
+from vs_model.testbed import TESTBED
 
 from .nodes import CLASSES, NAMES
 from .processes import Processes, node_environment, ros_environment
@@ -100,8 +101,14 @@ def build_graph(
     actuation_delay: float | None = None,
     namespace: str = "",
     rt_priority: int = LOOP_RT_PRIORITY,
+    monitor: bool = False,
+    excite: float | None = None,
 ) -> list[NodeSpec]:
     """The node specs of a graph, in start order (the frame source last).
+
+    servo: `monitor` adds the model-health monitor (below the loop, as the recorder) and
+    turns the controller's excitation on at `excite` px peak (default with the monitor:
+    vs_control.excitation.DEFAULT_AMPLITUDE_PX; `excite` alone excites without a monitor).
 
     `actuation_delay` (s) goes to the actuator and the controller alike (one value: the plant
     the controller is designed for is the one the actuator makes). Default: 0 in lockstep (the
@@ -126,6 +133,7 @@ def build_graph(
         raise ModelError(f"--actuation-delay must be in [0, 1] s, got {actuation_delay:g}")
     timing = {"actuation_delay": repr(float(actuation_delay))}
     nodes = _loop_nodes(graph, sim, lock, fs, timing, time_params)
+    nodes += _monitoring(graph, sim, fs, time_params, monitor, excite, nodes)
     if record:
         nodes.insert(0, _recorder(graph, record, lock, sim))
     nodes.append(_frame_source(graph, sim, clock, fs, duration, record))
@@ -181,6 +189,37 @@ def _loop_nodes(
             )
         )
     return nodes
+
+
+def _monitoring(
+    graph: str,
+    sim: bool,
+    fs: float,
+    time_params: dict[str, str],
+    monitor: bool,
+    excite: float | None,
+    nodes: list[NodeSpec],
+) -> list[NodeSpec]:
+    """The controller's excitation set in `nodes`, and the monitor node when asked for."""
+    if not monitor and excite is None:
+        return []
+    if graph != "servo":
+        raise ModelError("--monitor and --excite belong to the servo graph")
+    from vs_control.excitation import DEFAULT_AMPLITUDE_PX
+
+    amplitude = DEFAULT_AMPLITUDE_PX if excite is None else excite
+    if not 0.0 < amplitude <= 1000.0:
+        raise ModelError(f"--excite must be in (0, 1000] px, got {amplitude:g}")
+    controller = next(n for n in nodes if n.name == "controller")
+    controller.params["excite"] = repr(float(amplitude))
+    if not monitor:
+        return []
+    params = {"frame_rate": str(fs), **time_params}
+    if sim:  # the simulated rig's encoder, as its identification finds it
+        params["effects"] = f"['encoder_quantization:counts={TESTBED.encoder_counts}']"
+    spec = NodeSpec("monitor", "monitor_node", params)
+    spec.env[RT_PRIORITY_ENV] = "0"  # below the loop: the diagnosis takes seconds of CPU
+    return [spec]
 
 
 def _recorder(graph: str, record: str, lock: bool, sim: bool) -> NodeSpec:

@@ -11,6 +11,7 @@ NODES: tuple[tuple[str, str, str], ...] = (
     ("controller_node", "controller", "vs_control.controller_node:ControllerNode"),
     ("actuator_node", "actuator", "vs_actuator.actuator_node:ActuatorNode"),
     ("recorder_node", "recorder", "vs_recorder.recorder_node:RecorderNode"),
+    ("monitor_node", "monitor", "vs_monitor.monitor_node:MonitorNode"),
     ("ident_node", "ident", "vs_control.encoder_loop_node:IdentNode"),
     ("calibrate_node", "calibrate", "vs_control.encoder_loop_node:CalibrateNode"),
 )

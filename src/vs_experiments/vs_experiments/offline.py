@@ -191,6 +191,7 @@ def simulate_servo(
     seed: int = 0,
     excitation: ServoExcitation | None = None,
     switches: tuple[tuple[float, LoopModel], ...] = (),
+    redesigns: tuple[tuple[float, LoopModel], ...] = (),
 ) -> ServoRun:
     """The visual loop of `vs launch servo --sim --clock lockstep`, in one process.
 
@@ -199,10 +200,12 @@ def simulate_servo(
     first centroid plus the `excitation` at frame k, the actuator's safety logic decides the
     drive, applied from t_k + compute_delay. Each of `switches` (time s, physics) replaces the
     rig's physics from the first frame at or after that time on (SimRig.switched), as a
-    camera's auto-exposure would.
+    camera's auto-exposure would; each of `redesigns` (time s, design model) redesigns the
+    servo on that model there and switches to it bumplessly (VisualServo.switch).
     """
     rig = SimRig(rig_model, seed=seed)
     pending = sorted(switches, key=lambda s: s[0])
+    redesign = sorted(redesigns, key=lambda s: s[0])
     tracker = CentroidTracker()
     servo = VisualServo(build_controller(settings), settings.threshold, limit=command_limit)
     safety = ActuatorSafety(limits or Limits(frame_period=1.0 / settings.frame_rate))
@@ -218,6 +221,8 @@ def simulate_servo(
     for k in range(n):
         while pending and pending[0][0] <= k / settings.frame_rate + 1e-9:
             rig = rig.switched(pending.pop(0)[1])
+        while redesign and redesign[0][0] <= k / settings.frame_rate + 1e-9:
+            servo.switch(build_controller(settings, redesign.pop(0)[1]))
         frame = rig.advance()
         c = tracker.update(frame.image).x
         if not math.isfinite(origin) and math.isfinite(c):

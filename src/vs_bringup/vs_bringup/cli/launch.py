@@ -44,6 +44,8 @@ def cmd_launch(args: argparse.Namespace) -> int:
         args.actuation_delay,
         args.namespace,
         args.rt_priority,
+        args.monitor,
+        args.excite,
     )
     print(
         f"vs launch {args.graph}: "
@@ -198,4 +200,15 @@ def add(sub: argparse._SubParsersAction) -> None:
         f" recorder stays at normal priority (0: all normal; default {LOOP_RT_PRIORITY})",
     )
     la.add_argument("--json", metavar="FILE", help="servo: write the report as JSON")
+    la.add_argument(
+        "--monitor",
+        action="store_true",
+        help="servo: the model-health monitor (the excitation on at 2 px unless --excite)",
+    )
+    la.add_argument(
+        "--excite",
+        type=float,
+        metavar="PX",
+        help="servo: a multisine of this peak (px) added to the reference, for the monitor",
+    )
     la.set_defaults(func=cmd_launch)

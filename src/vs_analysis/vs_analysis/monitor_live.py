@@ -1,0 +1,159 @@
+"""The model-health monitor on a running loop: samples in as they arrive, a verdict per window.
+
+Frames are numbered from the excitation's first frame (its stamp, `start_stamp`, from the
+controller's control/excitation): k = round((stamp - start_stamp) fs). Windows are those of
+vs_analysis.monitor.monitor on that grid: `periods` whole periods, one period apart, the first
+after TRANSIENT_PERIODS. A window is due once every role has a sample `MARGIN_FRAMES` past
+its end (the command of a frame arrives after its centroid). A frame the loop lost (a
+best-effort message, a frame the host could not make) is filled in: the centroid and the
+encoder by a cubic spline through the frames around it, the command held (the actuator held
+it: the frame never reached the controller). A window with more than MAX_FILLED of its frames
+missing, missing a role's first or last frame, or missing a command whose centroid came (the
+command was sent, and what the actuator applied is unknown), is left out.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from vs_model.loop import LoopModel
+
+from .frequency import AnalysisError
+from .monitor import (
+    TRANSIENT_PERIODS,
+    ExcitedLines,
+    ServoSeries,
+    WindowJudge,
+    WindowVerdict,
+    window_measurement,
+    window_periods,
+)
+
+ROLES = ("centroid", "encoder", "command")
+MARGIN_FRAMES = 2
+MAX_FILLED = 0.05  # of a window's frames
+
+
+@dataclass(frozen=True)
+class DueWindow:
+    """A window ready to be judged: its first frame (from the excitation's), the series over
+    it and how many of its frames were filled in."""
+
+    first: int
+    series: ServoSeries
+    filled: int
+
+
+def fill_gaps(x: np.ndarray, hold: bool) -> np.ndarray:
+    """NaN frames filled: held from the frame before (`hold`) or by a cubic spline through the
+    finite ones; the ends must be finite."""
+    good = np.isfinite(x)
+    if good.all():
+        return x
+    idx = np.arange(x.size)
+    if hold:
+        last = np.maximum.accumulate(np.where(good, idx, 0))
+        return np.asarray(x[last])
+    return np.asarray(CubicSpline(idx[good], x[good])(idx))
+
+
+class LiveMonitor:
+    """Samples of a running servo in, the verdict of each window out (`judge_due`)."""
+
+    def __init__(self, fs: float, lines: ExcitedLines, start_stamp: float, window_s: float) -> None:
+        self.fs = fs
+        self.lines = lines
+        self.start_stamp = start_stamp
+        self.periods = window_periods(window_s, fs, lines)
+        self.frames = self.periods * lines.period
+        self.next_first = lines.start + TRANSIENT_PERIODS * lines.period
+        self.samples: dict[str, dict[int, float]] = {r: {} for r in ROLES}
+        self.latest = dict.fromkeys(ROLES, -1)
+        self.skipped = 0  # due windows passed over (a judge busy, a window with gaps)
+
+    @property
+    def window_s(self) -> float:
+        return self.frames / self.fs
+
+    def frame(self, stamp: float) -> int:
+        """The frame number of a stamp (s)."""
+        return round((stamp - self.start_stamp) * self.fs)
+
+    def add(self, role: str, stamp: float, value: float) -> None:
+        """A sample of `role` (centroid px, encoder rad, command) stamped `stamp` s."""
+        k = self.frame(stamp)
+        if k < 0 or not math.isfinite(value):
+            return
+        self.samples[role][k] = float(value)
+        if k > self.latest[role]:
+            self.latest[role] = k
+
+    def restart_after(self, stamp: float) -> None:
+        """Judge only windows that start a TRANSIENT_PERIODS after `stamp` (a new law)."""
+        n = self.lines.period
+        k = self.frame(stamp) + TRANSIENT_PERIODS * n
+        start = self.lines.start
+        self.next_first = max(self.next_first, start + math.ceil((k - start) / n) * n)
+
+    def due(self) -> DueWindow | None:
+        """The latest complete window not yet taken (earlier ones skipped and counted), or
+        None; samples before it are forgotten."""
+        n = self.lines.period
+        ready = min(self.latest.values()) - MARGIN_FRAMES
+        last_first = self.next_first + ((ready - self.frames - self.next_first) // n) * n
+        if ready < self.next_first + self.frames:
+            return None
+        self.skipped += (last_first - self.next_first) // n
+        first = last_first
+        self.next_first = first + n
+        window = self._series(first)
+        self._forget(self.next_first)
+        if window is None:
+            self.skipped += 1
+        return window
+
+    def _series(self, first: int) -> DueWindow | None:
+        ks = np.arange(first, first + self.frames)
+        cols: dict[str, np.ndarray] = {}
+        seen = np.zeros(self.frames, bool)  # frames whose centroid came
+        filled = 0
+        for role in ROLES:
+            got = self.samples[role]
+            x = np.array([got.get(int(k), math.nan) for k in ks])
+            gaps = ~np.isfinite(x)
+            missing = int(np.count_nonzero(gaps))
+            if missing > MAX_FILLED * self.frames or gaps[0] or gaps[-1]:
+                return None
+            if role == "centroid":
+                seen = ~gaps
+            elif role == "command" and np.any(gaps & seen):
+                return None  # a command sent but not heard: what the actuator applied is unknown
+            filled = max(filled, missing)
+            cols[role] = fill_gaps(x, hold=role == "command")
+        series = ServoSeries(self.fs, cols["centroid"], cols["encoder"], cols["command"])
+        return DueWindow(first, series, filled)
+
+    def _forget(self, before: int) -> None:
+        for got in self.samples.values():
+            for k in [k for k in got if k < before]:
+                del got[k]
+
+
+def judge_window(judge: WindowJudge, w: DueWindow, lines: ExcitedLines) -> WindowVerdict:
+    """The verdict on a due window (AnalysisError when a line carries no excitation); times
+    in s from the excitation's first frame."""
+    periods = w.series.frames // lines.period
+    m = window_measurement(w.series, lines, 0, periods)
+    return judge.verdict(m, w.first, periods * lines.period)
+
+
+def new_judge(model: LoopModel, fs: float) -> WindowJudge:
+    """A judge of windows against `model` at the loop's frame rate."""
+    return WindowJudge(model.with_frame_rate(fs))
+
+
+__all__ = ["AnalysisError", "DueWindow", "LiveMonitor", "fill_gaps", "judge_window", "new_judge"]
