@@ -10,6 +10,7 @@ import functools
 import numpy as np
 import pytest
 
+from vs_analysis.frequency import AnalysisError
 from vs_analysis.monitor import ExcitedLines, ServoSeries, monitor
 from vs_analysis.monitor_live import LiveMonitor, judge_window, new_judge
 from vs_control.excitation import servo_excitation
@@ -33,7 +34,7 @@ def _run():
 
 def _feed(run, lines, lost=()):
     live = LiveMonitor(FS, lines, ORIGIN, 3.0)
-    judge, verdicts = new_judge(DESIGN, FS), []
+    judge, verdicts, left_out = new_judge(DESIGN, FS), [], []
     for k in range(run.stamp.size):
         t = ORIGIN + k / FS
         for role, series in (("centroid", run.centroid), ("encoder", run.encoder)):
@@ -43,8 +44,11 @@ def _feed(run, lines, lost=()):
             live.add("command", t, float(run.command[k]))
         due = live.due()
         if due is not None:
-            verdicts.append(judge_window(judge, due, lines))
-    return live, verdicts
+            try:
+                verdicts.append(judge_window(judge, due, lines))
+            except AnalysisError:
+                left_out.append(due.first / FS)
+    return left_out, verdicts
 
 
 @functools.cache
@@ -57,8 +61,8 @@ def test_fed_live_it_gives_the_replays_verdicts():
     replay = monitor(
         ServoSeries(FS, run.centroid, run.encoder, run.command), DESIGN, 3.0, lines=lines
     )
-    live, verdicts = _feed(run, lines)
-    assert live.skipped == 0
+    left_out, verdicts = _feed(run, lines)
+    assert left_out == []
     # the replay's last window ends with the run: live, its command would come after it
     windows = replay.windows[:-1]
     assert [(v.start_s, v.fits) for v in verdicts] == [(w.start_s, w.fits) for w in windows]
@@ -73,9 +77,9 @@ def test_frames_lost_on_the_way_are_filled_in_and_a_window_with_too_many_is_left
     run, lines = _run()
     lost = {("centroid", 450), ("encoder", 451), ("encoder", 801)}
     lost |= {("centroid", k) for k in range(1500, 1540)}  # 40 frames: over 5 % of 600
-    live, verdicts = _feed(run, lost=lost, lines=lines)
+    left_out, verdicts = _feed(run, lost=lost, lines=lines)
     whole = _whole()
-    assert live.skipped == 3  # the windows holding frames 1500 to 1539
+    assert left_out == [5.0, 6.0, 7.0]  # the windows holding frames 1500 to 1539
     kept = {v.start_s for v in verdicts}
     assert {v.start_s for v in whole} - kept == {5.0, 6.0, 7.0}
     before = [(a.fits, b.fits) for a, b in zip(verdicts, whole) if a.start_s < 4.0]
@@ -96,10 +100,10 @@ def test_two_percent_of_the_frames_lost_at_random_change_no_verdict():
     }
     lost.add(("command", 1001))
     lost.discard(("centroid", 1001))
-    live, verdicts = _feed(run, lines, lost)
+    left_out, verdicts = _feed(run, lines, lost)
     whole = _whole()
     by_start = {v.start_s: v for v in whole}
     assert {v.start_s for v in whole} - {v.start_s for v in verdicts} >= {3.0, 4.0}
-    assert len(verdicts) + live.skipped == len(whole)
+    assert len(verdicts) + len(left_out) == len(whole)
     assert all(v.fits == by_start[v.start_s].fits for v in verdicts)
     assert max(v.noise_ratio for v in verdicts if v.end_s <= CHANGE_S) < 0.5

@@ -4,9 +4,9 @@
 
 Measured (seed 0): the change at 6.3 s is flagged by the window 6.5 to 9.5 s (3.2 s after it;
 the window 5.5 to 8.5 s, 2.2 s of it after the change, still fits at 0.92 of noise, its
-period-to-period scatter raised by the change) and named exposure, fraction 0.514 (later
-windows 0.508); 57 windows of an unchanged 60 s run: no alarm, largest noise ratio 0.33
-(limit 1.60).
+period-to-period scatter raised by the change) and named by the first window after the last
+fitting one, 8.5 to 11.5 s (5.2 s after the change): exposure, fraction 0.503; 57 windows of
+an unchanged 60 s run: no alarm, largest noise ratio 0.33 (limit 1.60).
 """
 
 from __future__ import annotations

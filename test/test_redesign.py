@@ -4,10 +4,12 @@ switched to bumplessly settles its next step as its design predicts, while the l
 for the whole-frame exposure does not. Offline rig, 200 frames/s, the deadbeat (step) for a
 one-frame actuation delay (5 ms), 30 px steps.
 
-Measured: the first window after the change (6 to 9 s) offers exposure fraction 0.526 (K_I
-99.8 px/rad); the law redesigned on it follows its design's response to the step at 12 s
-within 0.60 px (0.09 px on the exact model: the rest is the 5 % error of the fraction), the
-law designed for the whole-frame exposure is 7.5 px off its own."""
+Measured: the window 6 to 9 s is flagged, not diagnosed (it overlaps the last fitting one, 5
+to 8 s, so it may hold the physics before the change); the first after that one, 8 to 11 s,
+offers exposure fraction 0.485 (K_I 99.98 px/rad). The law redesigned on it follows its
+design's response to the step at 12 s within 0.33 px (0.09 px on the exact model: the rest is
+the 3 % error of the fraction); the law designed for the whole-frame exposure is 7.5 px off
+its own."""
 
 from __future__ import annotations
 
@@ -48,12 +50,14 @@ def _servo(excite: bool, redesigns=()):
 
 @functools.cache
 def _offer():
-    """The first window the monitor flags after the change, and the model it offers."""
+    """The first window the monitor names an effect in after the change, and the model it
+    offers."""
     run, exc = _servo(excite=True)
     design = design_model(SETTINGS).with_effect(EncoderQuantization(counts=2000))
     lines = ExcitedLines.from_metadata(exc.metadata())
     series = ServoSeries(FS, run.centroid, run.encoder, run.command)
-    flagged = next(w for w in monitor(series, design, 3.0, lines=lines).windows if not w.fits)
+    replay = monitor(series, design, 3.0, lines=lines)
+    flagged = next(w for w in replay.windows if w.diagnosis is not None)
     assert flagged.diagnosis is not None
     return flagged, flagged.diagnosis.improved
 
@@ -68,7 +72,7 @@ def _off_design(run, controller) -> float:
 
 def test_the_offered_model_names_the_halved_exposure():
     flagged, offered = _offer()
-    assert flagged.start_s < CHANGE_S < flagged.end_s <= CHANGE_S + 3.0
+    assert CHANGE_S < flagged.start_s and flagged.end_s <= CHANGE_S + 5.0
     assert flagged.effect == "exposure"
     assert offered.effect("exposure")["fraction"] == pytest.approx(0.5, rel=0.1)
     assert offered.interaction_gain == pytest.approx(100.0, rel=0.01)  # the rig's K_I
@@ -78,7 +82,7 @@ def test_a_law_redesigned_on_the_offer_settles_as_designed():
     flagged, offered = _offer()
     redesigned = build_controller(SETTINGS, offered)
     run, _ = _servo(excite=False, redesigns=((flagged.end_s, offered),))
-    assert _off_design(run, redesigned) < 1.0
+    assert _off_design(run, redesigned) < 0.6
     old, _ = _servo(excite=False)
     assert _off_design(old, build_controller(SETTINGS)) > 5.0
     # the switch itself is bumpless: no command after it beyond the settled loop's before it

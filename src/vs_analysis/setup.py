@@ -12,9 +12,7 @@ setup(
     ],
     # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
     # README, "Install")
-    install_requires=[
-        "setuptools", "vs_model", "vs_bags", "numpy", "scipy", "matplotlib"
-    ],
+    install_requires=["setuptools", "vs_model", "vs_bags", "numpy", "scipy", "matplotlib"],
     zip_safe=True,
     description="Bags to frequency responses, model comparison, diagnosis of the missing effect.",
     license="Apache-2.0",

@@ -128,3 +128,25 @@ def test_the_json_holds_exactly_the_windows_keys():
 def test_a_window_shorter_than_two_periods_is_refused():
     with pytest.raises(AnalysisError, match="fewer than 2 periods"):
         monitor(servo_run(4.0), DESIGN, 1.5, lines=GIVEN)
+
+
+def test_frames_the_loop_lost_are_filled_and_a_command_sent_but_unheard_is_refused():
+    from vs_analysis.frequency import AnalysisError
+    from vs_analysis.monitor import filled_window
+
+    k = np.arange(100.0)
+    enc, cen, cmd = np.sin(0.1 * k), 100.0 * np.sin(0.1 * k - 0.05), np.cos(0.1 * k)
+    e, c, u = (x.copy() for x in (enc, cen, cmd))
+    e[10], c[20], c[30], u[30] = np.nan, np.nan, np.nan, np.nan  # frame 30 never made
+    fe, fc, fu = filled_window(e, c, u)
+    assert fe[10] == pytest.approx(enc[10], abs=1e-4) and fc[20] == pytest.approx(cen[20], abs=1e-2)
+    assert fu[30] == cmd[29]  # held: the actuator held the last command
+    u[40] = np.nan  # its centroid came: the command was sent, what was applied is unknown
+    with pytest.raises(AnalysisError, match="command missing"):
+        filled_window(e, c, u)
+    c[50:56] = np.nan  # 6 % of the window
+    with pytest.raises(AnalysisError, match="too many centroid"):
+        filled_window(e, c, cmd)
+    e[0] = np.nan
+    with pytest.raises(AnalysisError, match="encoder"):
+        filled_window(e, cen, cmd)

@@ -101,4 +101,3 @@ def test_missing_frames_inside_the_periods_are_refused():
     y[LAYOUT.starts[1] + 5] = np.nan
     with pytest.raises(AnalysisError, match="frames are missing"):
         bla(u, y, LAYOUT, fs=100.0)
-

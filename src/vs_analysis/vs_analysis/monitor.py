@@ -23,6 +23,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 from scipy.stats import chi2 as chi2_dist
 
 from vs_model.loop import LoopModel
@@ -34,6 +35,9 @@ from .frequency import AnalysisError, Segment
 from .scoring import P_EXPLAINED, Scoring
 
 DEFAULT_WINDOW_S = 3.0
+NOT_YET = "it may hold the change: named from the window after the last fitting one"
+MAX_REFERENCE_GAPS = 0.05  # of the reference's frames
+MAX_FILLED = 0.05  # of a window's frames, per role
 TRANSIENT_PERIODS = 1  # periods left out at the start: the loop's transient
 
 
@@ -65,16 +69,32 @@ class ExcitedLines:
 def find_lines(reference: np.ndarray) -> ExcitedLines:
     """The excitation in a recorded reference (frames from the first): its period and lines
     from the reference's spectrum (multisine.find_layout: it must repeat exactly over most of
-    the record, NaN frames at its ends are skipped)."""
+    the record). NaN frames at its ends are skipped; one inside (a frame the loop never saw,
+    up to MAX_REFERENCE_GAPS of them) takes the value a period away."""
     x = np.asarray(reference, float)
     finite = np.nonzero(np.isfinite(x))[0]
     if finite.size < 16:
         raise AnalysisError("no reference recorded: give the excitation's lines")
     first, last = int(finite[0]), int(finite[-1]) + 1
-    if finite.size < last - first:
-        raise AnalysisError("the reference has gaps: give the excitation's lines")
-    layout = multisine.find_layout(x[first:last])
+    y = x[first:last].copy()
+    gaps = np.nonzero(~np.isfinite(y))[0]
+    if gaps.size > MAX_REFERENCE_GAPS * y.size:
+        raise AnalysisError("the reference has too many gaps: give the excitation's lines")
+    if gaps.size:  # frames the loop never saw: the excitation's value a period away
+        held = _held(y)
+        n = multisine.find_period(held - np.mean(held))
+        for k in gaps:
+            near = [y[j] for j in (k - n, k + n) if 0 <= j < y.size and np.isfinite(y[j])]
+            y[k] = near[0] if near else np.nan
+        y = _held(y)
+    layout = multisine.find_layout(y)
     return ExcitedLines(layout.period, layout.lines, layout.detection, layout.starts[0] + first)
+
+
+def _held(x: np.ndarray) -> np.ndarray:
+    """NaN frames (after a finite first) take the value of the frame before."""
+    idx = np.where(np.isfinite(x), np.arange(x.size), 0)
+    return np.asarray(x[np.maximum.accumulate(idx)])
 
 
 @dataclass(frozen=True)
@@ -97,7 +117,8 @@ class ServoSeries:
 class WindowVerdict:
     """One window [start_s, end_s) (s from the first frame): whether the model fits, its
     noise ratio and the ratio's limit (`threshold`: fits below it), and, when it does not
-    fit, the effect the diagnosis names with its parameters (and that diagnosis)."""
+    fit, the effect the diagnosis names with its parameters (and that diagnosis) or, in
+    `note`, why none is named."""
 
     start_s: float
     end_s: float
@@ -107,6 +128,7 @@ class WindowVerdict:
     effect: str | None = None
     params: dict[str, float] | None = None
     diagnosis: DiagnosisResult | None = field(default=None, compare=False, repr=False)
+    note: str = ""  # why a window that does not fit names no effect
 
     def to_json(self) -> dict[str, object]:
         """{"start_s", "end_s", "fits", "noise_ratio", "effect", "params"}."""
@@ -144,10 +166,10 @@ def window_measurement(
     s: ServoSeries, lines: ExcitedLines, first: int, periods: int
 ) -> Measurement:
     """The multisine measurement of `periods` whole periods from frame `first` (a period
-    start): both paths' BLA at the lines (AnalysisError when a frame is missing there)."""
+    start): both paths' BLA at the lines, missing frames filled (filled_window)."""
     n = periods * lines.period
     sl = slice(first, first + n)
-    e, c, u = (np.asarray(x[sl], float) for x in (s.encoder, s.centroid, s.command))
+    e, c, u = filled_window(*(np.asarray(x[sl], float) for x in (s.encoder, s.centroid, s.command)))
     layout = multisine.Layout(lines.period, lines.lines, lines.detection, periods, (0,))
     camera, motor = multisine.bla(e, c, layout, s.fs), multisine.bla(u, e, layout, s.fs)
     for path in (camera, motor):
@@ -170,6 +192,36 @@ def window_measurement(
     )
 
 
+def filled_window(
+    encoder: np.ndarray, centroid: np.ndarray, command: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A window's frames with those the loop lost filled in: the centroid and the encoder by
+    a cubic spline through the others, the command held where the centroid is missing too
+    (the frame never reached the controller: the actuator held its command). AnalysisError
+    when more than MAX_FILLED of a role's frames are missing, a role's first or last frame
+    is, or a command is missing whose centroid came (it was sent, and what the actuator
+    applied is unknown)."""
+    seen = np.isfinite(centroid)
+    out = []
+    for role, x in (("encoder", encoder), ("centroid", centroid), ("command", command)):
+        gaps = ~np.isfinite(x)
+        if not gaps.any():
+            out.append(x)
+            continue
+        if gaps.sum() > MAX_FILLED * x.size or gaps[0] or gaps[-1]:
+            raise AnalysisError(f"too many {role} frames missing in this window")
+        idx = np.arange(x.size)
+        if role != "command":
+            out.append(np.asarray(CubicSpline(idx[~gaps], x[~gaps])(idx)))
+        elif np.any(gaps & seen):
+            raise AnalysisError(
+                "a command missing whose centroid came: what was applied is unknown"
+            )
+        else:
+            out.append(np.asarray(x[np.maximum.accumulate(np.where(gaps, 0, idx))]))
+    return out[0], out[1], out[2]
+
+
 def judge(m: Measurement, model: LoopModel) -> tuple[bool, float, float]:
     """(fits, noise_ratio, threshold) of the model on a measurement, as the diagnosis scores
     the model as given (no fitted parameter; K_I and K_M calibrated)."""
@@ -182,20 +234,28 @@ def judge(m: Measurement, model: LoopModel) -> tuple[bool, float, float]:
 
 class WindowJudge:
     """The verdict on successive windows of a run against one model, naming the effect of a
-    window that does not fit. The search (seconds a window) runs again on a window that
-    overlaps the last diagnosed one only when the model that diagnosis found does not fit it."""
+    window that does not fit. A window that overlaps the last one that fitted may hold the
+    change and the physics before it: it is flagged, not diagnosed (its effect is None); the
+    first window after the last fitting one names it. The search (seconds a window) runs
+    again on a window that overlaps the last diagnosed one only when the model that diagnosis
+    found does not fit it."""
 
     def __init__(self, model: LoopModel, name_effects: bool = True) -> None:
         self.model = model
         self.name_effects = name_effects
         self.last: DiagnosisResult | None = None
         self.last_end = 0  # the frame after the last diagnosed window
+        self.fit_end = 0  # the frame after the last window that fitted
 
     def verdict(self, m: Measurement, first: int, frames: int) -> WindowVerdict:
         """The verdict on measurement `m` of frames [first, first + frames) at m.fs."""
         fits, ratio, threshold = judge(m, self.model)
-        effect, params = None, None
-        if not fits and self.name_effects:
+        effect, params, note = None, None, ""
+        if fits:
+            self.fit_end = max(self.fit_end, first + frames)
+        elif first < self.fit_end:
+            note = NOT_YET
+        elif self.name_effects:
             last = self.last
             if last is None or first >= self.last_end or not judge(m, last.improved)[0]:
                 self.last, self.last_end = diagnose(m, self.model), first + frames
@@ -203,6 +263,8 @@ class WindowJudge:
             if self.last.candidates:
                 best = self.last.candidates[0]
                 effect, params = best.effect, dict(best.params)
+            else:
+                note = "no effect of the catalogue explains it"
         return WindowVerdict(
             first / m.fs,
             (first + frames) / m.fs,
@@ -212,12 +274,13 @@ class WindowJudge:
             effect,
             params,
             self.last if effect is not None else None,
+            note,
         )
 
 
 def window_periods(window_s: float, fs: float, lines: ExcitedLines) -> int:
     """Whole periods in a window of `window_s` (AnalysisError below 2)."""
-    periods = int(math.floor(window_s * fs / lines.period + 1e-9))
+    periods = int(math.floor(window_s * fs / lines.period + 0.01))  # fs measured: 2e-5 off
     if periods < 2:
         raise AnalysisError(
             f"a window of {window_s:g} s holds fewer than 2 periods of {lines.period / fs:g} s"
@@ -236,7 +299,8 @@ def monitor(
 ) -> MonitorReplay:
     """The verdict of every window of `window_s` (at least 2 periods) moved by `hop_s`
     (default one period) over the run, after TRANSIENT_PERIODS periods; the lines found from
-    the reference when not given. Windows with a missing frame are left out; with
+    the reference when not given. Frames the loop lost are filled in (filled_window), windows
+    with too many left out; with
     `name_effects` False no window is diagnosed."""
     if lines is None:
         if s.reference is None:

@@ -168,4 +168,6 @@ def _line(v: WindowVerdict) -> str:
     head = f"{v.start_s:8.2f} {v.end_s:8.2f} s  noise ratio {v.noise_ratio:8.3g}"
     if v.fits:
         return f"{head}  fits"
-    return f"{head}  does not fit: {v.effect or 'no effect named'} {_params(v.params)}"
+    if v.effect is None:
+        return f"{head}  does not fit" + (f" ({v.note})" if v.note else "")
+    return f"{head}  does not fit: {v.effect} {_params(v.params)}".rstrip()

@@ -5,11 +5,8 @@ controller's control/excitation): k = round((stamp - start_stamp) fs). Windows a
 vs_analysis.monitor.monitor on that grid: `periods` whole periods, one period apart, the first
 after TRANSIENT_PERIODS. A window is due once every role has a sample `MARGIN_FRAMES` past
 its end (the command of a frame arrives after its centroid). A frame the loop lost (a
-best-effort message, a frame the host could not make) is filled in: the centroid and the
-encoder by a cubic spline through the frames around it, the command held (the actuator held
-it: the frame never reached the controller). A window with more than MAX_FILLED of its frames
-missing, missing a role's first or last frame, or missing a command whose centroid came (the
-command was sent, and what the actuator applied is unknown), is left out.
+best-effort message, a frame the host could not make) is filled in when the window is judged
+(vs_analysis.monitor.filled_window); a window that cannot be is left out (AnalysisError).
 """
 
 from __future__ import annotations
@@ -18,7 +15,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from vs_model.loop import LoopModel
 
@@ -35,7 +31,6 @@ from .monitor import (
 
 ROLES = ("centroid", "encoder", "command")
 MARGIN_FRAMES = 2
-MAX_FILLED = 0.05  # of a window's frames
 
 
 @dataclass(frozen=True)
@@ -46,19 +41,6 @@ class DueWindow:
     first: int
     series: ServoSeries
     filled: int
-
-
-def fill_gaps(x: np.ndarray, hold: bool) -> np.ndarray:
-    """NaN frames filled: held from the frame before (`hold`) or by a cubic spline through the
-    finite ones; the ends must be finite."""
-    good = np.isfinite(x)
-    if good.all():
-        return x
-    idx = np.arange(x.size)
-    if hold:
-        last = np.maximum.accumulate(np.where(good, idx, 0))
-        return np.asarray(x[last])
-    return np.asarray(CubicSpline(idx[good], x[good])(idx))
 
 
 class LiveMonitor:
@@ -112,28 +94,12 @@ class LiveMonitor:
         self.next_first = first + n
         window = self._series(first)
         self._forget(self.next_first)
-        if window is None:
-            self.skipped += 1
         return window
 
-    def _series(self, first: int) -> DueWindow | None:
-        ks = np.arange(first, first + self.frames)
-        cols: dict[str, np.ndarray] = {}
-        seen = np.zeros(self.frames, bool)  # frames whose centroid came
-        filled = 0
-        for role in ROLES:
-            got = self.samples[role]
-            x = np.array([got.get(int(k), math.nan) for k in ks])
-            gaps = ~np.isfinite(x)
-            missing = int(np.count_nonzero(gaps))
-            if missing > MAX_FILLED * self.frames or gaps[0] or gaps[-1]:
-                return None
-            if role == "centroid":
-                seen = ~gaps
-            elif role == "command" and np.any(gaps & seen):
-                return None  # a command sent but not heard: what the actuator applied is unknown
-            filled = max(filled, missing)
-            cols[role] = fill_gaps(x, hold=role == "command")
+    def _series(self, first: int) -> DueWindow:
+        ks = range(first, first + self.frames)
+        cols = {r: np.array([self.samples[r].get(k, math.nan) for k in ks]) for r in ROLES}
+        filled = max(int(np.count_nonzero(~np.isfinite(x))) for x in cols.values())
         series = ServoSeries(self.fs, cols["centroid"], cols["encoder"], cols["command"])
         return DueWindow(first, series, filled)
 
@@ -156,4 +122,4 @@ def new_judge(model: LoopModel, fs: float) -> WindowJudge:
     return WindowJudge(model.with_frame_rate(fs))
 
 
-__all__ = ["AnalysisError", "DueWindow", "LiveMonitor", "fill_gaps", "judge_window", "new_judge"]
+__all__ = ["AnalysisError", "DueWindow", "LiveMonitor", "judge_window", "new_judge"]

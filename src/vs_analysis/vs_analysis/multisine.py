@@ -79,6 +79,11 @@ def find_layout(x: np.ndarray, min_period: int = 8) -> Layout:
     return Layout(n, lines, detection, periods, starts)
 
 
+def find_period(x: np.ndarray, min_period: int = 8) -> int:
+    """The period (frames) of a zero-mean periodic record, from its autocorrelation."""
+    return _period(np.asarray(x, float), min_period)
+
+
 def _lines(period: np.ndarray) -> tuple[int, ...]:
     """The bins of one period's spectrum above 1e-4 of its strongest line's power."""
     power = np.abs(np.fft.rfft(period)) ** 2

@@ -1,0 +1,128 @@
+"""Model health on the live graph (issue 25): `vs launch servo --sim --monitor` at 200 frames/s,
+the deadbeat (step) for a one-frame actuation delay. The monitor says the design model fits;
+the sim's exposure is halved at runtime (its `effects` parameter, as a camera's auto-exposure
+would); the monitor flags it and names the exposure with its new value; the operator's call of
+control/load_offered_model redesigns the controller on the offered model, and the monitor
+finds the loop fitting its (new) design model again. Bounds are the physics' (the named value
+within 10 %) and the window's arithmetic (a 3 s window, 1 s hop, a period's transient, the
+diagnosis' seconds), not timing."""
+
+from __future__ import annotations
+
+import os
+import re
+import signal
+import subprocess
+import time
+
+import pytest
+
+from vs_bringup.processes import BIN
+
+ARGV = [
+    *("launch", "servo", "--sim", "--fs", "200", "--duration", "60", "--monitor"),
+    *("--actuation-delay", "0.005", "--set", "controller.kind=deadbeat"),
+    *("--set", "controller.reference_kind=step"),
+]
+
+
+class MonitorStatus:
+    """The monitor's latest /diagnostics values (and when each verdict came)."""
+
+    def __init__(self, node) -> None:
+        from diagnostic_msgs.msg import DiagnosticArray
+
+        self.values: dict[str, str] = {}
+        node.create_subscription(DiagnosticArray, "/diagnostics", self.on, 50)
+
+    def on(self, msg) -> None:
+        for st in msg.status:
+            if st.name.endswith("monitor"):
+                self.values = {kv.key: kv.value for kv in st.values}
+
+    def fits(self, value: str, windows_after: int = 0) -> bool:
+        v = self.values
+        return v.get("fits") == value and int(v.get("windows", "0")) > windows_after
+
+
+def _call(peer, service: str, kind, timeout: float):
+    client = peer.node.create_client(kind, service)
+    assert client.wait_for_service(timeout_sec=timeout), f"no {service}"
+    fut = client.call_async(kind.Request())
+    assert peer.spin_until(fut.done, timeout), f"{service} did not answer"
+    return fut.result()
+
+
+def test_the_monitor_flags_a_halved_exposure_and_the_redesign_fits_again(peer, tmp_path):
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    from std_srvs.srv import Trigger
+
+    status = MonitorStatus(peer.node)
+    bag = tmp_path / "servo"
+    launch = subprocess.Popen(
+        [str(BIN / "vs"), *ARGV, "--logs", str(tmp_path / "logs"), "--record", str(bag)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        assert peer.spin_until(lambda: status.fits("true", 1), 40.0), status.values
+        before = int(status.values["windows"])
+        sim = AsyncParameterClient(peer.node, "sim")
+        assert sim.wait_for_services(timeout_sec=10.0)
+        fut = sim.set_parameters([Parameter("effects", value=["exposure:fraction=0.5"])])
+        assert peer.spin_until(fut.done, 10.0) and fut.result().results[0].successful
+        changed = time.monotonic()
+        # flagged within a window, a hop and the diagnosis of the window that saw it
+        assert peer.spin_until(lambda: status.fits("false"), 15.0), status.values
+        flagged_after = time.monotonic() - changed
+        # named by the first window after the last that fitted (an earlier may hold the change)
+        assert peer.spin_until(lambda: "effect" in status.values, 15.0), status.values
+        named_after = time.monotonic() - changed
+        assert status.values["effect"] == "exposure"
+        assert float(status.values["param.fraction"]) == pytest.approx(0.5, rel=0.1)
+        answer = _call(peer, "/control/load_offered_model", Trigger, 10.0)
+        assert answer.success, answer.message
+        offered = re.search(r"ExposureAveraging\(fraction=([0-9.]+)\)", answer.message)
+        assert offered and float(offered[1]) == pytest.approx(0.5, rel=0.1), answer.message
+        windows = int(status.values["windows"])
+        assert peer.spin_until(lambda: status.fits("true", windows), 20.0), status.values
+        print(
+            f"flagged {flagged_after:.1f} s and named {named_after:.1f} s after the change;"
+            f" {before} windows fitted before"
+        )
+    finally:
+        if launch.poll() is None:
+            os.killpg(launch.pid, signal.SIGINT)
+        out, _ = launch.communicate(timeout=60.0)
+    print(out)
+    assert "Traceback" not in out
+    sim_log = (tmp_path / "logs" / "sim.log").read_text()
+    assert "physics switched from frame" in sim_log and "ExposureAveraging(fraction=0.5)" in sim_log
+    controller_log = (tmp_path / "logs" / "controller.log").read_text()
+    assert "switched bumplessly" in controller_log
+    assert flagged_after < 12.0
+    replayed_from_the_bag(bag, int(re.search(r"physics switched from frame (\d+)", sim_log)[1]))
+
+
+def replayed_from_the_bag(bag, change_frame: int) -> None:
+    """`vs analyze monitor`'s replay of the recording against the first design model: the
+    windows before the change fit, those after it do not and name the exposure."""
+    from vs_analysis.monitor_bag import monitor_bag
+    from vs_control.servo import ServoSettings, design_model
+    from vs_model.effects import EncoderQuantization
+
+    settings = ServoSettings(
+        kind="deadbeat", frame_rate=200.0, actuation_delay=0.005, reference="step"
+    )
+    design = design_model(settings).with_effect(EncoderQuantization(counts=2000))
+    replay = monitor_bag(bag, design, 3.0)
+    change_s = change_frame / 200.0  # the bag's first frame is about the sim's frame 0
+    before = [w for w in replay.windows if w.end_s < change_s - 0.5]
+    after = [w for w in replay.windows if w.start_s > change_s + 0.5]
+    assert before and all(w.fits for w in before), replay.windows
+    assert after and not any(w.fits for w in after), replay.windows
+    named = after[-1].params or {}
+    assert after[-1].effect == "exposure" and named["fraction"] == pytest.approx(0.5, rel=0.1)
