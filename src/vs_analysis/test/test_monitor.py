@@ -150,3 +150,15 @@ def test_frames_the_loop_lost_are_filled_and_a_command_sent_but_unheard_is_refus
     e[0] = np.nan
     with pytest.raises(AnalysisError, match="encoder"):
         filled_window(e, cen, cmd)
+
+
+def test_a_window_in_which_the_reference_steps_is_left_out():
+    from vs_analysis.monitor import check_periodic
+
+    period = np.sin(2 * np.pi * np.arange(50) / 50)
+    reference = np.tile(period, 3) + 120.0
+    reference[60] = np.nan  # a frame the loop never saw
+    check_periodic(reference, 50)
+    reference[100:] += 10.0  # the operator moves the target
+    with pytest.raises(AnalysisError, match="stepped"):
+        check_periodic(reference, 50)

@@ -166,9 +166,13 @@ def window_measurement(
     s: ServoSeries, lines: ExcitedLines, first: int, periods: int
 ) -> Measurement:
     """The multisine measurement of `periods` whole periods from frame `first` (a period
-    start): both paths' BLA at the lines, missing frames filled (filled_window)."""
+    start): both paths' BLA at the lines, missing frames filled (filled_window); with the
+    reference recorded, a window where it is not the excitation alone is left out
+    (check_periodic)."""
     n = periods * lines.period
     sl = slice(first, first + n)
+    if s.reference is not None:
+        check_periodic(np.asarray(s.reference[sl], float), lines.period)
     e, c, u = filled_window(*(np.asarray(x[sl], float) for x in (s.encoder, s.centroid, s.command)))
     layout = multisine.Layout(lines.period, lines.lines, lines.detection, periods, (0,))
     camera, motor = multisine.bla(e, c, layout, s.fs), multisine.bla(u, e, layout, s.fs)
@@ -190,6 +194,17 @@ def window_measurement(
         layout,
         {"camera": camera, "motor": motor},
     )
+
+
+def check_periodic(reference: np.ndarray, period: int) -> None:
+    """AnalysisError unless the reference repeats every `period` frames over the window
+    (NaN frames aside): a step of the reference (an operator moving the target) is not the
+    excitation, and its response would count as noise."""
+    d = reference[period:] - reference[:-period]
+    d = d[np.isfinite(d)]
+    scale = float(np.nanmax(np.abs(reference - np.nanmean(reference)))) if d.size else 0.0
+    if d.size and float(np.max(np.abs(d))) > 1e-6 * max(scale, 1.0):
+        raise AnalysisError("the reference stepped in this window (not the excitation alone)")
 
 
 def filled_window(

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -83,10 +84,18 @@ def monitor_bag(
 
 
 def draw(replay: MonitorReplay, path: Path) -> None:
-    """The error over time: each window's noise ratio at its end (log scale), the fits
-    threshold, and a mark where the verdict flips."""
+    """The error over time (draw_health) as a figure."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(8, 3.5))
+    draw_health(ax, replay)
+    fig.tight_layout()
+    fig.savefig(path, dpi=90)
+    plt.close(fig)
+
+
+def draw_health(ax: Any, replay: MonitorReplay) -> None:
+    """Each window's noise ratio at its end (log scale), the fits threshold, a mark where
+    the verdict flips and one where an effect is first named."""
     w = replay.windows
     end = np.array([v.end_s for v in w])
     ratio = np.array([max(v.noise_ratio, 1e-3) for v in w])
@@ -99,14 +108,21 @@ def draw(replay: MonitorReplay, path: Path) -> None:
         ax.semilogy(end, [v.threshold for v in w], "--", color="k", lw=1, label="fits below")
         top = 4.0 * max(float(ratio.max()), w[0].threshold)
         ax.set_ylim(top=top)
+    named_before: str | None = None
     for a, b in zip(w, w[1:]):
+        text = None
         if a.fits != b.fits:
             ax.axvline(b.end_s, color="tab:orange", lw=1.5)
-            named = f"{b.effect} {_params(b.params)}" if b.effect else "fits again"
+            text = "fits again" if b.fits else "no longer fits"
+        if b.effect is not None and b.effect != named_before:
+            ax.axvline(b.end_s, color="tab:purple", lw=1.0, ls=":")
+            text = f"{b.effect} {_params(b.params)}"
+        named_before = b.effect if b.effect is not None else named_before
+        if text is not None:
             ax.annotate(
-                named,
+                text,
                 (b.end_s, top),
-                xytext=(4, -4),
+                xytext=(4, -4 - 12 * (b.effect is not None and not a.fits)),
                 textcoords="offset points",
                 fontsize=8,
                 va="top",
@@ -116,9 +132,6 @@ def draw(replay: MonitorReplay, path: Path) -> None:
     ax.set_ylabel("noise ratio (1: noise)")
     ax.set_title(f"model health: windows of {replay.window_s:g} s every {replay.hop_s:g} s")
     ax.legend(fontsize=8, loc="center left")
-    fig.tight_layout()
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
 
 
 def _params(params: dict[str, float] | None) -> str:

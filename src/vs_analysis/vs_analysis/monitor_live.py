@@ -53,7 +53,7 @@ class LiveMonitor:
         self.periods = window_periods(window_s, fs, lines)
         self.frames = self.periods * lines.period
         self.next_first = lines.start + TRANSIENT_PERIODS * lines.period
-        self.samples: dict[str, dict[int, float]] = {r: {} for r in ROLES}
+        self.samples: dict[str, dict[int, float]] = {r: {} for r in (*ROLES, "reference")}
         self.latest = dict.fromkeys(ROLES, -1)
         self.skipped = 0  # due windows passed over (a judge busy, a window with gaps)
 
@@ -66,12 +66,13 @@ class LiveMonitor:
         return round((stamp - self.start_stamp) * self.fs)
 
     def add(self, role: str, stamp: float, value: float) -> None:
-        """A sample of `role` (centroid px, encoder rad, command) stamped `stamp` s."""
+        """A sample of `role` (centroid px, encoder rad, command; the reference px, optional)
+        stamped `stamp` s."""
         k = self.frame(stamp)
         if k < 0 or not math.isfinite(value):
             return
         self.samples[role][k] = float(value)
-        if k > self.latest[role]:
+        if role in self.latest and k > self.latest[role]:
             self.latest[role] = k
 
     def restart_after(self, stamp: float) -> None:
@@ -100,7 +101,9 @@ class LiveMonitor:
         ks = range(first, first + self.frames)
         cols = {r: np.array([self.samples[r].get(k, math.nan) for k in ks]) for r in ROLES}
         filled = max(int(np.count_nonzero(~np.isfinite(x))) for x in cols.values())
-        series = ServoSeries(self.fs, cols["centroid"], cols["encoder"], cols["command"])
+        got = self.samples["reference"]
+        reference = np.array([got.get(k, math.nan) for k in ks]) if got else None
+        series = ServoSeries(self.fs, cols["centroid"], cols["encoder"], cols["command"], reference)
         return DueWindow(first, series, filled)
 
     def _forget(self, before: int) -> None:

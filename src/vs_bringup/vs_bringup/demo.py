@@ -28,6 +28,8 @@ from vs_control.paper import printed_eq3
 from vs_model.effects import ExposureAveraging, TransportDelay
 from vs_model.modelfile import builtin
 
+from .demo_health import run_health
+
 if TYPE_CHECKING:  # matplotlib and the bag reading are imported where they are used
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
@@ -481,6 +483,11 @@ def run_demo(out: Path) -> dict[str, Any]:
         " direction-dependent gain hidden in the sim:"
     )
     multisine = _multisine(out)
+    print(
+        "\nModel health while servoing (200 frames/s, a 2 px multisine on the reference): the"
+        " camera's exposure halves mid-run, the monitor names it, the controller is redesigned:"
+    )
+    health = run_health(out)
     files = [
         "camera_bode.png",
         "step_responses.png",
@@ -488,6 +495,7 @@ def run_demo(out: Path) -> dict[str, Any]:
         "improved.yaml",
         "report/report.html",
         "multisine_report/report.html",
+        "model_health.png",
     ]
     summary = {
         "camera_bode": tables,
@@ -495,6 +503,7 @@ def run_demo(out: Path) -> dict[str, Any]:
         "servo_graph": servo,
         "discrepancy": discrepancy,
         "multisine": multisine,
+        "model_health": health,
         "files": files,
     }
     (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")

@@ -4,11 +4,12 @@ Reads /tracker/centroid, /actuator/encoder and /control/command, and the servo's
 announced on control/excitation (vs_control.excitation: its lines and first frame's stamp);
 keeps, over a sliding `window` (s, whole periods, moved by one period), the camera and motor
 responses at the excited lines and their error against the design model, in the noise units
-the diagnosis uses (vs_analysis.monitor_live). The design model is the controller's, from
+the diagnosis uses (vs_analysis.monitor_live); a window in which control/reference_active
+steps (not the excitation alone) is left out. The design model is the controller's, from
 control/design_model (or the `model` parameter), with the `effects` the rig is known to have
 added. The verdict goes on /diagnostics (status `<namespace>/monitor`: fits, noise_ratio,
 window_s and, once the model no longer fits, effect and param.<name>). A window that does not
-fit is diagnosed (vs_analysis.diagnose, in a worker thread so the subscriptions go on) and
+fit is diagnosed (vs_analysis.diagnose, in a process of its own: vs_monitor.worker) and
 the improved model is offered on monitor/model_offer (latched model-file YAML, and written to
 `offer_file` when set). Nothing adapts by itself: the controller redesigns on the offer only
 when control/load_offered_model is called. A new design model on control/design_model is
@@ -20,7 +21,7 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from dataclasses import replace
 from pathlib import Path
 
@@ -30,7 +31,7 @@ from std_msgs.msg import String
 
 from vs_analysis.frequency import AnalysisError
 from vs_analysis.monitor import DEFAULT_WINDOW_S, ExcitedLines, WindowJudge, WindowVerdict
-from vs_analysis.monitor_live import DueWindow, LiveMonitor, judge_window, new_judge
+from vs_analysis.monitor_live import LiveMonitor, new_judge
 from vs_common import topics as T
 from vs_common.diagnostics import StatusPublisher
 from vs_common.node import VsNode, run
@@ -43,8 +44,9 @@ from vs_model.loop import LoopModel
 from vs_model.modelfile import load
 
 from .status import model_of_yaml, model_yaml, verdict_status
+from .worker import judged, judging_process
 
-QUEUE = 200  # messages kept per loop topic while the worker holds the interpreter
+QUEUE = 200  # messages kept per loop topic
 
 PARAMETERS = ParameterSchema(
     Parameter("frame_rate", 100.0, "loop rate, Hz", 1.0, 5000.0),
@@ -84,8 +86,11 @@ class MonitorNode(VsNode):
         self.model: LoopModel | None = None
         self.live: LiveMonitor | None = None
         self.judge: WindowJudge | None = None
-        self.worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="monitor")
-        self.pending: Future[WindowVerdict] | None = None
+        self.model_version = (
+            0  # counts the models judged against: a verdict on an old one is dropped
+        )
+        self.worker = judging_process()
+        self.pending: tuple[int, Future[tuple[WindowVerdict | str, WindowJudge]]] | None = None
         self.verdict: WindowVerdict | None = None
         self.counts = {"windows": 0, "alarms": 0, "offers": 0, "left_out": 0}
         self.latest_stamp = math.nan
@@ -99,6 +104,9 @@ class MonitorNode(VsNode):
             kind = PointStamped if field == "centroid" else JointState
             self.create_subscription(kind, topic.name, self._sample(field), deep(qos, QUEUE))
         latched = profile("latched")
+        self.create_subscription(  # every frame's while excited: the windows it steps in
+            PointStamped, T.REFERENCE_ACTIVE.name, self._sample("reference"), deep(latched, QUEUE)
+        )
         self.create_subscription(String, T.EXCITATION.name, self.on_excitation, latched)
         self.create_subscription(String, T.DESIGN_MODEL.name, self.on_design_model, latched)
         self.pub_offer = self.create_publisher(String, T.MODEL_OFFER.name, latched)
@@ -110,7 +118,8 @@ class MonitorNode(VsNode):
         def on(msg: PointStamped | JointState) -> None:
             if isinstance(msg, PointStamped):
                 value = msg.point.x
-                self.latest_stamp = from_stamp(msg.header.stamp)
+                if role == "centroid":
+                    self.latest_stamp = from_stamp(msg.header.stamp)
             elif role == "encoder":
                 value = msg.position[0] if len(msg.position) else math.nan
             else:
@@ -152,16 +161,21 @@ class MonitorNode(VsNode):
         for spec in self.extra:
             model = model.with_effect(parse_effect(spec))
         self.model = model
-        self.judge = None  # a new judge when the worker is idle (tick)
+        self.judge = None  # a new judge at the next window (tick)
+        self.model_version += 1
 
     # The verdicts.
     def tick(self) -> None:
         """Take a finished verdict, then give the worker the next due window."""
         if self.pending is not None:
-            if not self.pending.done():
+            version, future = self.pending
+            if not future.done():
                 return
-            self.take(self.pending)
             self.pending = None
+            verdict, judge = future.result()
+            if version == self.model_version:  # else judged against a model since replaced
+                self.judge = judge
+                self.take(verdict)
         if self.live is None or self.model is None:
             return
         due = self.live.due()
@@ -169,18 +183,14 @@ class MonitorNode(VsNode):
             return
         if self.judge is None:
             self.judge = new_judge(self.model, self.fs)
-        self.pending = self.worker.submit(self._judge, self.judge, due, self.live.lines)
+        future = self.worker.submit(judged, self.judge, due, self.live.lines)
+        self.pending = (self.model_version, future)
 
-    @staticmethod
-    def _judge(judge: WindowJudge, due: DueWindow, lines: ExcitedLines) -> WindowVerdict:
-        return judge_window(judge, due, lines)
-
-    def take(self, done: Future[WindowVerdict]) -> None:
-        try:
-            verdict = done.result()
-        except AnalysisError as exc:
+    def take(self, verdict: WindowVerdict | str) -> None:
+        """A window's verdict (or why it was left out): the status, the log, an offer."""
+        if isinstance(verdict, str):
             self.counts["left_out"] += 1
-            self.report("warn", f"a window left out: {exc}", period=10.0)
+            self.report("warn", f"a window left out: {verdict}", period=10.0)
             return
         self.counts["windows"] += 1
         was, self.verdict = self.verdict, verdict
