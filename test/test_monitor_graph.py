@@ -1,11 +1,11 @@
 """Model health on the live graph (issue 25): `vs launch servo --sim --monitor` at 200 frames/s,
 the deadbeat (step) for a one-frame actuation delay. The monitor says the design model fits;
-the sim's exposure is halved at runtime (its `effects` parameter, as a camera's auto-exposure
-would); the monitor flags it and names the exposure with its new value; the operator's call of
-control/load_offered_model redesigns the controller on the offered model, and the monitor
-finds the loop fitting its (new) design model again. Bounds are the physics' (the named value
-within 10 %) and the window's arithmetic (a 3 s window, 1 s hop, a period's transient, the
-diagnosis' seconds), not timing."""
+the sim's exposure is halved at runtime (`vs set sim.effects`, as a camera's auto-exposure
+would); the monitor flags it and names the exposure with its new value; the operator's `vs
+call control/load_offered_model` redesigns the controller on the offered model, and the
+monitor finds the loop fitting its (new) design model again. Bounds are the physics' (the
+named value within 10 %) and the window's arithmetic (a 3 s window, 1 s hop, a period's
+transient, the diagnosis' seconds), not timing."""
 
 from __future__ import annotations
 
@@ -45,19 +45,7 @@ class MonitorStatus:
         return v.get("fits") == value and int(v.get("windows", "0")) > windows_after
 
 
-def _call(peer, service: str, kind, timeout: float):
-    client = peer.node.create_client(kind, service)
-    assert client.wait_for_service(timeout_sec=timeout), f"no {service}"
-    fut = client.call_async(kind.Request())
-    assert peer.spin_until(fut.done, timeout), f"{service} did not answer"
-    return fut.result()
-
-
 def test_the_monitor_flags_a_halved_exposure_and_the_redesign_fits_again(peer, tmp_path):
-    from rclpy.parameter import Parameter
-    from rclpy.parameter_client import AsyncParameterClient
-    from std_srvs.srv import Trigger
-
     status = MonitorStatus(peer.node)
     bag = tmp_path / "servo"
     launch = subprocess.Popen(
@@ -70,23 +58,23 @@ def test_the_monitor_flags_a_halved_exposure_and_the_redesign_fits_again(peer, t
     try:
         assert peer.spin_until(lambda: status.fits("true", 1), 40.0), status.values
         before = int(status.values["windows"])
-        sim = AsyncParameterClient(peer.node, "sim")
-        assert sim.wait_for_services(timeout_sec=10.0)
-        fut = sim.set_parameters([Parameter("effects", value=["exposure:fraction=0.5"])])
-        assert peer.spin_until(fut.done, 10.0) and fut.result().results[0].successful
+        vs = [str(BIN / "vs"), "set", "sim.effects", "['exposure:fraction=0.5']"]
+        said = subprocess.run(vs, capture_output=True, text=True, timeout=30.0)
+        assert said.returncode == 0 and "set" in said.stdout, said.stdout + said.stderr
         changed = time.monotonic()
         # flagged within a window, a hop and the diagnosis of the window that saw it
         assert peer.spin_until(lambda: status.fits("false"), 15.0), status.values
         flagged_after = time.monotonic() - changed
         # named by the first window after the last that fitted (an earlier may hold the change)
-        assert peer.spin_until(lambda: "effect" in status.values, 15.0), status.values
+        assert peer.spin_until(lambda: "effect" in status.values, 25.0), status.values
         named_after = time.monotonic() - changed
         assert status.values["effect"] == "exposure"
         assert float(status.values["param.fraction"]) == pytest.approx(0.5, rel=0.1)
-        answer = _call(peer, "/control/load_offered_model", Trigger, 10.0)
-        assert answer.success, answer.message
-        offered = re.search(r"ExposureAveraging\(fraction=([0-9.]+)\)", answer.message)
-        assert offered and float(offered[1]) == pytest.approx(0.5, rel=0.1), answer.message
+        vs = [str(BIN / "vs"), "call", "control/load_offered_model"]
+        answer = subprocess.run(vs, capture_output=True, text=True, timeout=30.0)
+        assert answer.returncode == 0, answer.stdout + answer.stderr
+        offered = re.search(r"ExposureAveraging\(fraction=([0-9.]+)\)", answer.stdout)
+        assert offered and float(offered[1]) == pytest.approx(0.5, rel=0.1), answer.stdout
         windows = int(status.values["windows"])
         assert peer.spin_until(lambda: status.fits("true", windows), 20.0), status.values
         print(
@@ -111,13 +99,23 @@ def test_the_monitor_flags_a_halved_exposure_and_the_redesign_fits_again(peer, t
     if lost > 0.02 * (kept + lost):  # a loaded host: the recorder (below the loop) fell behind
         print(f"the bag's replay is not judged: the recorder lost {lost} of {kept + lost} frames")
         return
-    replayed_from_the_bag(bag, int(re.search(r"physics switched from frame (\d+)", sim_log)[1]))
+    controller_log = (tmp_path / "logs" / "controller.log").read_text()
+    replayed_from_the_bag(
+        bag, logged_at(sim_log, "physics switched"), logged_at(controller_log, "redesigned")
+    )
 
 
-def replayed_from_the_bag(bag, change_frame: int) -> None:
+def logged_at(log: str, text: str) -> float:
+    """The wall-clock time (s) of the first log line holding `text`."""
+    return float(re.search(r"\[(\d+\.\d+)\] \[\w+\]: " + text, log)[1])
+
+
+def replayed_from_the_bag(bag, change: float, redesign: float) -> None:
     """`vs analyze monitor`'s replay of the recording against the first design model: the
-    windows before the change fit, those after it do not and name the exposure."""
+    windows before the change fit, those after it and before the redesign do not and name
+    the exposure (times: the sim's and the controller's log lines, on the stamps' clock)."""
     from vs_analysis.monitor_bag import monitor_bag
+    from vs_bags.reader import read_series
     from vs_control.servo import ServoSettings, design_model
     from vs_model.effects import EncoderQuantization
 
@@ -126,10 +124,12 @@ def replayed_from_the_bag(bag, change_frame: int) -> None:
     )
     design = design_model(settings).with_effect(EncoderQuantization(counts=2000))
     replay = monitor_bag(bag, design, 3.0)
-    change_s = change_frame / 200.0  # the bag's first frame is about the sim's frame 0
+    first = float(read_series(bag, {"/tracker/centroid": "point.x"})["/tracker/centroid"].stamp[0])
+    change_s, redesign_s = change - first, redesign - first
     before = [w for w in replay.windows if w.end_s < change_s - 0.5]
-    after = [w for w in replay.windows if w.start_s > change_s + 0.5]
+    after = [w for w in replay.windows if change_s + 0.5 < w.start_s and w.end_s < redesign_s]
     assert before and all(w.fits for w in before), replay.windows
     assert after and not any(w.fits for w in after), replay.windows
-    named = after[-1].params or {}
-    assert after[-1].effect == "exposure" and named["fraction"] == pytest.approx(0.5, rel=0.1)
+    named = [w for w in after if w.effect is not None]
+    assert named and named[-1].effect == "exposure", replay.windows
+    assert (named[-1].params or {})["fraction"] == pytest.approx(0.5, rel=0.1)

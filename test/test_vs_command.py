@@ -62,3 +62,22 @@ def test_demo_writes_figures_and_summary(tmp_path):
     assert ms["nonlinearity"]["motor"]["verdict"] == "even" and ms["frames"] == 441
     assert ms["diagnosis"]["effect"] == "asymmetric_gain"
     assert abs(ms["diagnosis"]["params"]["ratio"] - 0.7) < 0.01
+
+
+def test_call_and_set_without_a_graph_say_so_in_one_line(monkeypatch):
+    """`vs call` and `vs set` against a domain with no graph: one line, exit 2; a parameter
+    not named NODE.NAME, or a list of mixed items, is refused before anything is sent."""
+    monkeypatch.setenv("ROS_DOMAIN_ID", "98")
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    for argv, said in (
+        (["call", "actuator/reset", "--timeout", "0.5"], "no service /actuator/reset within"),
+        (
+            ["set", "sim.effects", "['a']", "--namespace", "/left", "--timeout", "0.5"],
+            "no node /left/sim within",
+        ),
+        (["set", "simeffects", "1"], "name the parameter as NODE.NAME"),
+        (["set", "sim.effects", "[1, 'a']"], "items of one type"),
+    ):
+        p = vs(*argv)
+        assert p.returncode == 2 and said in p.stderr, (argv, p.stderr)
+        assert len(p.stderr.strip().splitlines()) == 1 and "Traceback" not in p.stderr

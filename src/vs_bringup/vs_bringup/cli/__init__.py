@@ -11,7 +11,7 @@ from vs_bags.reader import BagError
 from vs_common.entry import missing_ros
 from vs_model.errors import ModelError
 
-from . import analyze, bag, bode, demo, design, launch, reproduce, simulate
+from . import analyze, bag, bode, demo, design, launch, reproduce, running, simulate
 from .common import Parser, UsageError
 
 __all__ = ["UsageError", "build_parser", "main"]
@@ -27,6 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
     launch.add(sub)
     analyze.add(sub)
     bag.add(sub)
+    running.add(sub)
     simulate.add(sub)
     reproduce.add(sub)
     demo.add(sub)
