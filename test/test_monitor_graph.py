@@ -107,7 +107,9 @@ def test_the_monitor_flags_a_halved_exposure_and_the_redesign_fits_again(peer, t
 
 def logged_at(log: str, text: str) -> float:
     """The wall-clock time (s) of the first log line holding `text`."""
-    return float(re.search(r"\[(\d+\.\d+)\] \[\w+\]: " + text, log)[1])
+    found = re.search(r"\[(\d+\.\d+)\] \[\w+\]: " + text, log)
+    assert found is not None, f"no '{text}' in the log"
+    return float(found[1])
 
 
 def replayed_from_the_bag(bag, change: float, redesign: float) -> None:
