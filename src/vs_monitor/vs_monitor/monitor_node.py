@@ -94,6 +94,7 @@ class MonitorNode(VsNode):
         self.verdict: WindowVerdict | None = None
         self.counts = {"windows": 0, "alarms": 0, "offers": 0, "left_out": 0}
         self.latest_stamp = math.nan
+        self.offered = ""  # the model on offer (YAML)
         if self.own_model is not None:
             self.set_model(self.own_model)
         for topic, field, qos in (
@@ -200,16 +201,16 @@ class MonitorNode(VsNode):
         if changed:
             level, message, _ = self.diagnostics()
             self.report("info" if level == "ok" else "warn", message, period=0.0)
-        fresh = verdict.diagnosis is not None and (
-            was is None or verdict.diagnosis is not was.diagnosis
-        )
-        if fresh:
-            assert verdict.diagnosis is not None
+        if verdict.diagnosis is not None:
             self.offer(verdict.diagnosis.improved)
 
     def offer(self, model: LoopModel) -> None:
-        """Offer the improved model (latched; and to `offer_file`)."""
+        """Offer the improved model (latched; and to `offer_file`) unless it is the one on
+        offer (a window judged by the last diagnosis)."""
         text = model_yaml(model)
+        if text == self.offered:
+            return
+        self.offered = text
         self.pub_offer.publish(String(data=text))
         self.counts["offers"] += 1
         where = T.MODEL_OFFER.name
