@@ -47,6 +47,7 @@ class SimNode(VsNode):
     """The simulated camera and motor: blurred images of the marker and encoder readings."""
 
     PARAMETERS = PARAMETERS
+    RUNTIME_PARAMETERS = PARAMETERS.runtime  # effects: on_parameters
 
     def __init__(self) -> None:
         super().__init__("sim")
