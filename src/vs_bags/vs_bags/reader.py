@@ -119,6 +119,26 @@ def topic_counts(bag: str | Path) -> dict[str, int]:
         reader.close()
 
 
+# metadata.yaml's custom_data key of what the project's recorder lost (JSON: topic to messages)
+LOST_KEY = "vs_recorder.lost"
+
+
+def recorder_losses(bag: str | Path) -> dict[str, int] | None:
+    """{topic: messages the recorder lost} as the project's recorder wrote it into the bag's
+    metadata (custom_data LOST_KEY; topics whose count it knew); None for a bag without it
+    (another recorder, an older one, a bag closed after a write failed)."""
+    import json
+
+    from ruamel.yaml import YAML, YAMLError
+
+    try:
+        meta = YAML(typ="safe").load((Path(bag) / "metadata.yaml").read_text())
+        raw = (meta["rosbag2_bagfile_information"].get("custom_data") or {})[LOST_KEY]
+        return {str(k): int(v) for k, v in json.loads(raw).items()}
+    except (OSError, KeyError, TypeError, ValueError, AttributeError, YAMLError):
+        return None
+
+
 def read_series(
     bag: str | Path, wanted: dict[str, str], namespace: str | None = None, bulk: bool = True
 ) -> dict[str, Series]:

@@ -36,3 +36,42 @@ def default_transport(env: dict[str, str] | os._Environ) -> str | None:
         return None
     env[PROFILES_ENV] = str(UDP_LOOPBACK_PROFILE)
     return env[PROFILES_ENV]
+
+
+RECEIVE_BUFFER = 4194304  # bytes: the profile's listenSocketBufferSize
+
+
+def widen_receive_buffers(nbytes: int = RECEIVE_BUFFER) -> list[int]:
+    """Set SO_RCVBUF to `nbytes` (the kernel caps it at net.core.rmem_max) on every UDP socket
+    this process has open: the DDS participant's listening sockets. Returns the buffer sizes
+    the kernel reports after (it doubles the value it accepts), one per socket.
+
+    Why here and not in the profile: with LOCALHOST rmw_fastrtps replaces the transports by its
+    own UDPv4 one, whose sockets keep the system default (212992 bytes: measured with `ss -uam`,
+    `listenSocketBufferSize` of fastdds_udp_loopback.xml applies to none of them), about 170 of
+    the loop's small datagrams: a receive thread held 35 ms at 1000 frames/s overflows it.
+    """
+    import socket
+
+    sizes = []
+    for name in os.listdir("/proc/self/fd"):
+        try:
+            if not os.readlink(f"/proc/self/fd/{name}").startswith("socket:"):
+                continue
+            s = socket.socket(fileno=os.dup(int(name)))
+        except OSError:
+            continue  # closed meanwhile
+        try:
+            is_udp = s.getsockopt(socket.SOL_SOCKET, socket.SO_TYPE) == socket.SOCK_DGRAM
+            if is_udp and s.getsockopt(socket.SOL_SOCKET, socket.SO_DOMAIN) in (
+                socket.AF_INET,
+                socket.AF_INET6,
+            ):
+                if s.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF) < 2 * nbytes:
+                    s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, nbytes)
+                sizes.append(s.getsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF))
+        except OSError:
+            pass
+        finally:
+            s.close()  # the duplicate only: the participant's socket stays open
+    return sizes

@@ -3,28 +3,37 @@
 Messages are stored as received (serialized CDR, no conversion), each once: a message equal to
 the previous one on a stamped per-frame topic (RESENT_TOPICS) is a frame the lockstep sim sent
 again, or a node's repeated answer to it, and is counted, not stored; log times are the
-recorder's receive times; topic names are resolved in the recorder's namespace (relative names: a
-recorder in /left records /left/tracker/centroid). The topics of the project's table
-(vs_common.topics) are subscribed at start with their known type, so nothing is missed while
-the graph discovers itself; any other topic is subscribed once a publisher offers it (its type
-from the graph, a QoS compatible with every publisher). Each topic's connection holds the QoS
-its publishers offer (a latched topic replays latched); metadata.yaml names the ROS
-distribution (ROS_DISTRO). The recorder keeps out of the loop's way: it lowers its own CPU
-priority (`niceness`) and the callbacks only queue what arrives, a writer thread writes it,
-flushing the file every FLUSH_PERIOD: a recorder killed (SIGKILL) loses at most the messages of
-its last FLUSH_PERIOD, and `vs bag repair BAG` makes the rest readable. The bag is closed
-(summary and metadata written) on Ctrl-C, SIGTERM or after `duration`; the closing line counts,
-per frame topic, the stamps missing between those recorded, and names the requested topics
-nobody offered. A write that fails (a full disk, a file size limit) stops the recording: one
-line says why, the bag is closed with what reached the disk, and the node stays up, its
+recorder's receive times (the middleware's, when DDS received each message); topic names are
+resolved in the recorder's namespace (relative names: a recorder in /left records
+/left/tracker/centroid). The topics of the project's table (vs_common.topics) are subscribed at
+start with their known type, so nothing is missed while the graph discovers itself; any other
+topic is subscribed once a publisher offers it (its type from the graph, a QoS compatible with
+every publisher). Each topic's connection holds the QoS its publishers offer (a latched topic
+replays latched); metadata.yaml names the ROS distribution (ROS_DISTRO).
+
+The recorder keeps out of the loop's way and keeps up with it: it lowers its own CPU priority
+(`niceness`: the threads it starts; DDS's receive threads keep theirs, and their sockets are
+widened to vs_common.transport.RECEIVE_BUFFER so nothing is dropped while they wait); no
+executor calls back per message: a writer thread takes what each subscription's DDS queue
+holds (vs_recorder.intake) and writes it, flushing the file every FLUSH_PERIOD: a recorder
+killed (SIGKILL) loses at most the messages of its last FLUSH_PERIOD, and `vs bag repair BAG`
+makes the rest readable. The bag is closed (summary and metadata written) on Ctrl-C, SIGTERM
+or after `duration`, once the writer has taken what was still queued (at most DRAIN_S more).
+
+The closing line counts, per frame topic, the stamps missing between those recorded, and per
+topic the messages the recorder lost (gaps in the publisher's sequence numbers:
+vs_recorder.loss), and names the requested topics nobody offered; the bag's metadata holds the
+losses (custom_data vs_bags.reader.LOST_KEY: JSON, topic to count, for the topics whose count
+is known). A write that fails (a full disk, a file size limit) stops the recording: one line
+says why, the bag is closed with what reached the disk, and the node stays up, its
 /diagnostics status an error, until it is stopped.
 """
 
 from __future__ import annotations
 
 import errno
+import json
 import os
-import queue
 import struct
 import threading
 import time
@@ -45,6 +54,7 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from std_msgs.msg import Empty
 
+from vs_bags.reader import LOST_KEY
 from vs_bags.repair import RepairError, close_in_place, unclosed
 from vs_bags.typestore import typestore
 from vs_bags.writer import flush
@@ -53,6 +63,10 @@ from vs_common.diagnostics import StampGaps, StatusPublisher
 from vs_common.node import VsNode, run
 from vs_common.parameters import Parameter, ParameterSchema, StartupError
 from vs_common.qos import deep, profile
+from vs_common.transport import widen_receive_buffers
+
+from .intake import Intake
+from .loss import SequenceGaps
 
 # the topics recorded by default (relative: resolved in the recorder's namespace), the
 # ground truth (left out of live recordings) and the topics with one message per frame
@@ -135,14 +149,20 @@ def set_distribution(bag: Path, distro: str) -> None:
 
 
 READY_TOPIC = T.RECORDER_READY.name
-# Messages the recorder's queue holds per topic while it falls behind (a stalled process, a
-# slow disk): 4 s of a 500 frames/s loop. The publishers' QoS is matched (best effort stays
-# best effort); only the depth of this side's queue changes. Images: 100 (6.5 MB at 256x256).
+# Messages each subscription's DDS queue (the only queue) holds while the writer falls behind
+# (a stalled process, a slow disk): 2 s of a 1000 frames/s loop; beyond, the oldest go and are
+# counted as lost. The publishers' QoS is matched (best effort stays best effort); only the
+# depth of this side's queue changes. Images: 100 (6.5 MB at 256x256).
 DEPTH = 2000
 IMAGE_DEPTH = 100
 # The writer thread writes rosbags' pending chunk and flushes the file this often (s): what a
 # kill loses. rosbags alone holds up to 1 MiB in memory until its chunk fills or the bag closes.
 FLUSH_PERIOD = 1.0
+# The writer thread looks for new messages this often (s) when it found none, takes at most
+# TAKE_LIMIT per look, and at the close goes on taking until none is left, for at most DRAIN_S.
+POLL_PERIOD = 0.005
+TAKE_LIMIT = 2000
+DRAIN_S = 3.0
 WRITE_FAILURES = {
     errno.ENOSPC: "the disk is full",
     errno.EFBIG: "the file size limit was hit",
@@ -199,7 +219,12 @@ class RecorderNode(VsNode):
         self.writer = Writer(bag, version=9, storage_plugin=StoragePlugin.MCAP)
         self.writer.open()
         self.counts: dict[str, int] = {}
-        self.inbox: queue.SimpleQueue = queue.SimpleQueue()  # (topic, receive ns, data)
+        self.intake = Intake(self)
+        # its DDS sockets hold 0.5 s of the loop's messages, not 35 ms, while it is held up
+        self.buffers = widen_receive_buffers()
+        self.stopping = threading.Event()
+        self.behind_s = 0.0  # the last message's receive time to its write
+        self.cpu_at_first: float | None = None  # process CPU time (s) at the first message
         self.writer_thread = threading.Thread(target=self.write_loop, name="writer", daemon=True)
         self.connections: dict[str, Connection] = {}  # added at each topic's first message
         self.types: dict[str, str] = {}
@@ -213,6 +238,7 @@ class RecorderNode(VsNode):
         # the last message stored of each RESENT_TOPICS topic, and the copies left out
         self.previous: dict[str, bytes] = {t: b"" for t in topics if relative[t] in RESENT_TOPICS}
         self.resent = dict.fromkeys(self.previous, 0)
+        self.sequences = {t: SequenceGaps() for t in topics}
         # the table's topics as this node resolves them (a namespace, any spelling)
         known_as = {self.resolve_topic_name(t.name): t for t in KNOWN_TOPICS.values()}
         for topic in topics:
@@ -237,7 +263,10 @@ class RecorderNode(VsNode):
         self.status = StatusPublisher(self, self.diagnostics)
         if self.duration > 0:
             self.create_timer(0.05, self.check_duration)
-        self.get_logger().info(f"recording {len(topics)} topics to {bag}")
+        self.get_logger().info(
+            f"recording {len(topics)} topics to {bag}; receive buffers"
+            f" {', '.join(str(b) for b in sorted(set(self.buffers)))} bytes"
+        )
 
     def recorded_as(self, names: list[str]) -> list[str]:
         """Each of `names` as the recorded topic it resolves to (relative, absolute and
@@ -271,7 +300,8 @@ class RecorderNode(VsNode):
         values: dict[str, object] = {f"messages {self.names[t]}": n for t, n in self.counts.items()}
         values.update({f"missing {self.names[t]}": g.missing for t, g in self.gaps.items()})
         values.update({f"resent {self.names[t]}": n for t, n in self.resent.items() if n})
-        values["queued"] = self.inbox.qsize()
+        values.update({f"lost {self.names[t]}": n for t, n in self.losses().items()})
+        values["behind_s"] = f"{self.behind_s:.3f}"
         if self.pending:
             values["never_offered"] = ", ".join(self.names[t] for t in self.pending)
         if self.failed:
@@ -293,12 +323,11 @@ class RecorderNode(VsNode):
     def subscribe(self, topic: str, msgtype: str, qos: QoSProfile) -> None:
         """Record `topic` (its serialized messages, as received)."""
         self.types[topic] = msgtype
-        self.subscriptions_by_topic[topic] = self.create_subscription(
-            message_class(msgtype),
+        self.subscriptions_by_topic[topic] = self.intake.add(
             topic,
-            lambda data, t=topic: self.on_message(t, data),
+            self.names[topic],
+            message_class(msgtype),
             deep(qos, IMAGE_DEPTH if msgtype.endswith("/Image") else DEPTH),
-            raw=True,
         )
 
     def find_pending(self) -> None:
@@ -324,29 +353,30 @@ class RecorderNode(VsNode):
             self.subscribe(topic, msgtype, compatible_qos([i.qos_profile for i in infos]))
             self.get_logger().info(f"recording {name} ({msgtype}), found on the graph")
 
-    def on_message(self, topic: str, data: bytes) -> None:
-        if topic == T.DIAGNOSTICS and not self.own_diagnostics(data):
-            return  # another instrument's status on the stack's shared topic
-        if not self.closed and not self.failed:
-            self.inbox.put((topic, time.time_ns(), data))
-
     def write_loop(self) -> None:
-        """Write what the callbacks queued, flushing every FLUSH_PERIOD, until a None arrives
-        or a write fails."""
+        """Take and write what the subscriptions queued, flushing every FLUSH_PERIOD, until
+        `stopping` is set and nothing is left (at most DRAIN_S more), or a write fails."""
         due = time.monotonic() + FLUSH_PERIOD
+        drain_until = None
         try:
             while True:
-                try:
-                    item = self.inbox.get(timeout=max(0.0, due - time.monotonic()))
-                except queue.Empty:
-                    item = ()
-                if item is None:
-                    return
-                if item:
+                stopping = self.stopping.is_set()
+                if stopping and drain_until is None:
+                    drain_until = time.monotonic() + DRAIN_S
+                taken = self.intake.take(TAKE_LIMIT)
+                if taken and self.cpu_at_first is None:
+                    self.cpu_at_first = time.process_time()
+                for item in taken:
                     self.store(*item)
+                if taken:
+                    self.behind_s = time.time() - taken[-1][1] * 1e-9
                 if time.monotonic() >= due:
                     flush(self.writer)
                     due = time.monotonic() + FLUSH_PERIOD
+                if drain_until is not None and (not taken or time.monotonic() > drain_until):
+                    return
+                if not taken:
+                    self.stopping.wait(POLL_PERIOD)
         except OSError as exc:
             self.stop_writing(exc)
 
@@ -377,10 +407,13 @@ class RecorderNode(VsNode):
             )
         self.get_logger().error(self.failed)
 
-    def store(self, topic: str, received: int, data: bytes) -> None:
-        """Write one received message (a resent frame is counted, not stored)."""
+    def store(self, topic: str, received: int, data: bytes, seq: int | None = None) -> None:
+        """Write one received message, `seq` its publication sequence number (a resent frame
+        is counted, not stored; another instrument's /diagnostics is left out)."""
+        if topic == T.DIAGNOSTICS and not self.own_diagnostics(data):
+            return  # another instrument's status on the stack's shared topic
+        self.sequences[topic].add(seq)
         if topic in self.previous:
-            data = bytes(data)
             if data == self.previous[topic]:
                 self.resent[topic] += 1
                 return
@@ -410,6 +443,14 @@ class RecorderNode(VsNode):
             return []
         return [bag_qos(i.qos_profile) for i in infos]
 
+    def losses(self) -> dict[str, int]:
+        """Messages lost per topic (received ones only, their count known: one publisher)."""
+        out = {}
+        for t, s in self.sequences.items():
+            if s.received and s.lost is not None:
+                out[t] = s.lost
+        return out
+
     def check_duration(self) -> None:
         if time.monotonic() - self.started > self.duration:
             self.finish(0)
@@ -417,10 +458,15 @@ class RecorderNode(VsNode):
     def destroy_node(self) -> None:
         if not self.closed:
             self.closed = True
-            self.inbox.put(None)
+            self.stopping.set()
             self.writer_thread.join()
+            self.intake.destroy()
+            lost = self.losses()
             if not self.failed:
                 try:
+                    self.writer.set_custom_data(
+                        LOST_KEY, json.dumps({self.names[t]: n for t, n in lost.items()})
+                    )
                     self.writer.close()
                 except OSError as exc:  # the disk filled as the summary was written
                     self.stop_writing(exc)
@@ -430,12 +476,20 @@ class RecorderNode(VsNode):
                 f"{t} {n}"
                 + (f" ({self.gaps[t].missing} missing)" if t in self.gaps else "")
                 + (f" ({self.resent[t]} resent, stored once)" if self.resent.get(t) else "")
+                + (f" ({lost[t]} lost by the recorder)" if lost.get(t) else "")
                 for t, n in self.counts.items()
                 if n
             )
             never = [self.names[t] for t in self.pending]
             if never:
                 summary += f"; never offered: {', '.join(never)}"
+            stored = sum(self.counts.values())
+            if stored and self.cpu_at_first is not None:
+                cpu = time.process_time() - self.cpu_at_first
+                summary += (
+                    f"; {cpu:.2f} s of CPU from the first message on,"
+                    f" {cpu / stored * 1e6:.1f} us per message"
+                )
             self.get_logger().info(f"bag closed: {summary or 'no messages'}")
         super().destroy_node()
 
