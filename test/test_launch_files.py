@@ -215,14 +215,24 @@ def test_the_analysis_reads_the_topics_of_the_table():
 @pytest.mark.parametrize("launch_file", LAUNCH, ids=lambda p: p.name)
 def test_each_launch_file_runs_the_loop_at_real_time_priority_and_the_recorder_below(launch_file):
     """As `vs launch` does on the live clock: VS_RT_PRIORITY from the rt_priority argument
-    (default vs launch's) for every node, 0 (normal scheduling) for the recorder."""
+    (default vs launch's) for every node, for the recorder the one vs launch gives it below
+    that (vs_bringup.launch.recorder_rt_priority, as a launch-file expression)."""
+    from vs_bringup.launch import RECORDER_RT_PRIORITY, recorder_rt_priority
+
     root = ET.parse(launch_file).getroot()
     default = next(a.get("default") for a in root.iter("arg") if a.get("name") == "rt_priority")
     assert default == str(LOOP_RT_PRIORITY)
     for n in root.iter("node"):
         env = {e.get("name"): e.get("value") for e in n.iter("env")}
-        want = "0" if n.get("name") == "recorder" else "$(var rt_priority)"
-        assert env == {RT_PRIORITY_ENV: want}, n.get("name")
+        if n.get("name") == "recorder":
+            value = env.pop(RT_PRIORITY_ENV)
+            m = re.fullmatch(r"\$\(eval '(\d+) if \$\(var rt_priority\) > (\d+) else 0'\)", value)
+            assert m and int(m[1]) == int(m[2]) == RECORDER_RT_PRIORITY, value
+            for loop in range(100):  # the expression is the launcher's rule
+                assert (int(m[1]) if loop > int(m[2]) else 0) == recorder_rt_priority(loop)
+            assert env == {}
+        else:
+            assert env == {RT_PRIORITY_ENV: "$(var rt_priority)"}, n.get("name")
 
 
 def test_the_parameter_page_is_what_the_nodes_declare():

@@ -13,7 +13,8 @@
   <group>
     <push_ros_namespace namespace="$(var namespace)"/>
     <node pkg="vs_recorder" exec="recorder_node" name="recorder">
-      <env name="VS_RT_PRIORITY" value="0"/>
+      <!-- below the loop: real-time priority 1 under a real-time loop, else normal (niced) -->
+      <env name="VS_RT_PRIORITY" value="$(eval '1 if $(var rt_priority) > 1 else 0')"/>
       <param from="$(var params)"/>
       <param name="bag" value="$(var bag)"/>
     </node>

@@ -97,11 +97,16 @@ def test_compose_refuses_a_node_the_graph_does_not_run(tmp_path):
 
 def test_live_loop_nodes_run_at_real_time_priority_and_the_recorder_below_them(tmp_path):
     """Live: every node but the recorder gets VS_RT_PRIORITY (default 10, --rt-priority sets
-    it, 0 for normal scheduling), the recorder '0' (normal, below the loop); lockstep none
-    (time waits for the computation); a priority outside 0..99 is refused in one line."""
+    it, 0 for normal scheduling), the recorder '1' below a real-time loop, '0' (normal, niced)
+    below a loop at 1 or normal; lockstep none (time waits for the computation); a priority
+    outside 0..99 is refused in one line."""
     nodes = build_graph("servo", True, "realtime", 500.0, 1.0, str(tmp_path / "a"), [])
     prio = {n.name: n.env.get(RT_PRIORITY_ENV) for n in nodes}
-    assert prio.pop("recorder") == "0"
+    assert prio.pop("recorder") == "1"
+    for loop, recorder in ((0, "0"), (1, "0"), (2, "1"), (99, "1")):
+        bag = str(tmp_path / f"r{loop}")
+        graph = build_graph("servo", True, "realtime", 500.0, 1.0, bag, [], rt_priority=loop)
+        assert {n.name: n.env[RT_PRIORITY_ENV] for n in graph}["recorder"] == recorder
     assert set(prio) == {"tracker", "controller", "actuator", "sim"}
     assert set(prio.values()) == {str(LOOP_RT_PRIORITY)} == {"10"}
     rig = build_graph("servo", False, "realtime", 500.0, 1.0, None, [], rt_priority=30)

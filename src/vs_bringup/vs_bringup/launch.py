@@ -108,8 +108,8 @@ def build_graph(
     computation takes no time, as the paper's rig), otherwise the nodes' own default
     (vs_common.loop_timing.default_actuation_delay).
     On the live clock every node but the recorder runs at real-time priority `rt_priority`
-    (SCHED_FIFO, where permitted; 0: normal scheduling) and the recorder under normal
-    scheduling; lockstep leaves scheduling as inherited (time waits for the computation).
+    (SCHED_FIFO, where permitted; 0: normal scheduling) and the recorder below it (_recorder);
+    lockstep leaves scheduling as inherited (time waits for the computation).
     """
     if graph not in GRAPHS:
         raise ModelError(f"unknown graph '{graph}' (available: {', '.join(GRAPHS)})")
@@ -127,7 +127,7 @@ def build_graph(
     timing = {"actuation_delay": repr(float(actuation_delay))}
     nodes = _loop_nodes(graph, sim, lock, fs, timing, time_params)
     if record:
-        nodes.insert(0, _recorder(graph, record, lock, sim))
+        nodes.insert(0, _recorder(graph, record, lock, sim, rt_priority))
     nodes.append(_frame_source(graph, sim, clock, fs, duration, record))
     return _configured(nodes, graph, sets, params_files, rt_priority, namespace, lock)
 
@@ -183,8 +183,19 @@ def _loop_nodes(
     return nodes
 
 
-def _recorder(graph: str, record: str, lock: bool, sim: bool) -> NodeSpec:
-    """The recorder of a graph: the loop's topics, readiness for the sim, below the loop."""
+RECORDER_RT_PRIORITY = 1  # live, under a real-time loop: below it, above the host's other work
+
+
+def _recorder(graph: str, record: str, lock: bool, sim: bool, rt_priority: int) -> NodeSpec:
+    """The recorder of a graph: the loop's topics, readiness for the sim, below the loop.
+
+    Live under a real-time loop (its priority above RECORDER_RT_PRIORITY): SCHED_FIFO at
+    RECORDER_RT_PRIORITY where permitted, below every loop node and ahead of the host's other
+    work (a nice value means nothing to a real-time thread); otherwise, and where real time is
+    not permitted, normal scheduling, niced (its `niceness`). Niced 10 beside a real-time loop
+    the recorder bought the loop nothing and starved behind the host's other work (measured:
+    python -m bench.recorder --graph, 1000 frames/s on a loaded 2-core host: every frame kept
+    in 4 of 4 runs at FIFO 1, in 1 of 4 niced 10 and 1 of 4 at nice 0)."""
     if Path(record).exists():
         raise ModelError(f"bag {record} already exists: choose a new name")
     loop = {
@@ -215,8 +226,14 @@ def _recorder(graph: str, record: str, lock: bool, sim: bool) -> NodeSpec:
         params["ready_when_matched"] = "[" + ",".join(f"'{t}'" for t in loop) + "]"
     rec = NodeSpec("recorder", "recorder_node", params)
     if not lock:  # below the loop: it takes what the loop leaves
-        rec.env[RT_PRIORITY_ENV] = "0"
+        rec.env[RT_PRIORITY_ENV] = str(recorder_rt_priority(rt_priority))
     return rec
+
+
+def recorder_rt_priority(loop: int) -> int:
+    """The live recorder's VS_RT_PRIORITY under a loop at real-time priority `loop`:
+    RECORDER_RT_PRIORITY when that is below the loop's, else 0 (normal scheduling)."""
+    return RECORDER_RT_PRIORITY if loop > RECORDER_RT_PRIORITY else 0
 
 
 def _frame_source(

@@ -177,7 +177,8 @@ PARAMETERS = ParameterSchema(
     Parameter(
         "niceness",
         10,
-        "added to this process's nice value at start (lower CPU priority than the loop)",
+        "added to this process's nice value at start (lower CPU priority than the loop; no"
+        " effect under real-time priority)",
         0,
         19,
     ),
