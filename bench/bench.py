@@ -521,6 +521,9 @@ def main(argv: list[str] | None = None) -> int:
             )
             print(HEADER, flush=True)
             results["stalls"] = study(args.seconds, 5.0, 140)
+            from .recorder import print_recorder
+
+            results["recorder"] = print_recorder([1000.0], 6.0, 190)
     if args.json:
         Path(args.json).write_text(json.dumps(results, indent=2) + "\n")
     return 0
