@@ -373,6 +373,36 @@ def test_a_recorder_that_falls_behind_loses_nothing(processes, peer, tmp_path):
     assert np.array_equal(series["/sim/true_position"].value, np.arange(n, dtype=float))
 
 
+def test_at_1000_frames_per_second_the_bag_accounts_for_every_frame(ros_domain, tmp_path):
+    """Issue 24's run, 2 s of it: every frame the sim published is in the bag or counted as
+    the recorder's loss (its sequence gaps, kept in the bag's metadata), and the launcher says
+    a loss as the recorder's, never as "the loop did not run"."""
+    from vs_bags.reader import recorder_losses, topic_counts
+    from vs_bringup.launch import frames_published
+
+    bag, logs = tmp_path / "bag", tmp_path / "logs"
+    r = vs(
+        *("launch", "servo", "--sim", "--fs", "1000", "--duration", "2", "--record", str(bag)),
+        *("--set", "controller.kind=rst", "--set", "controller.integrator=true"),
+        *("--logs", str(logs)),
+        timeout=120.0,
+    )
+    published = frames_published(logs)
+    assert published is not None and published > 1800, r.stdout + r.stderr
+    in_bag = topic_counts(bag)["/actuator/encoder"]
+    lost = recorder_losses(bag)
+    assert lost is not None
+    assert in_bag + lost["/actuator/encoder"] == published, (in_bag, lost, published)
+    assert "the loop did not run" not in r.stdout
+    closing = [x for x in (logs / "recorder.log").read_text().splitlines() if "bag closed" in x]
+    assert len(closing) == 1 and "us per message" in closing[0]
+    said = [x for x in r.stdout.splitlines() if "the recorder lost" in x]
+    if in_bag < published or any(lost.values()):
+        assert said and f"the recorder lost {published - in_bag} of {published} frames" in said[0]
+    else:
+        assert said == []
+
+
 def test_launch_exits_non_zero_when_a_node_dies(ros_domain, tmp_path):
     p = vs(
         "launch",

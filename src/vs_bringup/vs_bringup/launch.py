@@ -466,6 +466,20 @@ def node_errors(log_dir: Path, names: list[str], most: int = 3) -> list[str]:
     return out
 
 
+# the sim's closing line (vs_sim.run.Run.end_line): its count of the frames it published
+SIM_END = re.compile(r"run complete at frame \d+ \([^)]*\): (\d+) frames published")
+
+
+def frames_published(log_dir: Path) -> int | None:
+    """The frames the sim says it published, from its closing line in the run's logs (its own
+    log or a container's); None without one (a camera, a sim that did not finish)."""
+    for log in sorted(log_dir.glob("*.log")):
+        m = SIM_END.search(log.read_text(errors="replace"))
+        if m:
+            return int(m.group(1))
+    return None
+
+
 def closing_lines(log_dir: Path, names: list[str]) -> list[str]:
     """'NODE: text' for each node's last log line (its closing summary)."""
     out = []

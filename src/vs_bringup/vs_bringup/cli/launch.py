@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from vs_common.scheduling import LOOP_RT_PRIORITY
 
+from ..verdict import Recording, verdict
 from .common import UsageError, positive, write_json
+
+if TYPE_CHECKING:
+    from vs_experiments.servo_report import ServoReport
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
@@ -18,6 +23,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
         build_graph,
         closing_lines,
         compose,
+        frames_published,
         launch,
         launch_composed,
         node_errors,
@@ -102,13 +108,43 @@ def cmd_launch(args: argparse.Namespace) -> int:
         print(report.text())
         write_json(report.to_json(), args.json)
         expected = int(args.duration * args.fs) if args.duration else 0
-        if code == 0 and (report.commands == 0 or report.frames < 0.9 * expected):
-            print(
-                f"vs launch: the loop did not run: {report.frames} of {expected} frames and "
-                f"{report.commands} commands recorded; see the logs in {logs}"
-            )
-            code = 1
+        failed, lines = verdict(
+            recording(record, report, expected, args.namespace, frames_published(logs))
+        )
+        for line in lines:
+            print(f"vs launch: {line}; see the logs in {logs}")
+        if code == 0:
+            code = failed
     return code
+
+
+def recording(
+    bag: str, report: ServoReport, expected: int, namespace: str, published: int | None = None
+) -> Recording:
+    """What a servo run's bag says for the verdict: its encoder frames and commands, the
+    recorder's losses, and the frames the sim published: `published` (its closing line), else
+    its last status in the bag (older than the end when the recording fell behind)."""
+    from vs_bags.reader import match_topics, recorder_losses, topic_counts
+    from vs_common import topics as T
+
+    counts = topic_counts(bag)
+    names = match_topics(list(counts), [T.ENCODER.absolute, T.COMMAND.absolute], namespace or None)
+    frame_topic = names.get(T.ENCODER.absolute, T.ENCODER.absolute)
+    sim = next((v for k, v in report.status.items() if k.rsplit("/", 1)[-1] == "sim"), {})
+    if published is None:
+        try:
+            published = int(sim["frames"])
+        except (KeyError, ValueError):
+            published = None
+    return Recording(
+        expected=expected,
+        in_bag=counts.get(frame_topic, 0),
+        commands=report.commands,
+        published=published,
+        lost=recorder_losses(bag) or {},
+        frame_topic=frame_topic,
+        command_topic=names.get(T.COMMAND.absolute, T.COMMAND.absolute),
+    )
 
 
 def _print_result(log: Path) -> None:
@@ -195,7 +231,8 @@ def add(sub: argparse._SubParsersAction) -> None:
         default=LOOP_RT_PRIORITY,
         metavar="P",
         help=f"live clock: the loop nodes' SCHED_FIFO priority, 1 to 99, where permitted; the"
-        f" recorder stays at normal priority (0: all normal; default {LOOP_RT_PRIORITY})",
+        f" recorder runs below it at 1 (0: all normal, the recorder niced; default"
+        f" {LOOP_RT_PRIORITY})",
     )
     la.add_argument("--json", metavar="FILE", help="servo: write the report as JSON")
     la.set_defaults(func=cmd_launch)
