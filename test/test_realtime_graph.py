@@ -138,7 +138,9 @@ def test_rst_with_integrator_at_500_frames_per_second_settles_on_the_live_clock(
         said = (logs / f"{node}.log").read_text()
         assert ("real-time priority 10 (SCHED_FIFO)" in said) == permitted, node
         assert ("real-time priority 10 not permitted" in said) == (not permitted), node
-    assert "normal scheduling" in (logs / "recorder.log").read_text()
+    said = (logs / "recorder.log").read_text()  # below the loop: FIFO 1, else normal
+    assert ("real-time priority 1 (SCHED_FIFO)" in said) == permitted
+    assert ("real-time priority 1 not permitted" in said) == (not permitted)
     # the hops as the nodes measured them, for the whole run
     hops = rep["node_hops_ms"]
     assert set(hops) == {

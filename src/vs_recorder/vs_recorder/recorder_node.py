@@ -225,7 +225,7 @@ class RecorderNode(VsNode):
         self.buffers = widen_receive_buffers()
         self.stopping = threading.Event()
         self.behind_s = 0.0  # the last message's receive time to its write
-        self.cpu_at_first: float | None = None  # process CPU time (s) at the first message
+        self.cpu_at_first: float | None = None  # process CPU time (s) at the first frame
         self.writer_thread = threading.Thread(target=self.write_loop, name="writer", daemon=True)
         self.connections: dict[str, Connection] = {}  # added at each topic's first message
         self.types: dict[str, str] = {}
@@ -365,8 +365,6 @@ class RecorderNode(VsNode):
                 if stopping and drain_until is None:
                     drain_until = time.monotonic() + DRAIN_S
                 taken = self.intake.take(TAKE_LIMIT)
-                if taken and self.cpu_at_first is None:
-                    self.cpu_at_first = time.process_time()
                 for item in taken:
                     self.store(*item)
                 if taken:
@@ -414,6 +412,8 @@ class RecorderNode(VsNode):
         if topic == T.DIAGNOSTICS and not self.own_diagnostics(data):
             return  # another instrument's status on the stack's shared topic
         self.sequences[topic].add(seq)
+        if self.cpu_at_first is None and topic in self.gaps:
+            self.cpu_at_first = time.process_time()
         if topic in self.previous:
             if data == self.previous[topic]:
                 self.resent[topic] += 1
@@ -488,7 +488,7 @@ class RecorderNode(VsNode):
             if stored and self.cpu_at_first is not None:
                 cpu = time.process_time() - self.cpu_at_first
                 summary += (
-                    f"; {cpu:.2f} s of CPU from the first message on,"
+                    f"; {cpu:.2f} s of CPU from the first frame on,"
                     f" {cpu / stored * 1e6:.1f} us per message"
                 )
             self.get_logger().info(f"bag closed: {summary or 'no messages'}")
