@@ -374,6 +374,7 @@ def graph_run(fs: float, seconds: float, domain: int, load: int, policy: str) ->
         out["lag_p50_ms"] = float(np.percentile(lag, 50)) if lag.size else math.nan
         out["lag_p99_ms"] = float(np.percentile(lag, 99)) if lag.size else math.nan
         report = servo_report(str(bag))
+        out["no_drive_pct"] = report.command_shares().get("without_command_percent", math.nan)
         made = int(out["published"]) if m else None
         _, lines = verdict(recording(str(bag), report, int(fs * seconds), "", made))
         out["verdict"] = lines[0] if lines else "complete"
@@ -388,7 +389,10 @@ def print_graph(fs: float, seconds: float, domain: int, runs: int, loads: tuple[
         f"vs launch servo --sim --fs {fs:g} --duration {seconds:g} --record (RST, integrator),"
         " beside busy processes:"
     )
-    print("  load recorder | published  in bag  kept     counted lost  lag p50/p99 ms  CPU us/msg")
+    print(
+        "  load recorder | published  in bag  kept     counted lost  lag p50/p99 ms  CPU us/msg"
+        "  loop: instants without a drive"
+    )
     for load in loads:
         for _ in range(runs):
             for policy in RECORDER_POLICIES:
@@ -400,7 +404,8 @@ def print_graph(fs: float, seconds: float, domain: int, runs: int, loads: tuple[
                     f" {kept:7.2f} % {r.get('lost_counted', math.nan):8.0f}"
                     f"      {r.get('lag_p50_ms', math.nan):7.2f} /"
                     f" {r.get('lag_p99_ms', math.nan):7.2f}"
-                    f"  {r['cpu_us_per_msg']:8.1f}   {r.get('verdict', '')}",
+                    f"  {r['cpu_us_per_msg']:8.1f}  {r.get('no_drive_pct', math.nan):6.2f} %"
+                    f"   {r.get('verdict', '')}",
                     flush=True,
                 )
 
