@@ -133,7 +133,8 @@ def build_graph(
         raise ModelError(f"--actuation-delay must be in [0, 1] s, got {actuation_delay:g}")
     timing = {"actuation_delay": repr(float(actuation_delay))}
     nodes = _loop_nodes(graph, sim, lock, fs, timing, time_params)
-    nodes += _monitoring(graph, sim, fs, time_params, monitor, excite, nodes)
+    monitor_priority = 0 if lock else recorder_rt_priority(rt_priority)
+    nodes += _monitoring(graph, sim, fs, time_params, monitor, excite, nodes, monitor_priority)
     if record:
         nodes.insert(0, _recorder(graph, record, lock, sim, rt_priority))
     nodes.append(_frame_source(graph, sim, clock, fs, duration, record))
@@ -199,8 +200,11 @@ def _monitoring(
     monitor: bool,
     excite: float | None,
     nodes: list[NodeSpec],
+    rt_priority: int,
 ) -> list[NodeSpec]:
-    """The controller's excitation set in `nodes`, and the monitor node when asked for."""
+    """The controller's excitation set in `nodes`, and the monitor node when asked for: its
+    subscriptions at `rt_priority` (the recorder's, below the loop), its judging process at
+    normal scheduling (vs_monitor.worker)."""
     if not monitor and excite is None:
         return []
     if graph != "servo":
@@ -218,7 +222,7 @@ def _monitoring(
     if sim:  # the simulated rig's encoder, as its identification finds it
         params["effects"] = f"['encoder_quantization:counts={TESTBED.encoder_counts}']"
     spec = NodeSpec("monitor", "monitor_node", params)
-    spec.env[RT_PRIORITY_ENV] = "0"  # below the loop: the diagnosis takes seconds of CPU
+    spec.env[RT_PRIORITY_ENV] = str(rt_priority)
     return [spec]
 
 

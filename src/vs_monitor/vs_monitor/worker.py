@@ -4,6 +4,7 @@ diagnosis (seconds of interpreter time) never holds the node's subscriptions (no
 from __future__ import annotations
 
 import multiprocessing
+import os
 import signal
 from concurrent.futures import ProcessPoolExecutor
 
@@ -12,16 +13,20 @@ from vs_analysis.monitor import ExcitedLines, WindowJudge, WindowVerdict
 from vs_analysis.monitor_live import DueWindow, judge_window
 
 
-def _ignore_stops() -> None:
-    """The worker leaves SIGINT and SIGTERM to the node, which shuts it down."""
+def _worker_start() -> None:
+    """The worker leaves SIGINT and SIGTERM to the node, which shuts it down, and runs at
+    normal scheduling whatever the node's (seconds of CPU at a real-time priority would hold
+    the host's other work, the recorder's included)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if os.sched_getscheduler(0) != os.SCHED_OTHER:
+        os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
 
 
 def judging_process() -> ProcessPoolExecutor:
     """One worker process, started fresh (spawn: the node's DDS threads are not forked)."""
     return ProcessPoolExecutor(
-        max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_ignore_stops
+        max_workers=1, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_start
     )
 
 
