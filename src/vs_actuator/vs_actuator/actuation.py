@@ -8,7 +8,9 @@ timing thread also checks the watchdog every frame period, at absolute deadlines
 busy with other callbacks, or starved under load, does not delay it.
 
 A stop (the topic, the service, a driver fault, a frame-rate mismatch) latches, drops every
-command held and acts at once; only `reset` clears it, and nothing restarts by itself.
+command held and acts at once; only `reset` clears it, and nothing restarts by itself: with a
+stop file (vs_actuator.stop_file) the latch outlives the process, and a restarted actuator
+starts stopped.
 
 Two locks: `lock` over the safety decisions and the schedule, `output_lock` over the driver
 and the applied drive's publication, in order (a serial board answers each line, and two
@@ -28,6 +30,7 @@ from vs_common.loop_timing import FrameRateCheck
 from .drivers import Driver, DriverError, NullDriver
 from .safety import ActuatorSafety, Decision, Limits
 from .status import ActuatorState, actuator_state, actuator_status
+from .stop_file import StopFile
 from .timing import ActuationSchedule
 
 OK_REASONS = ("ok", "clipped", "rate")  # the decisions that drive as commanded (or limited)
@@ -59,9 +62,11 @@ class Actuation:
         frame_rate: float,
         clock: Callable[[], float],
         out: Outputs,
+        stop_file: StopFile | None = None,
     ) -> None:
         self.clock = clock
         self.out = out
+        self.stop_file = stop_file or StopFile(None)
         self.safety = ActuatorSafety(limits)
         self.schedule: ActuationSchedule[tuple[Decision, float]] = ActuationSchedule(
             actuation_delay
@@ -75,6 +80,7 @@ class Actuation:
         self.driver_name = "null"
         self.configured = False
         self.active = False
+        self.active_since = 0.0  # s, the last activation or reset
         self.counts: dict[str, int] = {}
         self.last_reason = "idle"
         self.lock = threading.Lock()  # the safety decisions and the schedule
@@ -245,8 +251,22 @@ class Actuation:
             f"EMERGENCY STOP ({source}{': ' + why if why else ''}): drive 0 until reset",
             period=0.0,
         )
+        st = self.safety.state()
+        failed = self.stop_file.write(st.source, st.why)
+        if failed is not None:
+            self.out.report("warn", f"{failed}: a restart would not keep this stop", 0.0)
         self.out.publish_state()
         self.out.publish_status()
+
+    def restore_stop(self) -> None:
+        """At start: a stop the stop file holds (latched by an earlier process of this
+        actuator, killed since) latches again, source 'restart'."""
+        kept = self.stop_file.read()
+        if kept is not None:
+            source, why = kept
+            self.stop("restart", f"latched by the {source} before this actuator restarted" + (
+                f" ({why})" if why else ""
+            ))
 
     def stop_topic(self, asserted: bool) -> None:
         """The stop topic's value: `true` latches a stop; `false` only withdraws the request
@@ -272,11 +292,16 @@ class Actuation:
         """Clear the stop, asked by one of `callers` (the nodes that could have): (done, the
         answer). Refused while a stop request is asserted; afterwards the motor moves on the
         next fresh command."""
+        failed: str | None = None
         with self.lock:
             was = self.safety.state()
             refused = self.safety.reset(self.clock())
             if refused is None:
                 self.schedule.clear()
+                self.active_since = self.clock()
+                failed = self.stop_file.clear()
+        if refused is None and failed is not None:
+            self.out.report("warn", f"{failed}: a restart would latch the stop again", 0.0)
         if refused is not None:
             self.out.report("warn", f"reset refused (a client of it: {callers}): {refused}", 0.0)
             return False, refused
@@ -318,6 +343,7 @@ class Actuation:
         except DriverError as exc:
             return f"driver: {exc}: not activated"
         self.active = True
+        self.active_since = self.clock()
         return None
 
     def deactivate(self) -> None:
@@ -348,7 +374,9 @@ class Actuation:
     # What it reports.
     def state(self) -> ActuatorState:
         """The state of /actuator/state."""
-        return actuator_state(self.safety.state(), self.active, self.configured)
+        return actuator_state(
+            self.safety.state(), self.active, self.configured, self.active_since
+        )
 
     def status(self) -> tuple[str, str, dict[str, object]]:
         """(level, message, values) of /diagnostics."""

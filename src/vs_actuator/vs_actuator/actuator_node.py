@@ -6,7 +6,8 @@ Emergency stop (latched): `true` on /actuator/estop (std_msgs/Bool), the service
 /actuator/emergency_stop, a driver fault, or commands stamped at another rate than
 `frame_rate`; only the service /actuator/reset (std_srvs/Trigger) clears it, refused while the
 topic still asserts a stop, logged with the nodes that are clients of the service. The state
-is latched on /actuator/state (diagnostic_msgs/DiagnosticStatus, on each change); status on
+is latched on /actuator/state (diagnostic_msgs/DiagnosticStatus, on each change and every
+ACTUATOR_HEARTBEAT s on the steady clock: a controller that hears none holds its law); status on
 /diagnostics; the drive applied on /actuator/applied (stamp of the command).
 
 Parameters (vs_actuator.parameters): the limits apply at runtime (validated together; position
@@ -22,6 +23,7 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
+from rclpy.clock import Clock, ClockType
 from rclpy.lifecycle import LifecycleNode, LifecycleState, TransitionCallbackReturn
 from rclpy.subscription import Subscription
 from sensor_msgs.msg import JointState
@@ -32,6 +34,7 @@ from vs_common import topics as T
 from vs_common.callbacks import GuardedCallbacks
 from vs_common.diagnostics import StatusPublisher, diagnostic_array
 from vs_common.graph import service_clients
+from vs_common.loop_timing import ACTUATOR_HEARTBEAT
 from vs_common.node import run
 from vs_common.parameters import StartupError, reject_choices
 from vs_common.qos import profile
@@ -48,6 +51,7 @@ from .parameters import (
     limits_from,
 )
 from .safety import Decision, Limits
+from .stop_file import StopFile
 
 Success, Failure = TransitionCallbackReturn.SUCCESS, TransitionCallbackReturn.FAILURE
 
@@ -94,12 +98,21 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.create_service(Trigger, T.EMERGENCY_STOP, self.srv_estop)
         self.create_service(Trigger, T.RESET, self.srv_reset)
         self.add_on_set_parameters_callback(self.on_parameters)
-        self.act = Actuation(limits, v.number("actuation_delay"), fs, self.now, self)
+        self.act = Actuation(
+            limits, v.number("actuation_delay"), fs, self.now, self, StopFile(v.text("stop_file"))
+        )
         self.act.start()
         self.status = StatusPublisher(
             self, self.act.status, period=0.5, hardware_id=lambda: self.act.driver_name
         )
+        self.act.restore_stop()  # a stop latched before a restart
         self.publish_state()
+        # the state again on the steady clock (sim time may stand still): a heartbeat
+        self.create_timer(
+            ACTUATOR_HEARTBEAT,
+            lambda: self.publish_state(again=True),
+            clock=Clock(clock_type=ClockType.STEADY_TIME),
+        )
         if self.autostart:
             self.trigger_configure()
             if self.act.configured:
@@ -232,10 +245,11 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         response.success, response.message = self.act.reset(service_clients(self, T.RESET))
         return response
 
-    def publish_state(self) -> None:
-        """/actuator/state (latched) when it changes: active, inactive or stopped, and why."""
+    def publish_state(self, again: bool = False) -> None:
+        """/actuator/state (latched) when it changes, or `again` (the heartbeat): active,
+        inactive or stopped, and why."""
         st, hardware = self.act.state(), self.act.driver_name
-        if (st, hardware) == self.published_state:
+        if (st, hardware) == self.published_state and not again:
             return
         self.published_state = (st, hardware)
         fqn = self.get_fully_qualified_name()

@@ -85,6 +85,11 @@ PARAMETERS = ParameterSchema(
         runtime=True,
     ),
     Parameter(
+        "stop_file",
+        "",
+        "a latched stop kept here, so a restarted actuator starts stopped ('': none)",
+    ),
+    Parameter(
         "autostart",
         False,
         "configure and activate at start (false: a lifecycle manager drives it)",

@@ -13,13 +13,16 @@ from .safety import StopState
 class ActuatorState:
     """The actuator's state: `state` 'active', 'inactive' or 'stopped'; `level` 'ok', 'warn'
     or 'error'; `why` in words; the stop's `source` ('' unless latched) and whether a stop
-    request is still `asserted` on the stop topic."""
+    request is still `asserted` on the stop topic; `since` the instant (s, the node's clock)
+    it was last activated or reset, so that a controller tells a new activation (a restarted
+    actuator) from the one it knew."""
 
     state: str
     level: str
     why: str
     source: str
     asserted: bool
+    since: float = 0.0
 
     @property
     def message(self) -> str:
@@ -32,19 +35,22 @@ class ActuatorState:
             "state": self.state,
             "source": self.source,
             "stop_asserted": str(self.asserted).lower(),
+            "active_since": f"{self.since:.6f}",
         }
 
 
-def actuator_state(stop: StopState, active: bool, configured: bool) -> ActuatorState:
+def actuator_state(
+    stop: StopState, active: bool, configured: bool, since: float = 0.0
+) -> ActuatorState:
     """Stopped while the stop is latched, else active while activated, else inactive
-    (configured or not)."""
+    (configured or not); `since` the last activation or reset (s)."""
     if stop.latched:
         why = f"emergency stop from the {stop.source}" + (f": {stop.why}" if stop.why else "")
-        return ActuatorState("stopped", "error", why, stop.source, stop.asserted)
+        return ActuatorState("stopped", "error", why, stop.source, stop.asserted, since)
     if active:
-        return ActuatorState("active", "ok", "driving", stop.source, stop.asserted)
+        return ActuatorState("active", "ok", "driving", stop.source, stop.asserted, since)
     why = "configured, not active" if configured else "unconfigured"
-    return ActuatorState("inactive", "warn", why, stop.source, stop.asserted)
+    return ActuatorState("inactive", "warn", why, stop.source, stop.asserted, since)
 
 
 def actuator_status(

@@ -122,3 +122,27 @@ def test_live_loop_nodes_run_at_real_time_priority_and_the_recorder_below_them(t
         n for n in compose(nodes, ["recorder", "tracker"], tmp_path) if n.name == CONTAINER
     ]
     assert with_recorder.env[RT_PRIORITY_ENV] == "10"  # its most urgent member's
+
+
+def test_a_dead_node_is_named_in_one_line_with_its_signal_or_status():
+    from vs_bringup.launch import death_line
+
+    last = "[WARN] [1797600389.5] [tracker]: marker lost: publishing NaN until it returns"
+    assert death_line("tracker", -9, last) == (
+        "vs launch: tracker was killed by SIGKILL (exit status -9); its last line: marker lost:"
+        " publishing NaN until it returns"
+    )
+    assert death_line("tracker", 2, "tracker_node: error: bad").startswith(
+        "vs launch: tracker exited with status 2; its last line: tracker_node: error: bad"
+    )
+    assert "killed by signal 77" in death_line("sim", -77, "")
+
+
+def test_the_actuator_keeps_its_stops_in_the_runs_log_folder(tmp_path):
+    from vs_bringup.launch import build_graph, keep_stops
+
+    nodes = build_graph("servo", True, "realtime", 100.0, 1.0, None, [])
+    keep_stops(nodes, tmp_path)
+    actuator = next(n for n in nodes if n.name == "actuator")
+    assert actuator.params["stop_file"] == str(tmp_path / "actuator.stop")
+    assert all("stop_file" not in n.params for n in nodes if n.name != "actuator")

@@ -461,6 +461,29 @@ def closing_lines(log_dir: Path, names: list[str]) -> list[str]:
     return out
 
 
+def death_line(name: str, code: int, last: str) -> str:
+    """The launcher's one line for a node that ended on its own with `code` (negative: the
+    signal that killed it), with its log's last line."""
+    if code < 0:
+        try:
+            how = f"was killed by {signal.Signals(-code).name} (exit status {code})"
+        except ValueError:
+            how = f"was killed by signal {-code} (exit status {code})"
+    else:
+        how = f"exited with status {code}"
+    m = LOG_LINE.match(last)
+    return f"vs launch: {name} {how}; its last line: {m.group(2) if m else last}"
+
+
+def keep_stops(nodes: list[NodeSpec], log_dir: Path) -> None:
+    """The actuator keeps a latched stop in the run's log folder (unless told where): killed
+    and started again within the run, it starts stopped (vs_actuator.stop_file); a new run
+    starts clear."""
+    for n in nodes:
+        if n.exe == "actuator_node":
+            n.params.setdefault("stop_file", str(log_dir / f"{n.name}.stop"))
+
+
 def launch(
     nodes: list[NodeSpec], duration: float, log_dir: Path | None = None, quiet: bool = False
 ) -> int:
@@ -469,6 +492,7 @@ def launch(
     log_dir = log_dir or Path(tempfile.mkdtemp(prefix="vs-launch-"))
     log_dir.mkdir(parents=True, exist_ok=True)
     procs = Processes(env)
+    keep_stops(nodes, log_dir)
     started: dict[str, subprocess.Popen] = {}
     interrupted = timed_out = False
     previous = signal.signal(signal.SIGTERM, _terminate)
@@ -508,7 +532,7 @@ def launch(
     if not quiet:
         for k, c in failed.items():
             tail = (log_dir / f"{k}.log").read_text().strip().splitlines()[-1:] or [""]
-            print(f"vs launch: {k} exited with status {c}: {tail[0]}")
+            print(death_line(k, c, tail[0]))
         print(f"vs launch: logs in {log_dir}")
     if timed_out and not quiet:
         print(

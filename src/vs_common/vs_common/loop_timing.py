@@ -16,6 +16,11 @@ from dataclasses import dataclass
 
 # s: what the graph's image-to-command latency needs at its 99th percentile on a 2-core host
 LATENCY_BUDGET = 0.006
+# s (steady clock): the actuator republishes its state this often, and a controller that has
+# heard none for ACTUATOR_SILENT holds its law (its commands reach no motor: it would wind up
+# and drive a restarted actuator with them)
+ACTUATOR_HEARTBEAT = 0.1
+ACTUATOR_SILENT = 0.5
 
 
 def default_actuation_delay(frame_rate: float) -> float:

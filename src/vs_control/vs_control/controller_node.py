@@ -2,12 +2,16 @@
 
 The command is stamped with the centroid's stamp (the frame that produced it). The reference is
 the `reference` parameter (pixels), a /control/reference message, or, when neither is given,
-`reference_steps` ([t0, offset0, t1, offset1, ...], s and pixels) relative to the first centroid.
+`reference_steps` ([t0, offset0, t1, offset1, ...], s and pixels) relative to the first centroid
+taken once the node has listened REFERENCE_SETTLE s and no reference source is on the graph
+(a restarted controller waits for the stack's latched reference, its law held).
 The reference in force is published on /control/reference_active (latched) whenever it
 changes, stamped with the first frame it holds for: the reference at any frame is the latest one
 stamped at or before it (one message per step instead of one per frame keeps the loop light).
-While /actuator/state says the actuator is stopped or inactive, the law is held (zero commands,
-no integration) and restarts bumplessly when it is active again. A centroid stamped more than
+While /actuator/state says the actuator is stopped or inactive, or none came for ACTUATOR_SILENT
+s (the actuator's heartbeat stopped: it died), the law is held (zero commands,
+no integration) and restarts bumplessly when it is active again, or newly activated (its
+`active_since` changed: a restarted actuator). A centroid stamped more than
 one frame period after the last one means frames were missed (a skipped image, a lost message):
 the law steps over them with the command the actuator held and the design plant's prediction
 (vs_control.servo, up to MAX_MISSED frames; `frames_bridged` on /diagnostics). Centroids
@@ -18,6 +22,7 @@ to servo: zero commands, one error line, an error on /diagnostics, until the nod
 from __future__ import annotations
 
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
@@ -26,7 +31,7 @@ from sensor_msgs.msg import JointState
 from vs_common import topics as T
 from vs_common.callbacks import CommandAnswer
 from vs_common.diagnostics import LatencyWindow, StatusPublisher
-from vs_common.loop_timing import FrameRateCheck
+from vs_common.loop_timing import ACTUATOR_SILENT, FrameRateCheck
 from vs_common.node import VsNode, run
 from vs_common.parameters import (
     Parameter,
@@ -83,6 +88,11 @@ PARAMETERS = ParameterSchema(
     qos_parameter("centroid", "best_effort"),
     qos_parameter("reference", "latched"),
 )
+
+
+# s from the node's start before it takes the reference_steps' origin: the latched reference
+# of a source already on the graph reaches a restarted controller within it (discovery)
+REFERENCE_SETTLE = 0.5
 
 
 class ControllerNode(VsNode):
@@ -143,14 +153,17 @@ class ControllerNode(VsNode):
             self.on_centroid,
             v.qos("centroid"),
         )
-        self.create_subscription(
+        self.reference_sub = self.create_subscription(
             PointStamped,
             T.REFERENCE.name,
             self.on_reference,
             v.qos("reference"),
         )
+        self.started = time.monotonic()
         # the actuator's state: the law is held while it is stopped or inactive
         self.actuator_state = "unknown"
+        self.actuator_since = ""  # the actuator's last activation (a restart changes it)
+        self.actuator_heard = -math.inf  # steady s: its last state (a heartbeat)
         self.counts = {"commands": 0, "held": 0, "lost": 0, "at_limit": 0}
         self.limit = limit
         self.latency = LatencyWindow()  # image stamp to the command published, s
@@ -160,20 +173,42 @@ class ControllerNode(VsNode):
         )
 
     def on_actuator_state(self, msg: DiagnosticStatus) -> None:
-        state = next((kv.value for kv in msg.values if kv.key == "state"), "unknown")
-        if state == self.actuator_state:
+        values = {kv.key: kv.value for kv in msg.values}
+        state = values.get("state", "unknown")
+        since = values.get("active_since", "")
+        silent = self.actuator_silent()
+        self.actuator_heard = time.monotonic()
+        if (state, since) == (self.actuator_state, self.actuator_since) and not silent:
             return
         if state == "active" and self.actuator_state != "unknown":
+            # active again, or newly activated (a restarted actuator): the law ran against a
+            # motor that did not move, so it starts again from the next centroid
+            self.servo.hold()
             self.get_logger().info(
                 "actuator active: the law restarts from the next centroid (bumpless)"
             )
         elif state != "active":
             self.get_logger().warn(f"actuator {msg.message}: law held, commanding 0")
-        self.actuator_state = state
+        self.actuator_state, self.actuator_since = state, since
+
+    def actuator_silent(self) -> bool:
+        """An actuator was heard, but not for ACTUATOR_SILENT s (steady clock): gone."""
+        return (
+            self.actuator_state != "unknown"
+            and time.monotonic() - self.actuator_heard > ACTUATOR_SILENT
+        )
 
     @property
     def held(self) -> bool:
-        """The actuator is known and not active: the law is held."""
+        """The actuator is known and not active, or silent (gone): the law is held."""
+        if self.actuator_silent():
+            if self.actuator_state != "silent":
+                self.servo.hold()
+                self.get_logger().warn(
+                    f"actuator silent for {ACTUATOR_SILENT:g} s (gone?): law held, commanding 0"
+                )
+                self.actuator_state = "silent"
+            return True
         return self.actuator_state not in ("active", "unknown")
 
     def diagnostics(self) -> tuple[str, str, dict[str, object]]:
@@ -206,6 +241,14 @@ class ControllerNode(VsNode):
             self.refused = why
             self.get_logger().error(f"refusing to servo, commanding 0: {why}")
 
+    def awaiting_reference(self) -> bool:
+        """Before the reference_steps' origin is taken: a controller started into a running
+        graph (restarted) first listens REFERENCE_SETTLE s for the stack's reference, and
+        waits for it while a reference source is on the graph, its law held."""
+        if time.monotonic() - self.started < REFERENCE_SETTLE:
+            return True
+        return self.count_publishers(self.reference_sub.topic_name) > 0
+
     def on_reference(self, msg: PointStamped) -> None:
         if math.isfinite(msg.point.x):
             self.servo.set_reference(msg.point.x)
@@ -218,18 +261,22 @@ class ControllerNode(VsNode):
         if self.answer.repeated(t):  # a resent frame: answered again, the law unchanged
             return
         x = msg.point.x
+        waiting = False
         if not self.fixed_reference and math.isfinite(x):
-            if self.origin is None:
-                self.origin = (t, x)
-            self.servo.set_reference(
-                reference_schedule(self.steps, self.origin[1], t - self.origin[0])
-            )
+            waiting = self.origin is None and self.awaiting_reference()
+            if not waiting:
+                if self.origin is None:
+                    self.origin = (t, x)
+                self.servo.set_reference(
+                    reference_schedule(self.steps, self.origin[1], t - self.origin[0])
+                )
         missed = 0
         if self.last_frame is not None and t > self.last_frame:
             missed = max(round((t - self.last_frame) / self.period) - 1, 0)
         self.last_frame = t if self.last_frame is None else max(t, self.last_frame)
         self.check_rate(t)
-        out = self.servo.hold() if self.held or self.refused else self.servo.update(x, missed)
+        hold = self.held or self.refused or waiting
+        out = self.servo.hold() if hold else self.servo.update(x, missed)
         if out.status == "lost":
             self.report("warn", "marker lost: commanding the safe output (0) until it returns")
         elif out.status == "recovered":
