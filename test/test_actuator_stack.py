@@ -176,6 +176,9 @@ def test_parameters_set_at_runtime_are_applied_or_refused_with_a_reason(stack):
     for name, value in (("frame_rate", 500.0), ("actuation_delay", 0.0), ("autostart", False)):
         ok, why = stack.set(**{name: value})
         assert not ok and "read-only" in why.lower(), (name, why)
+    # position limits and no encoder reading: no drive at all (it used to pass)
+    assert stack.send(5.0) == ("no_position", 0.0)
+    assert stack.set(position_min=float("-inf")) == (True, "")  # none again
     assert stack.send(5.0) == ("clipped", 2.0)  # the refused sets changed nothing
     assert stack.set(command_limit=float("inf")) == (True, "")  # unlimited: an explicit choice
     assert stack.send(500.0) == ("ok", 500.0)
@@ -193,9 +196,9 @@ def test_position_limits_set_while_servoing_act_from_the_next_encoder_reading(st
     assert stack.send(1.0) == ("ok", 1.0)
     assert stack.set(position_min=-0.5, position_max=0.5) == (True, "")
     assert stack.peer.spin_until(lambda: enc.get_subscription_count() > 0, 10.0)
-    for _ in range(5):
-        enc.publish(JointState(position=[0.6]))
-        stack.peer.spin_until(lambda: False, 0.05)
+    # the encoder at the frame rate (a reading older than the watchdog's window is none)
+    node.create_timer(0.01, lambda: enc.publish(JointState(position=[0.6])))
+    stack.peer.spin_until(lambda: False, 0.2)
     assert stack.send(1.0) == ("position_limit", 0.0)  # further out: refused
     assert stack.send(-1.0) == ("ok", -1.0)  # back towards the travel: allowed
     assert "limits now position_max 0.5, position_min -0.5" in stack.text()
@@ -214,7 +217,7 @@ def test_a_lifecycle_manager_configures_activates_and_reconfigures_it(processes,
     assert stack.set(driver="null", position_min=-1.0, position_max=1.0) == (True, "")
     assert stack.transition("configure") and stack.transition("activate")
     assert "configured with the null driver" in stack.text()
-    assert stack.send(1.0) == ("ok", 1.0)
+    assert stack.send(1.0) == ("no_position", 0.0)  # position limits, and no encoder
 
 
 @contextlib.contextmanager

@@ -28,9 +28,7 @@ STILL = 1e-9  # px or rad per frame: an arm at zero drive (the sim's moves exact
 
 
 # The measuring, pure.
-def still_from(
-    stamps: Series, position: Series, after: float, until: float
-) -> float | None:
+def still_from(stamps: Series, position: Series, after: float, until: float) -> float | None:
     """The first frame stamp at or after `after` from which the position stays constant (to
     STILL per frame) through the last frame before `until`; None if it still moves then."""
     t = np.asarray(stamps, dtype=float)
@@ -53,9 +51,7 @@ def travel(stamps: Series, position: Series, start: float, end: float) -> float:
     return float(np.abs(np.diff(x)).sum()) if x.size > 1 else 0.0
 
 
-def excursion(
-    stamps: Series, position: Series, after: float, stood: float, target: float
-) -> float:
+def excursion(stamps: Series, position: Series, after: float, stood: float, target: float) -> float:
     """How far beyond the segment from `stood` (where the arm stood) to `target` (the
     reference in force) the arm went after `after`: 0 when the loop closes without a jump."""
     t = np.asarray(stamps, dtype=float)
@@ -273,6 +269,16 @@ class Bench:
             params["bag"] = str(self.dir / "bag2")
         return NodeSpec(old.name, old.exe, params, list(old.params_files), dict(old.env))
 
+    def wait_restarted(self, name: str, since: float) -> None:
+        """Until the restarted `name` has joined the loop (at most START s): the board gets
+        non-zero drives again (the recorder: it matched the loop's publishers)."""
+        if name == "recorder":
+            log = self.dir / "recorder.2.log"
+            done = lambda: log.is_file() and "matched the publishers" in log.read_text()  # noqa: E731
+        else:
+            done = lambda: any(at > since and u != 0.0 for at, _, u in self.rec.drives)  # noqa: E731
+        assert self.peer.spin_until(done, START), self.logs()
+
     def trigger(self, service: str) -> bool:
         from std_srvs.srv import Trigger
 
@@ -287,6 +293,8 @@ WATCHDOG = 5 / FS  # the actuator's watchdog window (watchdog_periods 5), s
 BOARD_WATCHDOG = 10 / FS  # the simulated motor board's own (board_watchdog_periods 10), s
 DOWN = 1.0  # s between the kill and the restart
 UP = 3.0  # s after the restart to close the loop again and settle
+START = 20.0  # s a restarted node may take to start and join the loop on a loaded host
+SETTLE = 1.5  # s of the loop after it closed again
 
 
 def first_zero_drive(rec: Record, after: float) -> float | None:
@@ -330,7 +338,8 @@ def test_a_node_of_the_servo_graph_killed_mid_motion_and_started_again(
         coast = travel(t, x, killed, still)  # the last drive, held through the window
     others = bench.lines_after(killed, victim)
     bench.start(victim, bench.restart_spec(victim), log=f"{victim}.2.log")
-    bench.spin(UP)
+    bench.wait_restarted(victim, restarted)
+    bench.spin(SETTLE)
     t, x = bench.rec.arm_series()
     after = t > restarted
     assert after.sum() > 50, bench.logs()  # frames again
@@ -418,7 +427,9 @@ def test_a_stop_latched_before_the_actuator_dies_is_latched_after_its_restart(
     bench.spin(0.5)
     restarted = time.time()
     bench.start("actuator", bench.restart_spec("actuator"), log="actuator.2.log")
-    bench.spin(UP)
+    log = tmp_path / "actuator.2.log"
+    assert peer.spin_until(lambda: log.is_file() and "configured" in log.read_text(), START)
+    bench.spin(SETTLE)
     t, x = bench.rec.arm_series()
     assert (t > restarted + 1.0).sum() > 100, bench.logs()
     moved = travel(t, x, restarted, t[-1])

@@ -30,11 +30,13 @@ class Out:
     def __init__(self) -> None:
         self.applied: list[tuple[str, float, float]] = []  # reason, drive, stamp
         self.logs: list[tuple[str, str]] = []
+        self.keys: list[str | None] = []  # each report's rate-limit key
         self.states = 0
         self.statuses = 0
 
     def report(self, level: str, text: str, period: float = 1.0, key: str | None = None) -> None:
         self.logs.append((level, text))
+        self.keys.append(key)
 
     def publish_applied(self, decision: Decision, stamp: float) -> None:
         self.applied.append((decision.reason, decision.output, stamp))
@@ -56,7 +58,7 @@ class Failing(Driver):
 
 def actuation(delay: float = 0.004, limits: Limits = LIM) -> tuple[Actuation, Clock, Out]:
     clock, out = Clock(), Out()
-    act = Actuation(limits, delay, 1.0 / limits.frame_period, clock, out)
+    act = Actuation(limits, delay, 1.0 / limits.frame_period, clock, out, steady=clock)
     assert act.configure("null", NullDriver, []) is None and act.activate() is None
     return act, clock, out
 
@@ -214,3 +216,44 @@ def test_the_status_carries_the_counts_and_the_timing():
     assert values["ok"] == 1 and values["commands_late"] == 1
     assert values["actuation_delay_s"] == "0.004000" and values["latency_run_count"] == "1"
     assert act.closing_line().startswith("actuator stopped; decisions: {'ok': 1}; commands 0 on")
+
+
+def test_the_watchdog_keeps_its_window_when_the_wall_clock_steps():
+    """The stamps' clock (the node's, wall time on the live clock) steps back an hour after a
+    command: the watchdog, on the steady clock, still trips after its window (on the wall
+    clock it would have waited an hour); a step forward trips it no earlier."""
+    for step in (-3600.0, 3600.0):
+        wall, steady, out = Clock(1000.0), Clock(5.0), Out()
+        act = Actuation(LIM, 0.0, 100.0, wall, out, steady=steady)
+        assert act.configure("null", NullDriver, []) is None and act.activate() is None
+        act.command(1.0, stamp=wall.t)
+        act.apply_due()
+        wall.t += step
+        steady.t += 0.029
+        act.tick()
+        assert out.applied[-1][:2] == ("ok", 1.0), step
+        steady.t += 0.002
+        act.tick()
+        assert out.applied[-1][:2] == ("watchdog", 0.0), step
+
+
+def test_refusals_of_bad_input_are_counted_and_reported_once_per_reason():
+    act, clock, out = actuation(delay=0.0)
+    for _ in range(50):  # a flood of each kind of bad command
+        act.command(math.nan, stamp=clock.t)
+        act.command(1.0, stamp=clock.t + 1e6)  # far future: refused at once
+        act.encoder(math.inf)
+    act.command(1.0, stamp=clock.t)
+    act.command(1.0, stamp=clock.t - 0.01)  # before the last one decided: ignored
+    act.apply_due()
+    counts = act.status()[2]
+    assert counts["invalid"] == 50 and counts["future"] == 50
+    assert counts["encoder_refused"] == 50 and counts["out_of_order"] == 1
+    assert all(u == 0.0 for reason, u, _ in out.applied if reason != "ok")
+    # one rate-limit key per reason: the node logs each at most once a second
+    assert set(out.keys) == {
+        "refused:invalid",
+        "refused:future",
+        "refused:encoder",
+        "refused:out_of_order",
+    }

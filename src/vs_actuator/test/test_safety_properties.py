@@ -4,7 +4,9 @@ repeated, out of order; a clock that steps back), encoder readings (NaN, +-Inf),
 requests, stops, resets, watchdog ticks and limit changes: every drive decided is finite,
 within the command limit and the rate limit, never further out of the soft position limits;
 while a stop is latched every drive is zero; a reset moves nothing by itself (the first
-non-zero drive after it is a command stamped after it)."""
+non-zero drive after it is a command stamped after it); the drive changes by at most one frame
+period's worth of the rate limit (from zero at the start and after a reset too); no drive on a
+far-future stamp; while position limits are set, none without a recent encoder reading."""
 
 import math
 from dataclasses import replace
@@ -72,6 +74,7 @@ class Oracle:
         self.latched = False
         self.asserted = False
         self.position = math.nan  # the last finite encoder reading (none yet: NaN)
+        self.position_time = -math.inf  # when it came
         self.reset_at = -math.inf
         self.drive = 0.0  # the last drive decided (what the driver has)
         self.drive_time: float | None = None  # when a command or the watchdog last decided it
@@ -79,9 +82,16 @@ class Oracle:
     def check(self, d: Decision, now: float, stamp: float | None = None) -> None:
         lim = self.limits
         assert math.isfinite(d.output), d
+        if d.reason == "out_of_order":  # ignored: the drive as it was, nothing sent
+            assert d.output == self.drive, (self.drive, d)
+            return
         assert abs(d.output) <= lim.command_limit, d
         if self.latched:
             assert d.output == 0.0, d
+        if d.output != 0.0 and stamp is not None:  # never on a far-future stamp
+            assert stamp - now <= lim.max_command_age, (stamp, now, d)
+        if lim.bounded and not now - self.position_time <= lim.watchdog_periods * lim.frame_period:
+            assert d.output == 0.0, (self.position_time, now, d)  # no recent reading
         p = self.position
         if p >= lim.position_max:
             assert d.output <= 0.0, (p, d)
@@ -93,9 +103,11 @@ class Oracle:
         # a lowered command limit falls to it at once, as to a stop
         lowered = d.reason == "clipped" and abs(d.output) == lim.command_limit < abs(self.drive)
         since = self.drive_time
-        moved = d.reason in ("ok", "clipped", "rate") and since is not None and not lowered
-        if moved and since is not None and math.isfinite(lim.rate_limit):
-            room = lim.rate_limit * max(now - since, 0.0)
+        moved = d.reason in ("ok", "clipped", "rate") and not lowered
+        if moved and math.isfinite(lim.rate_limit):
+            # one frame period's worth at most: from zero at the start and after a reset too
+            dt = lim.frame_period if since is None else max(now - since, 0.0)
+            room = lim.rate_limit * min(dt, lim.frame_period)
             change = abs(d.output - self.drive)
             assert change <= room * (1 + 1e-9) + 1e-12 * abs(self.drive), (self.drive, d)
         self.drive = d.output
@@ -121,9 +133,9 @@ def test_what_reaches_the_driver_is_finite_within_the_limits_and_zero_while_stop
                 assert d == Decision(0.0, "watchdog")
                 oracle.check(d, now)
         elif kind == "encoder":
-            assert safety.encoder(event[1]) == math.isfinite(event[1])  # else refused
+            assert safety.encoder(event[1], now) == math.isfinite(event[1])  # else refused
             if math.isfinite(event[1]):
-                oracle.position = event[1]
+                oracle.position, oracle.position_time = event[1], now
         elif kind == "estop":
             oracle.latched = True
             oracle.check(safety.emergency_stop(event[1], "test"), now)
@@ -177,8 +189,8 @@ def test_a_limit_changed_in_motion_and_a_position_limit_reached_in_motion_act_at
     for step, u, reading, command_limit in sequence:
         now += step
         if reading is not None:
-            safety.encoder(reading)
-            oracle.position = reading
+            safety.encoder(reading, now)
+            oracle.position, oracle.position_time = reading, now
         if command_limit is not None:
             lim = replace(lim, command_limit=command_limit)
             safety.set_limits(lim)

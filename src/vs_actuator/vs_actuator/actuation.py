@@ -34,6 +34,9 @@ from .stop_file import StopFile
 from .timing import ActuationSchedule
 
 OK_REASONS = ("ok", "clipped", "rate")  # the decisions that drive as commanded (or limited)
+# the commands refused for themselves: they do not count in the stamps' rate (a stray source
+# of NaN would otherwise latch a frame-rate stop; one of valid commands still does)
+REFUSED = ("invalid", "stale", "future", "before_reset", "estop")
 
 
 class Outputs(Protocol):
@@ -63,8 +66,12 @@ class Actuation:
         clock: Callable[[], float],
         out: Outputs,
         stop_file: StopFile | None = None,
+        steady: Callable[[], float] | None = None,
     ) -> None:
         self.clock = clock
+        # the watchdog's, the rate limit's and the encoder's time: monotonic on the live clock
+        # (a step of the wall clock cannot hold the watchdog), the node's under sim time
+        self.steady = steady or time.monotonic
         self.out = out
         self.stop_file = stop_file or StopFile(None)
         self.safety = ActuatorSafety(limits)
@@ -105,14 +112,30 @@ class Actuation:
 
     # Commands and the encoder.
     def command(self, u: float, stamp: float) -> None:
-        """A command `u` stamped `stamp` (s): a stop when the stamps' rate is not the frame
-        rate; decided, scheduled and counted; late and refused commands reported."""
-        mismatch = self.rate_check.add(stamp)
-        if mismatch and not self.safety.estopped:
-            self.stop("frame_rate", mismatch)
+        """A command `u` stamped `stamp` (s): decided, scheduled and counted (a far-future
+        one refused at once, an out-of-order one ignored); a stop when the stamps' rate of the
+        commands not REFUSED is not the frame rate; late and refused commands reported."""
         with self.lock:  # the decision under the lock; publishing outside it
             now = self.clock()
-            decision = self.safety.command(u, stamp, now)
+            decision = self.safety.command(u, stamp, now, self.steady())
+        if decision.reason == "out_of_order":  # a stray source's or a repeat of the past
+            self.counts["out_of_order"] = self.counts.get("out_of_order", 0) + 1
+            self.out.report(
+                "warn",
+                f"command stamped {stamp:.6f} s: before the last one decided"
+                f" ({self.safety.last_stamp:.6f} s): ignored",
+                key="refused:out_of_order",
+            )
+            return
+        if decision.reason not in REFUSED:  # the rate of the commands it acts on
+            mismatch = self.rate_check.add(stamp)
+            if mismatch and not self.safety.estopped:
+                self.stop("frame_rate", mismatch)
+        if decision.reason in ("future", "stale"):  # its instant is far off: the zero acts
+            self.apply(decision, stamp)  # now, and its stamp counts in no timing figure
+            self.report_refused(u, stamp, decision)
+            return
+        with self.lock:
             at, late = self.schedule.instant(stamp, now)
             self.arrival.add(now - stamp)
             hold = not (late or self.driver.timed)
@@ -131,17 +154,30 @@ class Actuation:
                 period=5.0,
                 key="late_command",
             )
+        self.report_refused(u, stamp, decision)
+
+    def report_refused(self, u: float, stamp: float, decision: Decision) -> None:
+        """A refused command's line: once a second per reason (a held controller sends one
+        per frame)."""
         if decision.reason not in OK_REASONS:
-            self.out.report(  # once a second per reason: a held controller sends one per frame
+            self.out.report(
                 "warn",
                 f"command {u!r} stamped {stamp:.6f} s: {decision.reason}, drive 0",
                 key=f"refused:{decision.reason}",
             )
 
     def encoder(self, position: float) -> None:
-        """The latest encoder reading (rad or m), for the soft position limits."""
+        """The latest encoder reading (rad or m), for the soft position limits; a non-finite
+        one is refused, counted (`encoder_refused`) and reported once a second."""
         with self.lock:
-            self.safety.encoder(position)
+            ok = self.safety.encoder(position, self.steady())
+        if not ok:
+            self.counts["encoder_refused"] = self.counts.get("encoder_refused", 0) + 1
+            self.out.report(
+                "warn",
+                f"encoder reading {position!r}: not finite, refused (the last finite one counts)",
+                key="refused:encoder",
+            )
 
     def set_limits(self, limits: Limits) -> None:
         """New limits, from the next decision on."""
@@ -207,7 +243,7 @@ class Actuation:
     def tick(self) -> None:
         """One watchdog check: drive zero when commands stopped for watchdog_periods frames."""
         with self.lock:
-            d = self.safety.tick(self.clock())
+            d = self.safety.tick(self.steady())
         if d is not None:
             self.apply(d, self.clock())
             self.out.report(
@@ -264,9 +300,8 @@ class Actuation:
         kept = self.stop_file.read()
         if kept is not None:
             source, why = kept
-            self.stop("restart", f"latched by the {source} before this actuator restarted" + (
-                f" ({why})" if why else ""
-            ))
+            before = f"latched by the {source} before this actuator restarted"
+            self.stop("restart", before + (f" ({why})" if why else ""))
 
     def stop_topic(self, asserted: bool) -> None:
         """The stop topic's value: `true` latches a stop; `false` only withdraws the request
@@ -374,9 +409,7 @@ class Actuation:
     # What it reports.
     def state(self) -> ActuatorState:
         """The state of /actuator/state."""
-        return actuator_state(
-            self.safety.state(), self.active, self.configured, self.active_since
-        )
+        return actuator_state(self.safety.state(), self.active, self.configured, self.active_since)
 
     def status(self) -> tuple[str, str, dict[str, object]]:
         """(level, message, values) of /diagnostics."""

@@ -20,6 +20,7 @@ drives zero.
 from __future__ import annotations
 
 import math
+import time
 
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import SetParametersResult
@@ -92,18 +93,27 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
             JointState, T.APPLIED.name, v.qos("applied")
         )
         self.pub_drive = self.create_lifecycle_publisher(JointState, T.DRIVE.name, v.qos("drive"))
-        self.create_subscription(JointState, T.COMMAND.name, self.on_command, v.qos("command"))
+        self.command_sub = self.create_subscription(
+            JointState, T.COMMAND.name, self.on_command, v.qos("command")
+        )
         self.encoder_qos = v.qos("encoder")
         self.create_subscription(Bool, T.ESTOP.name, self.on_estop, 10)
         self.create_service(Trigger, T.EMERGENCY_STOP, self.srv_estop)
         self.create_service(Trigger, T.RESET, self.srv_reset)
         self.add_on_set_parameters_callback(self.on_parameters)
+        sim_time = bool(self.get_parameter("use_sim_time").value)
         self.act = Actuation(
-            limits, v.number("actuation_delay"), fs, self.now, self, StopFile(v.text("stop_file"))
+            limits,
+            v.number("actuation_delay"),
+            fs,
+            self.now,
+            self,
+            StopFile(v.text("stop_file")),
+            steady=self.now if sim_time else time.monotonic,  # sim time stands still in lockstep
         )
         self.act.start()
         self.status = StatusPublisher(
-            self, self.act.status, period=0.5, hardware_id=lambda: self.act.driver_name
+            self, self.status_values, period=0.5, hardware_id=lambda: self.act.driver_name
         )
         self.act.restore_stop()  # a stop latched before a restart
         self.publish_state()
@@ -222,8 +232,7 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         self.pub_applied.publish(velocity(stamp, decision.reason, decision.output))
 
     def on_encoder(self, msg: JointState) -> None:
-        if msg.position:
-            self.act.encoder(msg.position[0])
+        self.act.encoder(msg.position[0] if msg.position else math.nan)  # empty: refused
 
     def on_command(self, msg: JointState) -> None:
         if not self.act.active:
@@ -256,6 +265,18 @@ class ActuatorNode(GuardedCallbacks, LifecycleNode):
         msg = diagnostic_array(fqn, st.message, st.values(), level=st.level).status[0]
         msg.hardware_id = hardware
         self.pub_state.publish(msg)
+
+    def status_values(self) -> tuple[str, str, dict[str, object]]:
+        """The actuation's status, and how many nodes publish commands: more than one (a
+        stray controller, a bag played into the graph) is a warning."""
+        level, message, values = self.act.status()
+        n = self.count_publishers(self.command_sub.topic_name)
+        values["command_publishers"] = n
+        if n > 1:
+            self.report("warn", f"{n} publishers on {self.command_sub.topic_name}", 10.0)
+            if level == "ok":
+                level, message = "warn", f"{n} publishers on {self.command_sub.topic_name}"
+        return level, message, values
 
     def publish_status(self) -> None:
         self.status.publish()

@@ -2,11 +2,18 @@
 
 Every command passes, in order: emergency stop (latched), freshness after a reset (a command
 stamped before the reset is refused), validity (finite), staleness (its stamp older than
-`max_command_age` is refused), the command limit (clipped), the rate limit (and the command
-limit again: a drive left above a lowered limit falls to it at once) and the soft position
-limits (no drive further out of [position_min, position_max], at once: the rate limit does not
-delay that zero; the last finite encoder reading counts). The watchdog drives the motor to zero
-when no valid command came for `watchdog_periods` frame periods.
+`max_command_age` is refused), the future (its stamp more than `max_command_age` ahead of the
+clock is refused: it would be held, and renew the watchdog, until then), order (a stamp
+before the last decided command's is out of order: ignored, the drive unchanged; one more than
+`max_command_age` before it restarts the sequence: the time base restarted), the command limit
+(clipped), the rate limit (the drive changes by at most rate_limit times the time since the
+last drive, and never by more than one frame period's worth: from zero at the start, after a
+reset or a pause too) and the command limit again (a drive left above a lowered limit falls to
+it at once) and the soft position limits (no drive further out of [position_min,
+position_max], at once: the rate limit does not delay that zero; the last finite encoder
+reading counts, and while the limits are set no drive at all without a reading from the last
+`watchdog_periods` frame periods: `no_position`). The watchdog drives the motor to zero when
+no valid command came for `watchdog_periods` frame periods.
 
 The emergency stop follows machine-safety practice (IEC 60204-1, 9.2.5.3): a stop latches
 whatever its source (a `true` on the stop topic, the stop service, a driver fault); a release of
@@ -72,7 +79,8 @@ class StopState:
 @dataclass(frozen=True)
 class Decision:
     """The output applied and the reason ('ok', 'clipped', 'rate', 'position_limit',
-    'stale', 'invalid', 'before_reset', 'estop', 'watchdog', 'inactive', 'driver_error')."""
+    'no_position', 'stale', 'future', 'out_of_order', 'invalid', 'before_reset', 'estop',
+    'watchdog', 'inactive', 'driver_error'); 'out_of_order' leaves the drive as it was."""
 
     output: float
     reason: str
@@ -87,6 +95,8 @@ class ActuatorSafety:
         self.last_valid: float | None = None
         self.last_output_time: float | None = None
         self.position = math.nan
+        self.position_time = -math.inf  # when the last finite reading came, s
+        self.last_stamp = -math.inf  # the last decided command's stamp, s
         self.estopped = False
         self.watchdog_tripped = False
         self.stop_source = ""
@@ -131,16 +141,25 @@ class ActuatorSafety:
         """New limits (validated by Limits itself), from the next decision on."""
         self.limits = limits
 
-    def encoder(self, position: float) -> bool:
-        """The latest encoder reading, rad; False (refused, the last finite one kept) if it
-        is not finite."""
+    def encoder(self, position: float, now: float) -> bool:
+        """The latest encoder reading, rad, come at `now` (s, the steady clock `command` is
+        given); False (refused, the last finite one kept) if it is not finite."""
         if not math.isfinite(position):
             return False
         self.position = position
+        self.position_time = now
         return True
 
-    def command(self, u: float, stamp: float, now: float) -> Decision:
-        """What to apply for a command stamped `stamp` arriving at `now` (seconds)."""
+    def position_known(self, now: float) -> bool:
+        """An encoder reading came within the watchdog's window."""
+        lim = self.limits
+        return now - self.position_time <= lim.watchdog_periods * lim.frame_period
+
+    def command(self, u: float, stamp: float, now: float, steady: float | None = None) -> Decision:
+        """What to apply for a command stamped `stamp` arriving at `now` (s, the stamps'
+        clock); `steady` (s, a monotonic clock; default `now`) times the watchdog, the rate
+        limit and the encoder's age, so that a step of the stamps' clock cannot hold them."""
+        t = now if steady is None else steady
         lim = self.limits
         if self.estopped:
             return Decision(0.0, "estop")
@@ -150,27 +169,36 @@ class ActuatorSafety:
             return self._hold_zero("invalid")
         if now - stamp > lim.max_command_age:
             return self._hold_zero("stale")
+        if stamp - now > lim.max_command_age:
+            return self._hold_zero("future")
+        if stamp < self.last_stamp and self.last_stamp - stamp <= lim.max_command_age:
+            return Decision(self.output, "out_of_order")
+        self.last_stamp = stamp
         reason = "ok"
         v = max(-lim.command_limit, min(lim.command_limit, u))
         if v != u:
             reason = "clipped"
-        if math.isfinite(lim.rate_limit) and self.last_output_time is not None:
-            dt = max(now - self.last_output_time, 0.0)
-            step = lim.rate_limit * dt
+        if math.isfinite(lim.rate_limit):
+            last = self.last_output_time
+            since = lim.frame_period if last is None or t < last else t - last
+            step = lim.rate_limit * min(since, lim.frame_period)
             if abs(v - self.output) > step:
                 v = self.output + math.copysign(step, v - self.output)
                 reason = "rate"
                 if abs(v) > lim.command_limit:  # from above a limit lowered since
                     v, reason = math.copysign(lim.command_limit, v), "clipped"
         p = self.position
-        if (p >= lim.position_max and v > 0) or (p <= lim.position_min and v < 0):
+        if lim.bounded and not self.position_known(t):
+            v, reason = 0.0, "no_position"
+        elif (p >= lim.position_max and v > 0) or (p <= lim.position_min and v < 0):
             v, reason = 0.0, "position_limit"
-        self.last_valid = now
+        self.last_valid = t
         self.watchdog_tripped = False
-        return self._apply(v, reason, now)
+        return self._apply(v, reason, t)
 
     def tick(self, now: float) -> Decision | None:
-        """Call periodically: a Decision when the watchdog trips, else None."""
+        """Call periodically with the steady clock `command` was given (s): a Decision when
+        the watchdog trips, else None."""
         lim = self.limits
         if self.last_valid is None or self.watchdog_tripped or self.estopped:
             return None  # nothing to stop: no command yet, tripped already, or stopped

@@ -65,3 +65,21 @@ def test_pauses_longer_than_the_watchdog_window_are_no_rate():
     sporadic, slow = FrameRateCheck(100.0), FrameRateCheck(100.0)
     assert not any(feed(sporadic, [k * 0.3 for k in range(30)]))
     assert feed(slow, [k / 30.0 for k in range(30)])[-1]
+
+
+def test_a_single_far_future_stamp_does_not_blind_the_check():
+    """Was: the far-future stamp became `last`, every later stamp was 'earlier' and ignored:
+    a camera at 50 frames/s then passed a check configured for 100."""
+    check = FrameRateCheck(100.0)
+    check.add(1.0)
+    check.add(1e9)  # a stray stamp
+    reasons = [check.add(1.0 + 0.02 * k) for k in range(1, 30)]  # 50 frames/s
+    assert reasons[-1] is not None and "50 frames/s" in reasons[-1]
+
+
+def test_a_restarted_time_base_restarts_the_sequence():
+    check = FrameRateCheck(100.0)
+    for k in range(20):
+        assert check.add(500.0 + 0.01 * k) is None
+    assert all(check.add(0.01 * k) is None for k in range(20))  # sim time from 0 again
+    assert check.measured == pytest.approx(100.0)

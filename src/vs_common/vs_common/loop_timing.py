@@ -21,6 +21,10 @@ LATENCY_BUDGET = 0.006
 # and drive a restarted actuator with them)
 ACTUATOR_HEARTBEAT = 0.1
 ACTUATOR_SILENT = 0.5
+# s: a stamp further ahead of a node's clock is refused (from the future); one at most this far
+# behind the last is out of order (refused), further behind the time base restarted (the
+# actuator's own bound is its `max_command_age`, default the same)
+STAMP_TOLERANCE = 0.1
 
 
 def default_actuation_delay(frame_rate: float) -> float:
@@ -36,7 +40,9 @@ class FrameRateCheck:
     (relative) of 1/frame_rate, or while fewer gaps were seen; otherwise a one-line reason.
     The median keeps a few dropped frames (gaps of several periods) from counting as a
     mismatch. Gaps over `max_gap_periods` periods are pauses (the watchdog's business), not a
-    rate; repeated or earlier stamps (a resent frame) and non-finite ones are not gaps.
+    rate; repeated or earlier stamps (a resent frame) and non-finite ones are not gaps, and
+    `window` stamps in a row more than `max_gap_periods` before the last restart the sequence
+    (sim time restarted; a single far-future stamp cannot blind the check).
     """
 
     frame_rate: float
@@ -46,6 +52,7 @@ class FrameRateCheck:
 
     def __post_init__(self) -> None:
         self.last: float | None = None
+        self.behind = 0  # consecutive stamps far before `last`
         self.gaps: deque[float] = deque(maxlen=self.window)
         self.measured: float = math.nan  # frames/s, once `window` gaps were seen
 
@@ -55,7 +62,12 @@ class FrameRateCheck:
             return None
         last = self.last
         if last is not None and stamp <= last:
+            far = (last - stamp) * self.frame_rate > self.max_gap_periods
+            self.behind = self.behind + 1 if far else 0
+            if self.behind >= self.window:  # the time base restarted, or `last` was astray
+                self.last, self.behind = stamp, 0
             return None
+        self.behind = 0
         self.last = stamp
         if last is None or (stamp - last) * self.frame_rate > self.max_gap_periods:
             return None

@@ -31,7 +31,7 @@ from sensor_msgs.msg import JointState
 from vs_common import topics as T
 from vs_common.callbacks import CommandAnswer
 from vs_common.diagnostics import LatencyWindow, StatusPublisher
-from vs_common.loop_timing import ACTUATOR_SILENT, FrameRateCheck
+from vs_common.loop_timing import ACTUATOR_SILENT, STAMP_TOLERANCE, FrameRateCheck
 from vs_common.node import VsNode, run
 from vs_common.parameters import (
     Parameter,
@@ -88,6 +88,18 @@ PARAMETERS = ParameterSchema(
     qos_parameter("centroid", "best_effort"),
     qos_parameter("reference", "latched"),
 )
+
+
+def stamp_refusal(stamp: float, now: float, last: float | None) -> str | None:
+    """Why a centroid stamped `stamp` arriving at `now` (s) after one stamped `last` is not
+    servoed on: 'from the future' (more than STAMP_TOLERANCE ahead), 'out of order' (before
+    `last` by at most STAMP_TOLERANCE), 'restart' (before it by more: the time base
+    restarted, the sequence starts again), or None."""
+    if stamp - now > STAMP_TOLERANCE:
+        return "from the future"
+    if last is not None and stamp < last:
+        return "out of order" if last - stamp <= STAMP_TOLERANCE else "restart"
+    return None
 
 
 # s from the node's start before it takes the reference_steps' origin: the latched reference
@@ -164,7 +176,14 @@ class ControllerNode(VsNode):
         self.actuator_state = "unknown"
         self.actuator_since = ""  # the actuator's last activation (a restart changes it)
         self.actuator_heard = -math.inf  # steady s: its last state (a heartbeat)
-        self.counts = {"commands": 0, "held": 0, "lost": 0, "at_limit": 0}
+        self.counts = {
+            "commands": 0,
+            "held": 0,
+            "lost": 0,
+            "at_limit": 0,
+            "centroids_refused": 0,
+            "references_refused": 0,
+        }
         self.limit = limit
         self.latency = LatencyWindow()  # image stamp to the command published, s
         self.status = StatusPublisher(self, self.diagnostics)
@@ -174,7 +193,7 @@ class ControllerNode(VsNode):
 
     def on_actuator_state(self, msg: DiagnosticStatus) -> None:
         values = {kv.key: kv.value for kv in msg.values}
-        state = values.get("state", "unknown")
+        state = values.get("state", "invalid")  # a state without one holds the law too
         since = values.get("active_since", "")
         silent = self.actuator_silent()
         self.actuator_heard = time.monotonic()
@@ -187,8 +206,8 @@ class ControllerNode(VsNode):
             self.get_logger().info(
                 "actuator active: the law restarts from the next centroid (bumpless)"
             )
-        elif state != "active":
-            self.get_logger().warn(f"actuator {msg.message}: law held, commanding 0")
+        elif state != "active":  # once a second per state: a stray publisher may flood it
+            self.report("warn", f"actuator {msg.message}: law held, commanding 0", key=state)
         self.actuator_state, self.actuator_since = state, since
 
     def actuator_silent(self) -> bool:
@@ -254,11 +273,19 @@ class ControllerNode(VsNode):
             self.servo.set_reference(msg.point.x)
             self.fixed_reference = True
         else:
+            self.counts["references_refused"] += 1
             self.report("warn", "ignoring a non-finite reference")
 
     def on_centroid(self, msg: PointStamped) -> None:
         t = from_stamp(msg.header.stamp)
         if self.answer.repeated(t):  # a resent frame: answered again, the law unchanged
+            return
+        refused = stamp_refusal(t, self.get_clock().now().nanoseconds * 1e-9, self.last_frame)
+        if refused == "restart":  # the time base restarted (sim time from 0 again)
+            self.last_frame = None
+        elif refused is not None:  # no command: the actuator holds, its watchdog is the bound
+            self.counts["centroids_refused"] += 1
+            self.report("warn", f"centroid stamped {t:.6f} s: {refused}: ignored", key=refused)
             return
         x = msg.point.x
         waiting = False

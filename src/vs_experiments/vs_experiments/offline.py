@@ -248,7 +248,7 @@ def simulate_servo(
         if math.isfinite(ref):
             servo.set_reference(ref)
         u = servo.update(c).command
-        safety.encoder(frame.encoder)
+        safety.encoder(frame.encoder, frame.stamp)
         decision = safety.command(u, frame.stamp, frame.stamp)
         out.reasons[decision.reason] = out.reasons.get(decision.reason, 0) + 1
         rig.respond(decision.output)

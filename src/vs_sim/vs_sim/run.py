@@ -53,6 +53,7 @@ class SimRun:
         self.closed_k: int | None = None  # realtime: the frame the first drive arrived for
         self.last_frame_stamp: float | None = None  # announced on vs/last_frame
         self.board_stops = 0  # the board watchdog's stops reported so far
+        self.drives_refused = 0  # drive messages without a finite velocity
 
     # The live clock.
     def begin(self, start: float, expect_drives: bool) -> None:
@@ -163,6 +164,7 @@ class SimRun:
             "drives_late": self.late_drives,
             "drives_late_max_ms": f"{self.late_drive_max * 1e3:.3f}",
             "board_watchdog_stops": self.board_stops,
+            "drives_refused": self.drives_refused,
         }
 
     def status(self) -> tuple[str, str, dict[str, object]]:

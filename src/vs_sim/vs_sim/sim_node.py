@@ -122,6 +122,7 @@ class SimNode(VsNode):
 
     def on_drive(self, msg: JointState) -> None:
         if not msg.velocity or not math.isfinite(msg.velocity[0]):
+            self.run.drives_refused += 1
             self.report("warn", "drive message without a finite velocity[0]: ignored")
             return
         u = float(msg.velocity[0])

@@ -13,6 +13,7 @@ rgb8/bgr8/rgba8/bgra8 and mono16 images are converted to mono8.
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import replace
 from typing import Any
 
@@ -79,6 +80,7 @@ class TrackerNode(VsNode):
         self.faint_count = 0  # frames whose marker was thresholded below `threshold`
         self.warned: set[str] = set()
         self.images = 0
+        self.refused = 0  # images that could not be tracked (encoding, size, step)
         self.gaps = StampGaps()  # images missing between stamps: dropped by the camera or skipped
         self.latency = LatencyWindow()  # image stamp to centroid published, s
         self.status = StatusPublisher(self, self.diagnostics)
@@ -115,7 +117,9 @@ class TrackerNode(VsNode):
             self.lost_count += c.lost
             self.faint_count += not c.lost and c.threshold < self.config.threshold
         except ImageError as exc:
-            self.report("error", f"image not tracked: {exc}")
+            self.refused += 1
+            # once a second per kind of fault, whatever its numbers
+            self.report("error", f"image not tracked: {exc}", key=re.sub(r"\d+", "#", str(exc)))
             out.point.x = out.point.y = math.nan
             out.point.z = 0.0
         self.pub.publish(out)
@@ -125,6 +129,7 @@ class TrackerNode(VsNode):
         values = {
             "images": self.images,
             "images_missing": self.gaps.missing,
+            "images_refused": self.refused,
             "marker_lost_frames": self.lost_count,
             "marker_faint_frames": self.faint_count,
             **self.latency.summary(),
