@@ -16,7 +16,7 @@ from sensor_msgs.msg import CameraInfo, Image
 from vs_common import topics as T
 from vs_common.camera_info import OPTICAL_FRAME, camera_info
 from vs_common.diagnostics import StatusPublisher
-from vs_common.node import VsNode, run
+from vs_common.node import VsNode, run, timer_clock
 from vs_common.parameters import Parameter, ParameterSchema, StartupError, qos_parameter
 from vs_common.stamps import to_stamp
 
@@ -63,7 +63,7 @@ class CameraNode(VsNode):
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self.capture_loop, daemon=True)
         self.thread.start()
-        self.create_timer(0.05, self.check_done)
+        self.create_timer(0.05, self.check_done, clock=timer_clock(self))
 
     def diagnostics(self) -> tuple[str, str, dict[str, object]]:
         """Level, message and values of this node's /diagnostics status."""

@@ -84,3 +84,18 @@ def test_grid_slots_count_each_frame_instant_once():
     assert g.add(t0 - 0.002) is False and g.off_grid == 3  # before the first: start-up
     assert g.add(t0 + 4000 * 0.002) and g.distinct == 10  # far ahead: the bitmap grows
     assert (g.span, g.holes) == (4001, 3991)
+
+
+def test_a_stray_far_future_stamp_does_not_hide_the_gaps_after_it():
+    """Was: the stray stamp stayed `last`: every later image counted as a repeat, none
+    missing."""
+    from vs_common.diagnostics import StampGaps
+
+    gaps = StampGaps()
+    for k in range(5):
+        gaps.add(k * 0.01)
+    gaps.add(1e9)
+    for k in range(5, 5 + StampGaps.RESYNC):
+        gaps.add(k * 0.01)
+    gaps.add(0.13)  # then 0.15: one frame missing
+    assert gaps.add(0.15) == 1 and gaps.missing == 1

@@ -44,3 +44,29 @@ def test_a_failing_callback_is_logged_once_per_second_and_returns():
     response = object()
     assert service(object(), response) is response
 
+
+
+def test_timers_that_measure_wall_durations_run_on_the_steady_clock_unless_on_sim_time():
+    """A step of the wall clock (the ROS clock on the live graph) holds a timer on it for the
+    step; on the steady clock it cannot. Under use_sim_time they follow sim time."""
+    import rclpy
+    from rclpy.clock import ClockType
+    from rclpy.parameter import Parameter
+
+    from vs_common.node import timer_clock
+
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        live = rclpy.create_node("live", context=context)
+        sim = rclpy.create_node(
+            "sim",
+            context=context,
+            parameter_overrides=[Parameter("use_sim_time", value=True)],
+        )
+        assert timer_clock(live).clock_type == ClockType.STEADY_TIME
+        assert timer_clock(sim).clock_type == ClockType.ROS_TIME
+        live.destroy_node()
+        sim.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)

@@ -20,14 +20,20 @@ class StampGaps:
     """Counts frames missing between consecutive stamps of a regular stream.
 
     The period is the smallest positive step seen; a step of n periods (n >= 1.5 rounded) means
-    n - 1 frames are missing. Repeated or older stamps are counted apart (`repeats`).
+    n - 1 frames are missing. Repeated or older stamps are counted apart (`repeats`); RESYNC of
+    them in a row restart the sequence from the last (a stray far-future stamp, or a time base
+    that restarted, would otherwise hide every gap after it).
     """
+
+    RESYNC = 8
 
     def __init__(self) -> None:
         self.last = -math.inf
         self.period = 0.0
         self.missing = 0
         self.repeats = 0
+        self.behind = 0  # older stamps in a row
+        self.jumped = 0  # the frames counted missing at the step up to `last`
 
     def add(self, stamp: float) -> int:
         """Record a stamp (s); returns how many frames are missing before it."""
@@ -37,12 +43,19 @@ class StampGaps:
             return 0
         if dt <= 0.0:
             self.repeats += 1
+            self.behind = self.behind + 1 if dt < 0.0 else 0
+            if self.behind >= self.RESYNC:  # the step up to `last` was astray: undone
+                self.last, self.behind = stamp, 0
+                self.missing -= self.jumped
+                self.jumped = 0
             return 0
+        self.behind = 0
         if self.period == 0.0 or dt < self.period:
-            self.period = dt
+            self.period, self.jumped = dt, 0
             return 0
         n = round(dt / self.period) - 1 if dt > 1.5 * self.period else 0
         self.missing += n
+        self.jumped = n
         return n
 
 
@@ -198,7 +211,9 @@ class StatusPublisher:
         self.status = status
         self.hardware_id = hardware_id
         self.pub = node.create_publisher(DiagnosticArray, DIAGNOSTICS, 10)
-        node.create_timer(period, self.publish)
+        from .node import timer_clock
+
+        node.create_timer(period, self.publish, clock=timer_clock(node))
 
     def publish(self) -> None:
         level, message, values = self.status()

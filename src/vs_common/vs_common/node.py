@@ -59,6 +59,18 @@ class StopSignals:
         self.requested.set()
 
 
+def timer_clock(node: Node) -> rclpy.clock.Clock:
+    """The clock of a node's timers that measure wall durations (polls, status, the end of a
+    run): the steady clock, so that a step of the wall clock neither holds nor hurries them;
+    the node's own under `use_sim_time` (lockstep: its time waits for the computation, and so
+    do they)."""
+    from rclpy.clock import Clock, ClockType
+
+    if node.get_parameter("use_sim_time").value:
+        return node.get_clock()
+    return Clock(clock_type=ClockType.STEADY_TIME)
+
+
 def init_ros(args: Sequence[str] | None) -> StopSignals:
     """rclpy.init without rclpy's signal handlers (ours are installed first), on the project's
     default transport (vs_common.transport) unless the environment chose one; returns them."""

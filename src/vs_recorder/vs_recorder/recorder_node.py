@@ -50,7 +50,7 @@ from vs_bags.typestore import typestore
 from vs_bags.writer import flush
 from vs_common import topics as T
 from vs_common.diagnostics import StampGaps, StatusPublisher
-from vs_common.node import VsNode, run
+from vs_common.node import VsNode, run, timer_clock
 from vs_common.parameters import Parameter, ParameterSchema, StartupError
 from vs_common.qos import deep, profile
 
@@ -225,18 +225,20 @@ class RecorderNode(VsNode):
             else:
                 self.pending.append(topic)
         if self.pending:
-            self.create_timer(0.1, self.find_pending)
+            self.create_timer(0.1, self.find_pending, clock=timer_clock(self))
         self.required = self.recorded_as(self.required)
         self.ready: Subscription | None = None
         if self.required:
-            self.ready_timer = self.create_timer(0.02, self.check_ready)
+            self.ready_timer = self.create_timer(
+                0.02, self.check_ready, clock=timer_clock(self)
+            )
         self.started = time.monotonic()
         self.closed = False
         self.failed = ""  # why writing stopped (a full disk), once it has
         self.writer_thread.start()
         self.status = StatusPublisher(self, self.diagnostics)
         if self.duration > 0:
-            self.create_timer(0.05, self.check_duration)
+            self.create_timer(0.05, self.check_duration, clock=timer_clock(self))
         self.get_logger().info(f"recording {len(topics)} topics to {bag}")
 
     def recorded_as(self, names: list[str]) -> list[str]:

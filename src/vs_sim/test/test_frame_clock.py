@@ -37,3 +37,37 @@ def test_a_failed_frame_stops_the_clock():
     clock.start()
     clock.thread.join(timeout=5.0)
     assert not clock.thread.is_alive() and run.expect_drives
+
+
+def test_a_step_of_the_wall_clock_moves_the_stamps_not_the_schedule(monkeypatch):
+    """The wall clock steps back an hour after frame 5: frames keep coming a period apart
+    (on the wall clock the thread would sleep an hour), their stamps follow the wall clock."""
+    monkeypatch.setattr("vs_sim.frame_clock.CONNECT_SETTLE", 0.0)
+    run = SimRun(0.01, 0.2, lockstep=False)
+    offset = [0.0]
+    made: list[tuple[int, float, float]] = []  # k, monotonic s, stamp
+
+    def make(k: int) -> bool:
+        made.append((k, time.monotonic(), run.start + k * run.period))
+        if k == 5:
+            offset[0] = -3600.0
+        return True
+
+    clock = FrameClock(
+        run,
+        threading.Lock(),
+        make,
+        lambda: True,
+        lambda: False,
+        lambda level, text: made.append((-1, 0.0, 0.0)) if "stepped" in text else None,
+        5.0,
+        wall=lambda: time.time() + offset[0],
+    )
+    clock.start()
+    clock.thread.join(timeout=5.0)
+    assert not clock.thread.is_alive()
+    frames = [(k, m, s) for k, m, s in made if k >= 0]
+    assert frames[-1][0] == 20 and frames[-1][1] - frames[0][1] < 1.0  # on schedule
+    stamps = {k: s for k, _, s in frames}
+    assert 3599.9 < stamps[5] - stamps[7] + 0.02 < 3600.1  # the stamps stepped back with it
+    assert run.clock_steps == 1 and any(k == -1 for k, _, _ in made)  # reported once

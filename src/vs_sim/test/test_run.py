@@ -69,3 +69,17 @@ def test_each_board_watchdog_stop_is_reported_once_in_the_clocks_time():
 def test_an_undisturbed_run_is_on_schedule():
     level, message, values = SimRun(T, 0.0, lockstep=True).status()
     assert (level, message) == ("ok", "on schedule") and values["frames_open_loop"] == 0
+
+
+def test_the_stamps_follow_the_wall_clock_and_a_far_ahead_drive_is_refused():
+    run = SimRun(T, 0.0, lockstep=False)
+    run.begin(start=1000.0, expect_drives=True)
+    assert run.follow_wall(1000.504, 0.5) == 0.0  # within half a frame: no shift
+    assert run.follow_wall(1000.51, 0.5) == pytest.approx(0.01)  # NTP's slew, summed up
+    assert run.clock_steps == 0
+    assert run.follow_wall(-2600.0 + 0.6, 0.6) == pytest.approx(-3600.0 - 0.01)  # a step
+    assert run.clock_steps == 1 and run.values()["clock_steps"] == 1
+    now = run.start + 0.7
+    assert run.realtime_drive(stamp=now + 5.0, now=now, k=70) is None  # held for 5 s: no
+    assert run.drives_refused == 1 and run.drives == 0
+    assert run.realtime_drive(stamp=now + 0.01, now=now, k=70) == pytest.approx(0.71)

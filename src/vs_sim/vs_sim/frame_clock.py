@@ -1,5 +1,6 @@
-"""The live clock's frame thread, ROS-free: it sleeps to absolute wall-clock instants start +
-k T (a timer drifts: each period counts from the previous callback) and, like a real camera,
+"""The live clock's frame thread, ROS-free: it sleeps to absolute instants start + k T on the
+monotonic clock (a timer drifts: each period counts from the previous callback; the wall
+clock can step), stamps them on the wall clock (SimRun.follow_wall) and, like a real camera,
 never falls behind: a frame whose instant passed by more than the deadline is dropped and
 counted (vs_sim.run.SimRun), the motion goes on. Frame 0 comes CONNECT_SETTLE s after the loop
 looks connected (the others' side of discovery may lag ours), or after `connect_timeout` s."""
@@ -10,7 +11,7 @@ import threading
 import time
 from collections.abc import Callable
 
-from .run import CONNECT_SETTLE, SimRun
+from .run import CLOCK_STEP, CONNECT_SETTLE, SimRun
 
 
 class FrameClock:
@@ -26,7 +27,10 @@ class FrameClock:
         source: Callable[[], bool],
         report: Callable[[str, str], None],
         connect_timeout: float,
+        wall: Callable[[], float] = time.time,
+        mono: Callable[[], float] = time.monotonic,
     ) -> None:
+        self.wall, self.mono = wall, mono  # the stamps' clock, the schedule's
         self.run = run
         self.lock = lock
         self.make = make
@@ -67,14 +71,24 @@ class FrameClock:
             return
         run = self.run
         with self.lock:  # drives stamped against the start from here on
-            run.begin(time.time(), self.source())
+            run.begin(self.wall(), self.source())
+            origin = self.mono()
         period = run.period
         k = 0
         while not self.stop.is_set():
-            delay = run.start + k * period - time.time()
+            delay = origin + k * period - self.mono()
             if delay > 0 and self.stop.wait(delay):
                 return
-            made = run.skip_to(k, time.time() - run.start)
+            elapsed = self.mono() - origin
+            with self.lock:
+                shift = run.follow_wall(self.wall(), elapsed)
+            if abs(shift) > CLOCK_STEP:
+                self.report(
+                    "warn",
+                    f"the wall clock stepped by {shift:+.3f} s: the frames' stamps follow it,"
+                    " their schedule does not",
+                )
+            made = run.skip_to(k, elapsed)
             if made != k:  # cannot make this instant: dropped with every instant already past
                 k = made
                 continue

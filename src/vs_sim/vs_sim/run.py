@@ -5,7 +5,9 @@ ends (after `duration` s of frames, or with the last frame an experiment announc
 figures of its status and its closing line.
 
 Times: on the live clock (realtime) stamps are wall-clock seconds and frame k's instant is
-start + k T; in lockstep they are sim seconds and frame k's instant is k T.
+start + k T, kept on the monotonic clock (a step of the wall clock moves `start`, the stamps
+follow it, the schedule does not); in lockstep they are sim seconds and frame k's instant is
+k T.
 """
 
 from __future__ import annotations
@@ -18,6 +20,10 @@ EPS = 1e-9  # s: stamps this close are the same instant
 # wall s from the graph looking connected to frame 0 (realtime), or from the rest connected to
 # frame 0 open loop while no command source is on the graph (lockstep)
 CONNECT_SETTLE = 1.0
+# s: the furthest ahead a drive may be stamped (vs launch's largest actuation delay)
+DRIVE_AHEAD_MAX = 1.0
+# s: a move of the wall clock beyond this is a step (counted `clock_steps`, reported)
+CLOCK_STEP = 0.1
 
 
 class SimRun:
@@ -53,9 +59,23 @@ class SimRun:
         self.closed_k: int | None = None  # realtime: the frame the first drive arrived for
         self.last_frame_stamp: float | None = None  # announced on vs/last_frame
         self.board_stops = 0  # the board watchdog's stops reported so far
-        self.drives_refused = 0  # drive messages without a finite velocity
+        self.drives_refused = 0  # drive messages without a finite velocity, or far ahead
+        self.clock_steps = 0  # realtime: steps of the wall clock the frames' stamps followed
 
     # The live clock.
+    def follow_wall(self, wall: float, elapsed: float) -> float:
+        """The wall clock reads `wall` (s) `elapsed` monotonic s after frame 0: when it has
+        moved from the frames' base by more than half a frame (a step, or NTP's slew summed
+        up), the base follows it, as a camera stamping with the system clock would; returns
+        the shift (0: none). The frames keep their monotonic schedule."""
+        shift = wall - (self.start + elapsed)
+        if abs(shift) <= 0.5 * self.period:
+            return 0.0
+        self.start += shift
+        if abs(shift) > CLOCK_STEP:
+            self.clock_steps += 1
+        return shift
+
     def begin(self, start: float, expect_drives: bool) -> None:
         """Frame 0 at wall-clock `start` (s); `expect_drives`: a command source is on the
         graph, so `duration` counts from the loop closing."""
@@ -73,12 +93,16 @@ class SimRun:
         self.dropped += to - k
         return to
 
-    def realtime_drive(self, stamp: float, now: float, k: int) -> float:
+    def realtime_drive(self, stamp: float, now: float, k: int) -> float | None:
         """A drive stamped `stamp` (wall s) arriving at wall `now` (s) while frame k is the
         latest: counted; the instant it takes effect, s from frame 0 (its stamp, or on arrival
-        when later: late). The first one closes the loop at frame k."""
+        when later: late), or None for one stamped more than DRIVE_AHEAD_MAX ahead (refused,
+        counted: a board would otherwise hold it that long). The first closes the loop."""
         now -= self.start
         at = stamp - self.start
+        if at - now > DRIVE_AHEAD_MAX:
+            self.drives_refused += 1
+            return None
         self.drives += 1
         self.drive_slots.add(stamp)
         if self.closed_k is None:  # the drive for the frame just produced
@@ -165,6 +189,7 @@ class SimRun:
             "drives_late_max_ms": f"{self.late_drive_max * 1e3:.3f}",
             "board_watchdog_stops": self.board_stops,
             "drives_refused": self.drives_refused,
+            "clock_steps": self.clock_steps,
         }
 
     def status(self) -> tuple[str, str, dict[str, object]]:

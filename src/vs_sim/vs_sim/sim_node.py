@@ -29,7 +29,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from vs_common import topics as T
 from vs_common.camera_info import camera_info
 from vs_common.diagnostics import StatusPublisher
-from vs_common.node import VsNode, run
+from vs_common.node import VsNode, run, timer_clock
 from vs_common.qos import profile
 from vs_common.stamps import from_stamp, to_stamp
 
@@ -38,7 +38,7 @@ from .frame_clock import FrameClock
 from .lockstep import LockstepClock
 from .parameters import PARAMETERS, sensor_config, sim_model, wait_for
 from .rig import Frame, SimRig
-from .run import SimRun
+from .run import DRIVE_AHEAD_MAX, SimRun
 
 
 class SimNode(VsNode):
@@ -91,7 +91,9 @@ class SimNode(VsNode):
             self.lockstep = LockstepClock(
                 self.rig, self.run, self, self.start_timeout, timeout, self.sub_drive.topic_name
             )
-            self.create_timer(min(timeout / 4, 0.05), self.lockstep.tick)
+            self.create_timer(
+                min(timeout / 4, 0.05), self.lockstep.tick, clock=timer_clock(self)
+            )
         else:
             self.run.start = time.time()
             self.frame_clock = FrameClock(
@@ -104,7 +106,7 @@ class SimNode(VsNode):
                 self.start_timeout,
             )
             self.frame_clock.start()
-            self.create_timer(0.05, self._check_duration)
+            self.create_timer(0.05, self._check_duration, clock=timer_clock(self))
 
     # Realtime: frame k's instant is start + k T; commands take effect on arrival.
     def make_frame(self, k: int) -> bool:
@@ -138,6 +140,9 @@ class SimNode(VsNode):
                 now = time.time()
                 closing = self.run.closed_k is None
                 at = self.run.realtime_drive(stamp, now, self.rig.k)
+                if at is None:
+                    self.report("warn", f"drive stamped over {DRIVE_AHEAD_MAX:g} s ahead: ignored")
+                    return
                 if closing:
                     self.get_logger().info(
                         f"loop closed at frame {self.run.closed_k}"
