@@ -45,7 +45,6 @@ def test_a_failing_callback_is_logged_once_per_second_and_returns():
     assert service(object(), response) is response
 
 
-
 def test_timers_that_measure_wall_durations_run_on_the_steady_clock_unless_on_sim_time():
     """A step of the wall clock (the ROS clock on the live graph) holds a timer on it for the
     step; on the steady clock it cannot. Under use_sim_time they follow sim time."""

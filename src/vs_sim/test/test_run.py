@@ -83,3 +83,21 @@ def test_the_stamps_follow_the_wall_clock_and_a_far_ahead_drive_is_refused():
     assert run.realtime_drive(stamp=now + 5.0, now=now, k=70) is None  # held for 5 s: no
     assert run.drives_refused == 1 and run.drives == 0
     assert run.realtime_drive(stamp=now + 0.01, now=now, k=70) == pytest.approx(0.71)
+
+
+def test_a_schedule_the_host_cannot_keep_is_a_warning_with_its_cause():
+    run = SimRun(T, 0.0, lockstep=False)
+    run.begin(start=0.0, expect_drives=True)
+    run.frames, run.drives = 100, 100  # a second at 100 frames/s, on schedule
+    assert run.status()[:2] == ("ok", "on schedule")
+    run.frames, run.dropped = 190, 10  # the next 100 instants: 10 dropped
+    level, message, values = run.status()
+    assert (level, message) == ("warn", "host overloaded: 10.0% of 100 frame instants dropped")
+    assert values["host_overloaded"] == "true"
+    run.frames += 50  # too few instants to judge again: the verdict holds
+    assert run.status()[1].startswith("host overloaded")
+    run.frames += 50  # 100 more, none dropped: the host keeps up again
+    assert run.status()[:2] == ("warn", "frames dropped or drives late")  # the run's record
+    run.frames, run.drives, run.late_drives = 400, 200, 3  # 3 % of the drives late
+    assert run.status()[1] == "host overloaded: 3.0% of 100 drives late"
+    assert SimRun(T, 0.0, lockstep=True).overload() is None

@@ -24,6 +24,11 @@ CONNECT_SETTLE = 1.0
 DRIVE_AHEAD_MAX = 1.0
 # s: a move of the wall clock beyond this is a step (counted `clock_steps`, reported)
 CLOCK_STEP = 0.1
+# the live clock cannot keep its schedule (the host is overloaded) when more than this fraction
+# of the frame instants is dropped, or of the drives late, over at least OVERLOAD_MIN_INSTANTS
+# (the bench: 0 to 0.4 % of the instants without a drive at 500 frames/s on this 2-core host)
+OVERLOAD_FRACTION = 0.02
+OVERLOAD_MIN_INSTANTS = 100
 
 
 class SimRun:
@@ -61,6 +66,8 @@ class SimRun:
         self.board_stops = 0  # the board watchdog's stops reported so far
         self.drives_refused = 0  # drive messages without a finite velocity, or far ahead
         self.clock_steps = 0  # realtime: steps of the wall clock the frames' stamps followed
+        self._window = (0, 0, 0, 0)  # frames, dropped, drives, late at the last judgement
+        self.overloaded: str | None = None  # why the host is overloaded, at the last one
 
     # The live clock.
     def follow_wall(self, wall: float, elapsed: float) -> float:
@@ -192,11 +199,36 @@ class SimRun:
             "clock_steps": self.clock_steps,
         }
 
+    def overload(self) -> str | None:
+        """Why the host is overloaded, judged over the instants since the last judgement once
+        there are OVERLOAD_MIN_INSTANTS of them (the verdict holds until the next): more than
+        OVERLOAD_FRACTION of the frame instants dropped, or of the drives late; None when
+        not (lockstep never: it waits for the computation)."""
+        now = (self.frames, self.dropped, self.drives, self.late_drives)
+        frames, dropped, drives, late = (a - b for a, b in zip(now, self._window, strict=True))
+        instants = frames + dropped
+        if self.lockstep or instants < OVERLOAD_MIN_INSTANTS:
+            return self.overloaded
+        self._window = now
+        why = []
+        if dropped > OVERLOAD_FRACTION * instants:
+            why.append(f"{dropped / instants:.1%} of {instants} frame instants dropped")
+        if drives and late > OVERLOAD_FRACTION * drives:
+            why.append(f"{late / drives:.1%} of {drives} drives late")
+        self.overloaded = " and ".join(why) or None
+        return self.overloaded
+
     def status(self) -> tuple[str, str, dict[str, object]]:
-        """(level, message, values) of /diagnostics."""
+        """(level, message, values) of /diagnostics: a warning with the cause "host
+        overloaded" while the live clock cannot keep its schedule (`overload`)."""
+        values = self.values()
+        why = self.overload()
+        values["host_overloaded"] = "true" if why else "false"
+        if why:
+            return "warn", f"host overloaded: {why}", values
         if self.dropped or self.late_frames or self.late_drives:
-            return "warn", "frames dropped or drives late", self.values()
-        return "ok", "on schedule", self.values()
+            return "warn", "frames dropped or drives late", values
+        return "ok", "on schedule", values
 
     def end_line(self, k: int) -> str:
         """The closing line, the run complete at frame k."""
