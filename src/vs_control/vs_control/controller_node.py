@@ -266,7 +266,16 @@ class ControllerNode(VsNode):
         waits for it while a reference source is on the graph, its law held."""
         if time.monotonic() - self.started < REFERENCE_SETTLE:
             return True
-        return self.count_publishers(self.reference_sub.topic_name) > 0
+        topic = self.reference_sub.topic_name
+        if self.count_publishers(topic) == 0:
+            return False
+        self.report(
+            "warn",
+            f"waiting for the reference on {topic} (a publisher is on the"
+            " graph): law held, commanding 0",
+            period=10.0,
+        )
+        return True
 
     def on_reference(self, msg: PointStamped) -> None:
         if math.isfinite(msg.point.x):
