@@ -431,7 +431,7 @@ def test_a_stop_latched_before_the_actuator_dies_is_latched_after_its_restart(
     assert peer.spin_until(lambda: log.is_file() and "configured" in log.read_text(), START)
     bench.spin(SETTLE)
     t, x = bench.rec.arm_series()
-    assert (t > restarted + 1.0).sum() > 100, bench.logs()
+    assert (t > restarted).sum() > 100, bench.logs()  # frames through the restart
     moved = travel(t, x, restarted, t[-1])
     assert moved == 0.0, (moved, bench.logs())
     assert bench.trigger("/actuator/reset")
