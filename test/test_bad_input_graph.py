@@ -159,16 +159,21 @@ def test_bad_input_on_every_topic_is_refused_counted_and_never_reaches_the_drive
     for _ in range(50):
         send(pubs["command"], joint("velocity", [1.0], stamp("now")))
         peer.spin_until(lambda: False, 0.008)
-    # a flood at ten times the frame rate, bounded: 1 s of commands and centroids at 1 kHz
-    flood = 0
-    t_end = time.monotonic() + 1.0
-    while time.monotonic() < t_end and flood < 1000:
-        for _ in range(20):  # twenty a frame period: the peer keeps ten times the rate
-            t = to_stamp(now())
-            pubs["command"].publish(joint("velocity", [NAN if flood % 2 else 1e6], t))
-            pubs["centroid"].publish(point(NAN, NAN, 0.0, t))
-            flood += 1
-        peer.spin_until(lambda: False, 1.0 / FS)
+    # a flood at ten times the frame rate, bounded: 1000 commands, then 1000 centroids
+    rates = {}
+    for topic, bad in (
+        ("command", lambda k, t: joint("velocity", [NAN if k % 2 else 1e6], t)),
+        ("centroid", lambda k, t: point(NAN, NAN, 0.0, t)),
+    ):
+        n, start = int(10 * FS), now() + 0.1  # one second's worth, each stamped its instant
+        msgs = [bad(k, to_stamp(start + k / (10 * FS))) for k in range(n)]
+        flood, t0 = 0, time.monotonic()
+        while flood < n:
+            for _ in range(10):  # ten a frame period
+                pubs[topic].publish(msgs[flood])
+                flood += 1
+            peer.spin_until(lambda: False, max(0.0, t0 + flood / (10 * FS) - time.monotonic()))
+        rates[topic] = round(flood / (time.monotonic() - t0))
     bad_for = time.monotonic() - begun
     peer.spin_until(lambda: False, 1.5)  # the statuses of after the flood
     alive = {k: p.poll() for k, p in procs.items()}
@@ -195,7 +200,7 @@ def test_bad_input_on_every_topic_is_refused_counted_and_never_reaches_the_drive
         if worst:
             assert worst[0][1] <= bad_for + 1.5 + 2, (log.name, worst)
     print(
-        f"bad input for {bad_for:.1f} s ({flood} flood messages per topic): {len(drives)} drives,"
+        f"bad input for {bad_for:.1f} s (floods of 1000 at {rates} /s): {len(drives)} drives,"
         f" all finite, |u| <= {max(abs(u) for u in drives):.3g}; actuator refusals"
         f" { ({k: actuator.get(k) for k in ('invalid', 'future', 'stale', 'out_of_order')}) }"
     )
