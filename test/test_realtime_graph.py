@@ -58,7 +58,8 @@ def timing_faults(rep: dict) -> dict[str, float]:
     after their instant at the actuator. Empty when every instant got its drive on time."""
     faults: dict[str, float] = {}
     for node, keys in (
-        ("sim", ("frames_dropped", "drive_instants_missing", "drives_late")),
+        # the sim's own verdict first: the windows of the run it found the host overloaded in
+        ("sim", ("overloaded_windows", "frames_dropped", "drive_instants_missing", "drives_late")),
         ("tracker", ("images_missing",)),
         ("actuator", ("commands_late",)),
     ):

@@ -93,7 +93,7 @@ def test_a_schedule_the_host_cannot_keep_is_a_warning_with_its_cause():
     run.frames, run.dropped = 190, 10  # the next 100 instants: 10 dropped
     level, message, values = run.status()
     assert (level, message) == ("warn", "host overloaded: 10.0% of 100 frame instants dropped")
-    assert values["host_overloaded"] == "true"
+    assert values["host_overloaded"] == "true" and values["overloaded_windows"] == 1
     run.frames += 50  # too few instants to judge again: the verdict holds
     assert run.status()[1].startswith("host overloaded")
     run.frames += 50  # 100 more, none dropped: the host keeps up again

@@ -68,6 +68,7 @@ class SimRun:
         self.clock_steps = 0  # realtime: steps of the wall clock the frames' stamps followed
         self._window = (0, 0, 0, 0)  # frames, dropped, drives, late at the last judgement
         self.overloaded: str | None = None  # why the host is overloaded, at the last one
+        self.overloaded_windows = 0  # judgements that found it overloaded, over the run
 
     # The live clock.
     def follow_wall(self, wall: float, elapsed: float) -> float:
@@ -216,6 +217,7 @@ class SimRun:
         if drives and late > OVERLOAD_FRACTION * drives:
             why.append(f"{late / drives:.1%} of {drives} drives late")
         self.overloaded = " and ".join(why) or None
+        self.overloaded_windows += self.overloaded is not None
         return self.overloaded
 
     def status(self) -> tuple[str, str, dict[str, object]]:
@@ -224,6 +226,7 @@ class SimRun:
         values = self.values()
         why = self.overload()
         values["host_overloaded"] = "true" if why else "false"
+        values["overloaded_windows"] = self.overloaded_windows
         if why:
             return "warn", f"host overloaded: {why}", values
         if self.dropped or self.late_frames or self.late_drives:
