@@ -18,6 +18,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
         build_graph,
         closing_lines,
         compose,
+        keep_stops,
         launch,
         launch_composed,
         node_errors,
@@ -63,6 +64,7 @@ def cmd_launch(args: argparse.Namespace) -> int:
 
     logs = Path(args.logs) if args.logs else Path(tempfile.mkdtemp(prefix="vs-launch-"))
     composed = [x for x in (args.compose or "").split(",") if x]
+    keep_stops(nodes, logs)  # composed or not, the actuator's latched stop in the run's logs
 
     def run() -> int:
         if args.composed:
