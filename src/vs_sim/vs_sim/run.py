@@ -5,7 +5,9 @@ ends (after `duration` s of frames, or with the last frame an experiment announc
 figures of its status and its closing line.
 
 Times: on the live clock (realtime) stamps are wall-clock seconds and frame k's instant is
-start + k T; in lockstep they are sim seconds and frame k's instant is k T.
+start + k T, kept on the monotonic clock (a step of the wall clock moves `start`, the stamps
+follow it, the schedule does not); in lockstep they are sim seconds and frame k's instant is
+k T.
 """
 
 from __future__ import annotations
@@ -18,6 +20,15 @@ EPS = 1e-9  # s: stamps this close are the same instant
 # wall s from the graph looking connected to frame 0 (realtime), or from the rest connected to
 # frame 0 open loop while no command source is on the graph (lockstep)
 CONNECT_SETTLE = 1.0
+# s: the furthest ahead a drive may be stamped (vs launch's largest actuation delay)
+DRIVE_AHEAD_MAX = 1.0
+# s: a move of the wall clock beyond this is a step (counted `clock_steps`, reported)
+CLOCK_STEP = 0.1
+# the live clock cannot keep its schedule (the host is overloaded) when more than this fraction
+# of the frame instants is dropped, or of the drives late, over at least OVERLOAD_MIN_INSTANTS
+# (the bench: 0 to 0.4 % of the instants without a drive at 500 frames/s on this 2-core host)
+OVERLOAD_FRACTION = 0.02
+OVERLOAD_MIN_INSTANTS = 100
 
 
 class SimRun:
@@ -53,8 +64,26 @@ class SimRun:
         self.closed_k: int | None = None  # realtime: the frame the first drive arrived for
         self.last_frame_stamp: float | None = None  # announced on vs/last_frame
         self.board_stops = 0  # the board watchdog's stops reported so far
+        self.drives_refused = 0  # drive messages without a finite velocity, or far ahead
+        self.clock_steps = 0  # realtime: steps of the wall clock the frames' stamps followed
+        self._window = (0, 0, 0, 0)  # frames, dropped, drives, late at the last judgement
+        self.overloaded: str | None = None  # why the host is overloaded, at the last one
+        self.overloaded_windows = 0  # judgements that found it overloaded, over the run
 
     # The live clock.
+    def follow_wall(self, wall: float, elapsed: float) -> float:
+        """The wall clock reads `wall` (s) `elapsed` monotonic s after frame 0: when it has
+        moved from the frames' base by more than half a frame (a step, or NTP's slew summed
+        up), the base follows it, as a camera stamping with the system clock would; returns
+        the shift (0: none). The frames keep their monotonic schedule."""
+        shift = wall - (self.start + elapsed)
+        if abs(shift) <= 0.5 * self.period:
+            return 0.0
+        self.start += shift
+        if abs(shift) > CLOCK_STEP:
+            self.clock_steps += 1
+        return shift
+
     def begin(self, start: float, expect_drives: bool) -> None:
         """Frame 0 at wall-clock `start` (s); `expect_drives`: a command source is on the
         graph, so `duration` counts from the loop closing."""
@@ -72,12 +101,16 @@ class SimRun:
         self.dropped += to - k
         return to
 
-    def realtime_drive(self, stamp: float, now: float, k: int) -> float:
+    def realtime_drive(self, stamp: float, now: float, k: int) -> float | None:
         """A drive stamped `stamp` (wall s) arriving at wall `now` (s) while frame k is the
         latest: counted; the instant it takes effect, s from frame 0 (its stamp, or on arrival
-        when later: late). The first one closes the loop at frame k."""
+        when later: late), or None for one stamped more than DRIVE_AHEAD_MAX ahead (refused,
+        counted: a board would otherwise hold it that long). The first closes the loop."""
         now -= self.start
         at = stamp - self.start
+        if at - now > DRIVE_AHEAD_MAX:
+            self.drives_refused += 1
+            return None
         self.drives += 1
         self.drive_slots.add(stamp)
         if self.closed_k is None:  # the drive for the frame just produced
@@ -163,13 +196,42 @@ class SimRun:
             "drives_late": self.late_drives,
             "drives_late_max_ms": f"{self.late_drive_max * 1e3:.3f}",
             "board_watchdog_stops": self.board_stops,
+            "drives_refused": self.drives_refused,
+            "clock_steps": self.clock_steps,
         }
 
+    def overload(self) -> str | None:
+        """Why the host is overloaded, judged over the instants since the last judgement once
+        there are OVERLOAD_MIN_INSTANTS of them (the verdict holds until the next): more than
+        OVERLOAD_FRACTION of the frame instants dropped, or of the drives late; None when
+        not (lockstep never: it waits for the computation)."""
+        now = (self.frames, self.dropped, self.drives, self.late_drives)
+        frames, dropped, drives, late = (a - b for a, b in zip(now, self._window, strict=True))
+        instants = frames + dropped
+        if self.lockstep or instants < OVERLOAD_MIN_INSTANTS:
+            return self.overloaded
+        self._window = now
+        why = []
+        if dropped > OVERLOAD_FRACTION * instants:
+            why.append(f"{dropped / instants:.1%} of {instants} frame instants dropped")
+        if drives and late > OVERLOAD_FRACTION * drives:
+            why.append(f"{late / drives:.1%} of {drives} drives late")
+        self.overloaded = " and ".join(why) or None
+        self.overloaded_windows += self.overloaded is not None
+        return self.overloaded
+
     def status(self) -> tuple[str, str, dict[str, object]]:
-        """(level, message, values) of /diagnostics."""
+        """(level, message, values) of /diagnostics: a warning with the cause "host
+        overloaded" while the live clock cannot keep its schedule (`overload`)."""
+        values = self.values()
+        why = self.overload()
+        values["host_overloaded"] = "true" if why else "false"
+        values["overloaded_windows"] = self.overloaded_windows
+        if why:
+            return "warn", f"host overloaded: {why}", values
         if self.dropped or self.late_frames or self.late_drives:
-            return "warn", "frames dropped or drives late", self.values()
-        return "ok", "on schedule", self.values()
+            return "warn", "frames dropped or drives late", values
+        return "ok", "on schedule", values
 
     def end_line(self, k: int) -> str:
         """The closing line, the run complete at frame k."""

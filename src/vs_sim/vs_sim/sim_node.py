@@ -30,7 +30,7 @@ from sensor_msgs.msg import CameraInfo, Image, JointState
 from vs_common import topics as T
 from vs_common.camera_info import camera_info
 from vs_common.diagnostics import StatusPublisher
-from vs_common.node import VsNode, run
+from vs_common.node import VsNode, run, timer_clock
 from vs_common.qos import profile
 from vs_common.stamps import from_stamp, to_stamp
 from vs_model.errors import ModelError
@@ -40,7 +40,7 @@ from .frame_clock import FrameClock
 from .lockstep import LockstepClock
 from .parameters import PARAMETERS, sensor_config, sim_model, switched_model, wait_for
 from .rig import Frame, SimRig
-from .run import SimRun
+from .run import DRIVE_AHEAD_MAX, SimRun
 
 
 class SimNode(VsNode):
@@ -94,7 +94,9 @@ class SimNode(VsNode):
             self.lockstep = LockstepClock(
                 self.rig, self.run, self, self.start_timeout, timeout, self.sub_drive.topic_name
             )
-            self.create_timer(min(timeout / 4, 0.05), self.lockstep.tick)
+            self.create_timer(
+                min(timeout / 4, 0.05), self.lockstep.tick, clock=timer_clock(self)
+            )
         else:
             self.run.start = time.time()
             self.frame_clock = FrameClock(
@@ -107,7 +109,7 @@ class SimNode(VsNode):
                 self.start_timeout,
             )
             self.frame_clock.start()
-            self.create_timer(0.05, self._check_duration)
+            self.create_timer(0.05, self._check_duration, clock=timer_clock(self))
         self.add_on_set_parameters_callback(self.on_parameters)
 
     def on_parameters(self, params: list) -> SetParametersResult:
@@ -147,6 +149,7 @@ class SimNode(VsNode):
 
     def on_drive(self, msg: JointState) -> None:
         if not msg.velocity or not math.isfinite(msg.velocity[0]):
+            self.run.drives_refused += 1
             self.report("warn", "drive message without a finite velocity[0]: ignored")
             return
         u = float(msg.velocity[0])
@@ -162,6 +165,9 @@ class SimNode(VsNode):
                 now = time.time()
                 closing = self.run.closed_k is None
                 at = self.run.realtime_drive(stamp, now, self.rig.k)
+                if at is None:
+                    self.report("warn", f"drive stamped over {DRIVE_AHEAD_MAX:g} s ahead: ignored")
+                    return
                 if closing:
                     self.get_logger().info(
                         f"loop closed at frame {self.run.closed_k}"
