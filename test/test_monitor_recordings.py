@@ -2,11 +2,11 @@
 200 frames/s, the deadbeat (step), the 2 px excitation on, the camera's exposure halving
 (1.0 to 0.5) mid-run; replayed from the bag as `vs analyze monitor` does.
 
-Measured (seed 0): the change at 6.3 s is flagged by the window 6.5 to 9.5 s (3.2 s after it;
-the window 5.5 to 8.5 s, 2.2 s of it after the change, still fits at 0.92 of noise, its
-period-to-period scatter raised by the change) and named by the first window after the last
-fitting one, 8.5 to 11.5 s (5.2 s after the change): exposure, fraction 0.503; 57 windows of
-an unchanged 60 s run: no alarm, largest noise ratio 0.33 (limit 1.60).
+Measured (seed 0): the change at 6.3 s is flagged by the window 6 to 9 s (2.7 s after it;
+the window 5 to 8 s, 1.7 s of it after the change, still fits at 0.45 of noise) and named by
+the first window from that one's end on, 9 to 12 s (5.7 s after the change): exposure,
+fraction 0.503; 57 windows of an unchanged 60 s run: no alarm, largest noise ratio 0.33
+(limit 1.60).
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def servo(seconds: float, change_s: float | None = None) -> ServoRun:
 
 
 def test_the_halved_exposure_is_flagged_and_named_from_the_bag(tmp_path):
-    write_servo_bag(servo(11.5, CHANGE_S), tmp_path / "servo")
+    write_servo_bag(servo(13.0, CHANGE_S), tmp_path / "servo")
     replay = monitor_bag(tmp_path / "servo", DESIGN, 3.0)
     before = [w for w in replay.windows if w.end_s <= CHANGE_S]
     after = [w for w in replay.windows if w.start_s >= CHANGE_S]

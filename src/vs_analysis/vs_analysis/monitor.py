@@ -35,7 +35,7 @@ from .frequency import AnalysisError, Segment
 from .scoring import P_EXPLAINED, Scoring
 
 DEFAULT_WINDOW_S = 3.0
-NOT_YET = "it may hold the change: named from the window after the last fitting one"
+NOT_YET = "it may hold the change: named from the first window after it"
 MAX_REFERENCE_GAPS = 0.05  # of the reference's frames
 MAX_FILLED = 0.05  # of a window's frames, per role
 TRANSIENT_PERIODS = 1  # periods left out at the start: the loop's transient
@@ -249,26 +249,36 @@ def judge(m: Measurement, model: LoopModel) -> tuple[bool, float, float]:
 
 class WindowJudge:
     """The verdict on successive windows of a run against one model, naming the effect of a
-    window that does not fit. A window that overlaps the last one that fitted may hold the
-    change and the physics before it: it is flagged, not diagnosed (its effect is None); the
-    first window after the last fitting one names it. The search (seconds a window) runs
-    again on a window that overlaps the last diagnosed one only when the model that diagnosis
-    found does not fit it."""
+    window that does not fit. After windows that fitted, the first that does not (F) holds
+    the change or follows it: the change is before F's end, so a window starting before it
+    may hold the physics before the change and is flagged, not diagnosed (its effect None);
+    the first window from F's end on names it. (The first window after the last fitting one
+    is not enough: with windows left out or skipped, it can still hold the change.) When no
+    window has fitted yet, the model never fitted and every window is diagnosed. The search
+    (seconds a window) runs again on a window that overlaps the last diagnosed one only when
+    the model that diagnosis found does not fit it."""
 
     def __init__(self, model: LoopModel, name_effects: bool = True) -> None:
         self.model = model
         self.name_effects = name_effects
         self.last: DiagnosisResult | None = None
         self.last_end = 0  # the frame after the last diagnosed window
-        self.fit_end = 0  # the frame after the last window that fitted
+        self.fitted = False  # a window has fitted
+        self.change_by: int | None = None  # the end of F, while the windows do not fit
+
+    def _change_by(self, end: int) -> int:
+        """The frame by which the change happened: the end of the first window not fitting."""
+        if self.change_by is None:
+            self.change_by = end
+        return self.change_by
 
     def verdict(self, m: Measurement, first: int, frames: int) -> WindowVerdict:
         """The verdict on measurement `m` of frames [first, first + frames) at m.fs."""
         fits, ratio, threshold = judge(m, self.model)
         effect, params, note = None, None, ""
         if fits:
-            self.fit_end = max(self.fit_end, first + frames)
-        elif first < self.fit_end:
+            self.fitted, self.change_by = True, None
+        elif self.fitted and first < self._change_by(first + frames):
             note = NOT_YET
         elif self.name_effects:
             last = self.last

@@ -28,7 +28,7 @@ SETTINGS = ServoSettings(
     kind="deadbeat", frame_rate=FS, actuation_delay=0.005, interaction_gain=100.0, reference="step"
 )
 DELAY = ["compute_delay:seconds=0.005"]  # the rig's actuation delay, as the actuator's
-CHANGE_S, STEP_S, STEP_PX = 6.3, 12.0, 30.0
+CHANGE_S, STEP_S, STEP_PX = 6.3, 14.0, 30.0
 STEPS = [2.0, STEP_PX, 4.0, 0.0, STEP_S, STEP_PX]
 
 
