@@ -71,3 +71,35 @@ def test_a_step_of_the_wall_clock_moves_the_stamps_not_the_schedule(monkeypatch)
     stamps = {k: s for k, _, s in frames}
     assert 3599.9 < stamps[5] - stamps[7] + 0.02 < 3600.1  # the stamps stepped back with it
     assert run.clock_steps == 1 and any(k == -1 for k, _, _ in made)  # reported once
+
+
+def test_a_late_frame_or_a_split_clock_read_leaves_the_stamps_on_their_grid(monkeypatch):
+    """Frames made late (the thread held 3 ms at 200 frames/s) and a read of the wall clock
+    that a preemption delays by 3 ms (more than half a frame) are no step: every stamp stays
+    start + k T. Read apart from the monotonic clock, such a read moved the stamps by 3 ms,
+    and the recorder then counted every later frame as one missing (3323 of 8149)."""
+    monkeypatch.setattr("vs_sim.frame_clock.CONNECT_SETTLE", 0.0)
+    run = SimRun(0.005, 0.1, lockstep=False)
+    start: list[float] = []
+    reads = [0]
+    stamps: list[float] = []
+
+    def wall() -> float:  # now and then preempted for 3 ms before it reads
+        reads[0] += 1
+        if reads[0] % 7 == 0:
+            time.sleep(0.003)
+        return time.time()
+
+    def make(k: int) -> bool:
+        if not start:
+            start.append(run.start)
+        stamps.append(run.start + k * run.period - start[0] - k * run.period)
+        time.sleep(0.003 if k % 5 == 0 else 0.0)  # late now and then
+        return True
+
+    clock = FrameClock(
+        run, threading.Lock(), make, lambda: True, lambda: False, lambda *a: None, 5.0, wall=wall
+    )
+    clock.start()
+    clock.thread.join(timeout=5.0)
+    assert stamps and max(abs(s) for s in stamps) < 1e-6 and run.clock_steps == 0

@@ -81,7 +81,7 @@ class FrameClock:
                 return
             elapsed = self.mono() - origin
             with self.lock:
-                shift = run.follow_wall(self.wall(), elapsed)
+                shift = self._wall_shift(origin)
             if abs(shift) > CLOCK_STEP:
                 self.report(
                     "warn",
@@ -103,3 +103,14 @@ class FrameClock:
                 )
             if run.clock_done(k):
                 return
+
+    def _wall_shift(self, origin: float) -> float:
+        """The wall clock's shift from the frames' base (SimRun.follow_wall), read with the
+        monotonic clock back to back: a read pair that a preemption split by more than a
+        tenth of a frame is no reading (0), or the split would pass for a step."""
+        before = self.wall()
+        mono = self.mono()
+        after = self.wall()
+        if after - before > 0.1 * self.run.period:
+            return 0.0
+        return self.run.follow_wall(0.5 * (before + after), mono - origin)
