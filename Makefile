@@ -12,7 +12,7 @@ DEMO_OUT ?= demo_out
 # DDS stays on this host unless the user says otherwise.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 
-.PHONY: all setup demo test lint typecheck bench clean browser smoke
+.PHONY: all setup demo test lint typecheck bench soak clean browser smoke
 
 all: demo
 
@@ -71,6 +71,13 @@ smoke: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m bench
+
+# 10 minutes of the live servo at 500 frames/s with recording, then 10 of a multisine
+# identification: memory, latency drift, frames without a drive, the bag's completeness
+# (not part of `make test`; SOAK_MINUTES=2 for a shorter look).
+SOAK_MINUTES ?= 10
+soak: $(STAMP)
+	$(BIN)/python -m bench.soak --minutes $(SOAK_MINUTES)
 
 # src/*/build: the copies setuptools leaves beside each package when it is installed
 clean:

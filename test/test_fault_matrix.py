@@ -128,7 +128,9 @@ class Bench:
     it, a peer recording the true arm and the drives, a reference source (a 1 Hz sine, held
     from `hold()` on) for the servo graph; kill and restart any node by its pid."""
 
-    def __init__(self, processes, peer, tmp_path: Path, graph: str, record: bool) -> None:
+    def __init__(
+        self, processes, peer, tmp_path: Path, graph: str, record: bool, monitor: bool = False
+    ) -> None:
         from diagnostic_msgs.msg import DiagnosticArray
         from geometry_msgs.msg import PointStamped
         from rclpy.qos import QoSProfile, qos_profile_sensor_data
@@ -140,7 +142,7 @@ class Bench:
         self.processes, self.peer, self.dir, self.graph = processes, peer, tmp_path, graph
         bag = str(tmp_path / "bag") if record else None
         sets = ["controller.model=paper"] if graph == "servo" else []
-        nodes = build_graph(graph, True, "realtime", FS, 0.0, bag, sets)
+        nodes = build_graph(graph, True, "realtime", FS, 0.0, bag, sets, monitor=monitor)
         keep_stops(nodes, tmp_path)  # as vs launch runs them
         self.nodes = {n.name: n for n in nodes}
         self.rec = Record()
@@ -272,9 +274,15 @@ class Bench:
     def wait_restarted(self, name: str, since: float) -> None:
         """Until the restarted `name` has joined the loop (at most START s): the board gets
         non-zero drives again (the recorder: it matched the loop's publishers)."""
-        if name == "recorder":
-            log = self.dir / "recorder.2.log"
-            done = lambda: log.is_file() and "matched the publishers" in log.read_text()  # noqa: E731
+        if name in ("recorder", "monitor"):  # it matched the loop; it judged a window again
+            log, said = (
+                self.dir / f"{name}.2.log",
+                {
+                    "recorder": "matched the publishers",
+                    "monitor": "the design model",
+                }[name],
+            )
+            done = lambda: log.is_file() and said in log.read_text()  # noqa: E731
         else:
             done = lambda: any(at > since and u != 0.0 for at, _, u in self.rec.drives)  # noqa: E731
         assert self.peer.spin_until(done, START), self.logs()
@@ -302,7 +310,9 @@ def first_zero_drive(rec: Record, after: float) -> float | None:
     return next((s for at, s, u in rec.drives if at > after and u == 0.0), None)
 
 
-@pytest.mark.parametrize("victim", ["tracker", "controller", "actuator", "sim", "recorder"])
+@pytest.mark.parametrize(
+    "victim", ["tracker", "controller", "actuator", "sim", "recorder", "monitor"]
+)
 def test_a_node_of_the_servo_graph_killed_mid_motion_and_started_again(
     processes, peer, tmp_path, victim
 ):
@@ -310,7 +320,9 @@ def test_a_node_of_the_servo_graph_killed_mid_motion_and_started_again(
     still within the watchdog's window (the actuator's; the board's when the actuator itself
     died; the recorder's death stops nothing); started again, the loop closes and the arm goes
     to the held reference without straying beyond it by more than a pixel."""
-    bench = Bench(processes, peer, tmp_path, "servo", record=victim == "recorder")
+    bench = Bench(
+        processes, peer, tmp_path, "servo", record=victim == "recorder", monitor=victim == "monitor"
+    )
     bench.start_all()
     bench.wait_moving()
     bench.spin(0.5)
@@ -326,9 +338,10 @@ def test_a_node_of_the_servo_graph_killed_mid_motion_and_started_again(
         assert zero is not None, bench.logs()
         stop = zero - killed
         stood = x[-1]
-    elif victim == "recorder":
-        assert still_from(t, x, killed, restarted) is None  # the loop goes on
-        assert travel(t, x, killed, restarted) > 5.0
+    elif victim in ("recorder", "monitor"):  # the loop goes on (the monitor's excitation
+        # moves the arm about the held reference)
+        assert still_from(t, x, killed, restarted) is None
+        assert travel(t, x, killed, restarted) > (5.0 if victim == "recorder" else 1.0)
         stop = math.nan
     else:
         still = still_from(t, x, killed, restarted)
@@ -348,6 +361,9 @@ def test_a_node_of_the_servo_graph_killed_mid_motion_and_started_again(
     if victim == "recorder":
         jump = 0.0
         assert travel(t, x, restarted, t[-1]) > 5.0
+    elif victim == "monitor":  # about the held reference, the excitation's 2 px
+        jump = float(np.max(np.abs(x[after] - ref))) - 2.0
+        assert jump < 1.0, (jump, ref)
     else:
         jump = excursion(t, x, restarted, stood, ref)
         assert abs(x[-1] - ref) < 1.0, (x[-1], ref)  # at the reference again
@@ -360,7 +376,7 @@ def test_a_node_of_the_servo_graph_killed_mid_motion_and_started_again(
     bench.no_traceback()
     processes.stop_all()
     bound = {"actuator": BOARD_WATCHDOG}.get(victim, WATCHDOG)
-    if victim != "recorder":
+    if victim not in ("recorder", "monitor"):
         # the window, the check's period, the held command's actuation delay, a frame's
         # resolution, and a loaded host's hold
         assert 0.0 <= stop < bound + 0.2, stop

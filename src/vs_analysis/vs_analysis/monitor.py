@@ -100,13 +100,15 @@ def _held(x: np.ndarray) -> np.ndarray:
 @dataclass(frozen=True)
 class ServoSeries:
     """A servo run on the frame grid (NaN where a frame is missing): frame rate (Hz), the
-    centroid x (px), the encoder (rad), the command and the reference (px, optional)."""
+    centroid x (px), the encoder (rad), the command and the reference (px, optional), and
+    the stamp of its frame 0 when known."""
 
     fs: float
     centroid: np.ndarray
     encoder: np.ndarray
     command: np.ndarray
     reference: np.ndarray | None = None
+    t0: float = math.nan  # the stamp of frame 0, s (a recording's)
 
     @property
     def frames(self) -> int:

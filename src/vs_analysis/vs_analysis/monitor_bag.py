@@ -2,20 +2,22 @@
 (vs_analysis.monitor) replayed on a recorded servo run.
 
 Any bag with the centroid, the encoder and the command (compare's topic roles) will do; the
-excited lines come from the reference recorded on control/reference_active (its spectrum,
-multisine.find_layout) unless given. Times are seconds from the first frame.
+excited lines are those the controller announced on control/excitation when the bag holds
+them, else found from the reference recorded on control/reference_active (its spectrum,
+multisine.find_layout), unless given. Times are seconds from the first frame.
 """
 
 from __future__ import annotations
 
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from vs_bags.reader import BagError, read_series
+from vs_bags.reader import BagError, read_series, read_text
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
 from vs_model.modelfile import load
@@ -33,6 +35,7 @@ from .monitor import (
 from .report import pyplot
 
 REFERENCE_TOPIC = "/control/reference_active"
+EXCITATION_TOPIC = "/control/excitation"
 
 
 def read_servo(bag: str | Path, topics: dict[str, str] | None = None) -> ServoSeries:
@@ -67,8 +70,24 @@ def read_servo(bag: str | Path, topics: dict[str, str] | None = None) -> ServoSe
             s = at_frames(s, cam.stamp, interpolate)
         placed[role] = grid.place(s.stamp, s.value, n)
     return ServoSeries(
-        grid.fs, placed["centroid"], placed["encoder"], placed["command"], placed.get("reference")
+        grid.fs,
+        placed["centroid"],
+        placed["encoder"],
+        placed["command"],
+        placed.get("reference"),
+        grid.k0 / grid.fs,
     )
+
+
+def recorded_lines(bag: str | Path, s: ServoSeries) -> ExcitedLines | None:
+    """The excitation the controller announced on control/excitation, when the bag holds it:
+    its lines, and its frame 0 on the series' grid (None otherwise)."""
+    texts = read_text(bag, EXCITATION_TOPIC)
+    if not texts:
+        return None
+    meta = json.loads(texts[-1])
+    start = int(round((float(meta["start_stamp"]) - s.t0) * s.fs))
+    return replace(ExcitedLines.from_metadata(meta), start=start)
 
 
 def monitor_bag(
@@ -79,8 +98,10 @@ def monitor_bag(
     lines: ExcitedLines | None = None,
     topics: dict[str, str] | None = None,
 ) -> MonitorReplay:
-    """The monitor's verdict on every window of a recorded servo run (vs_analysis.monitor)."""
-    return monitor(read_servo(bag, topics), model, window_s, hop_s, lines)
+    """The monitor's verdict on every window of a recorded servo run (vs_analysis.monitor);
+    the lines those the bag records on control/excitation, else found from the reference."""
+    s = read_servo(bag, topics)
+    return monitor(s, model, window_s, hop_s, lines or recorded_lines(bag, s))
 
 
 def draw(replay: MonitorReplay, path: Path) -> None:
