@@ -91,6 +91,10 @@ def test_the_monitor_flags_a_halved_exposure_and_the_redesign_fits_again(peer, t
     assert "physics switched from frame" in sim_log and "ExposureAveraging(fraction=0.5)" in sim_log
     controller_log = (tmp_path / "logs" / "controller.log").read_text()
     assert "switched bumplessly" in controller_log
+    from vs_model.modelfile import load  # the offer as a model file beside the logs
+
+    written = load(str(tmp_path / "logs" / "offered_model.yaml")).effect("exposure")
+    assert written is not None and written["fraction"] == pytest.approx(0.5, rel=0.1)
     assert flagged_after < 12.0
     recorder_log = (tmp_path / "logs" / "recorder.log").read_text()
     kept, lost = map(

@@ -552,10 +552,12 @@ def death_line(name: str, code: int, last: str) -> str:
 def keep_stops(nodes: list[NodeSpec], log_dir: Path) -> None:
     """The actuator keeps a latched stop in the run's log folder (unless told where): killed
     and started again within the run, it starts stopped (vs_actuator.stop_file); a new run
-    starts clear."""
+    starts clear. The monitor writes its offered model there too (offered_model.yaml)."""
     for n in nodes:
         if n.exe == "actuator_node":
             n.params.setdefault("stop_file", str(log_dir / f"{n.name}.stop"))
+        if n.exe == "monitor_node":  # the offered model beside the logs, as a model file
+            n.params.setdefault("offer_file", str(log_dir / "offered_model.yaml"))
 
 
 def launch(
