@@ -107,3 +107,23 @@ def test_two_percent_of_the_frames_lost_at_random_change_no_verdict():
     assert len(verdicts) + len(left_out) == len(whole)
     assert all(v.fits == by_start[v.start_s].fits for v in verdicts)
     assert max(v.noise_ratio for v in verdicts if v.end_s <= CHANGE_S) < 0.5
+
+
+def test_a_sample_stamped_far_ahead_is_refused_and_the_windows_go_on():
+    """A bad stamp an hour ahead would make every window due at once and blind the monitor
+    until the loop caught up; refused (counted), the verdicts are the whole run's."""
+    run, lines = _run()
+    live = LiveMonitor(FS, lines, ORIGIN, 3.0)
+    judge, verdicts = new_judge(DESIGN, FS), []
+    for k in range(1200):
+        t = ORIGIN + k / FS
+        live.add("centroid", t, float(run.centroid[k]))
+        live.add("encoder", t, float(run.encoder[k]))
+        live.add("command", t, float(run.command[k]))
+        if k == 500:
+            live.add("command", t + 3600.0, 0.0)
+        due = live.due()
+        if due is not None:
+            verdicts.append(judge_window(judge, due, lines))
+    assert live.refused == 1
+    assert [v.start_s for v in verdicts] == [v.start_s for v in _whole() if v.end_s < 6.0]

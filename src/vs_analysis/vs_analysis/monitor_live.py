@@ -31,6 +31,7 @@ from .monitor import (
 
 ROLES = ("centroid", "encoder", "command")
 MARGIN_FRAMES = 2
+MAX_AHEAD_S = 2.0  # a sample stamped further ahead of the latest is refused (a bad stamp)
 
 
 @dataclass(frozen=True)
@@ -56,6 +57,7 @@ class LiveMonitor:
         self.samples: dict[str, dict[int, float]] = {r: {} for r in (*ROLES, "reference")}
         self.latest = dict.fromkeys(ROLES, -1)
         self.skipped = 0  # due windows passed over (a judge busy, a window with gaps)
+        self.refused = 0  # samples stamped far ahead of the loop's latest
 
     @property
     def window_s(self) -> float:
@@ -70,6 +72,10 @@ class LiveMonitor:
         stamped `stamp` s."""
         k = self.frame(stamp)
         if k < 0 or not math.isfinite(value):
+            return
+        latest = max(self.latest.values())
+        if latest >= 0 and k > latest + MAX_AHEAD_S * self.fs:  # a stamp from the future
+            self.refused += 1
             return
         self.samples[role][k] = float(value)
         if role in self.latest and k > self.latest[role]:

@@ -34,7 +34,7 @@ from vs_analysis.monitor import DEFAULT_WINDOW_S, ExcitedLines, WindowJudge, Win
 from vs_analysis.monitor_live import LiveMonitor, new_judge
 from vs_common import topics as T
 from vs_common.diagnostics import StatusPublisher
-from vs_common.node import VsNode, run
+from vs_common.node import VsNode, run, timer_clock
 from vs_common.parameters import Parameter, ParameterSchema, StartupError, qos_parameter
 from vs_common.qos import deep, profile
 from vs_common.stamps import from_stamp
@@ -86,9 +86,7 @@ class MonitorNode(VsNode):
         self.model: LoopModel | None = None
         self.live: LiveMonitor | None = None
         self.judge: WindowJudge | None = None
-        self.model_version = (
-            0  # counts the models judged against: a verdict on an old one is dropped
-        )
+        self.model_version = 0  # the models judged against: a verdict on an old one is dropped
         self.worker = judging_process()
         self.pending: tuple[int, Future[tuple[WindowVerdict | str, WindowJudge]]] | None = None
         self.verdict: WindowVerdict | None = None
@@ -112,7 +110,7 @@ class MonitorNode(VsNode):
         self.create_subscription(String, T.DESIGN_MODEL.name, self.on_design_model, latched)
         self.pub_offer = self.create_publisher(String, T.MODEL_OFFER.name, latched)
         self.status = StatusPublisher(self, self.diagnostics)
-        self.create_timer(0.1, self.tick)
+        self.create_timer(0.1, self.tick, clock=timer_clock(self))
 
     # Inputs.
     def _sample(self, role: str) -> Callable[[PointStamped | JointState], None]:
@@ -234,8 +232,9 @@ class MonitorNode(VsNode):
             waiting = "collecting the first window"
         window = self.live.window_s if self.live is not None else self.window
         level, message, values = verdict_status(self.verdict, window, waiting)
-        skipped = self.live.skipped if self.live is not None else 0
-        return level, message, {**values, **self.counts, "skipped": skipped}
+        live = self.live
+        skipped, refused = (live.skipped, live.refused) if live is not None else (0, 0)
+        return level, message, {**values, **self.counts, "skipped": skipped, "refused": refused}
 
     def destroy_node(self) -> None:
         self.worker.shutdown(wait=True, cancel_futures=True)
