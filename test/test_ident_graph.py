@@ -163,8 +163,20 @@ def test_calibrate_waits_for_the_trackers_centroids_before_it_estimates(ros_doma
 
 LOOP_TOPICS_EXCEPT = ("/diagnostics",)  # status: its values and stamps are wall-clock
 # latched lifecycle states: the recorder may join before or after a node's activation, so a bag
-# opens with the latest state or with the one before it; only the last is the experiment's
+# opens with the latest state or with the one before it, and the state's heartbeat repeats it
+# on the wall clock; only the last is the experiment's
 STATE_TOPICS = ("/actuator/state",)
+
+
+def state_values(raw: bytes) -> dict[str, str]:
+    """A recorded actuator state's values but `active_since` (the clock's reading when it
+    became active: the heartbeat republishes it, and two runs' clocks differ)."""
+    from rosbags.typesys import Stores, get_typestore
+
+    msg = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(
+        raw, "diagnostic_msgs/msg/DiagnosticStatus"
+    )
+    return {kv.key: kv.value for kv in msg.values if kv.key != "active_since"}
 
 
 def lockstep_ident_bag(tmp_path: Path, tag: str) -> tuple[dict[str, list[bytes]], str]:
@@ -214,8 +226,8 @@ def test_lockstep_identification_runs_are_identical_and_end_at_a_frame(ros_domai
     assert [len(a[t]) for t in loop] == [frames] * 3
     assert sorted(a) == sorted(b)
     for topic in a:
-        if topic in STATE_TOPICS:
-            assert a[topic][-1] == b[topic][-1], topic
+        if topic in STATE_TOPICS:  # the last state, but when it began (a clock reading)
+            assert state_values(a[topic][-1]) == state_values(b[topic][-1]), topic
         else:
             assert a[topic] == b[topic], topic
     # each frame once, in order, from frame 0; the last command stops the arm

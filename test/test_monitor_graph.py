@@ -57,13 +57,17 @@ def test_the_monitor_flags_a_halved_exposure_and_the_redesign_fits_again(peer, t
     )
     try:
         assert peer.spin_until(lambda: status.fits("true", 1), 40.0), status.values
+        # the change while the latest verdict fits (a loaded host's late drives can make a
+        # window miss: 2.12 against the limit 1.77 seen once in a CI run)
+        before = int(status.values["windows"])
+        assert peer.spin_until(lambda: status.fits("true", before), 20.0), status.values
         before = int(status.values["windows"])
         vs = [str(BIN / "vs"), "set", "sim.effects", "['exposure:fraction=0.5']"]
         said = subprocess.run(vs, capture_output=True, text=True, timeout=30.0)
         assert said.returncode == 0 and "set" in said.stdout, said.stdout + said.stderr
         changed = time.monotonic()
         # flagged within a window, a hop and the diagnosis of the window that saw it
-        assert peer.spin_until(lambda: status.fits("false"), 15.0), status.values
+        assert peer.spin_until(lambda: status.fits("false", before), 15.0), status.values
         flagged_after = time.monotonic() - changed
         # named by the first window after the last that fitted (an earlier may hold the change)
         assert peer.spin_until(lambda: "effect" in status.values, 25.0), status.values
@@ -134,7 +138,10 @@ def replayed_from_the_bag(bag, change: float, redesign: float) -> None:
     change_s, redesign_s = change - first, redesign - first
     before = [w for w in replay.windows if w.end_s < change_s - 0.5]
     after = [w for w in replay.windows if change_s + 0.5 < w.start_s and w.end_s < redesign_s]
-    assert before and all(w.fits for w in before), replay.windows
+    # before the change: every window fits, but for at most one near miss on a loaded host
+    missed = [w for w in before if not w.fits]
+    assert before and len(missed) <= 1, replay.windows
+    assert all(w.noise_ratio < 2.0 * w.threshold for w in missed), missed
     assert after and not any(w.fits for w in after), replay.windows
     named = [w for w in after if w.effect is not None]
     assert named and named[-1].effect == "exposure", replay.windows
