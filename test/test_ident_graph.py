@@ -7,6 +7,7 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
@@ -173,7 +174,7 @@ def state_values(raw: bytes) -> dict[str, str]:
     became active: the heartbeat republishes it, and two runs' clocks differ)."""
     from rosbags.typesys import Stores, get_typestore
 
-    msg = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(
+    msg: Any = get_typestore(Stores.ROS2_JAZZY).deserialize_cdr(
         raw, "diagnostic_msgs/msg/DiagnosticStatus"
     )
     return {kv.key: kv.value for kv in msg.values if kv.key != "active_since"}
