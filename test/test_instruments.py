@@ -46,10 +46,14 @@ def test_two_instruments_without_cross_talk_and_a_stop_in_one(peer, tmp_path):
     from sensor_msgs.msg import JointState
     from std_msgs.msg import Bool
 
+    from vs_common.qos import deep
+
     node = peer.node
     applied: list[JointState] = []
+    # a deep queue: lockstep runs ahead of the peer's spin, and a sensor_data depth of 5 lost
+    # all but 40 of the run's 300 drives in a CI run
     node.create_subscription(
-        JointState, "/right/actuator/applied", applied.append, qos_profile_sensor_data
+        JointState, "/right/actuator/applied", applied.append, deep(qos_profile_sensor_data, 500)
     )
     stop = node.create_publisher(Bool, "/right/actuator/estop", 10)
     procs = {ns: start(ns, tmp_path) for ns in ("/left", "/right")}
