@@ -12,7 +12,7 @@ setup(
     ],
     # what pip installs (none of it ROS: rclpy and the message packages come from ROS 2;
     # README, "Install")
-    install_requires=["setuptools", "vs_common", "vs_model", "vs_analysis", "pyyaml"],
+    install_requires=["setuptools", "vs_common", "vs_model", "vs_analysis"],
     zip_safe=True,
     description="The model-health monitor node: does the design model still fit the loop?",
     license="Apache-2.0",

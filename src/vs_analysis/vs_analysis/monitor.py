@@ -235,7 +235,7 @@ def filled_window(
                 "a command missing whose centroid came: what was applied is unknown"
             )
         else:
-            out.append(np.asarray(x[np.maximum.accumulate(np.where(gaps, 0, idx))]))
+            out.append(_held(x))
     return out[0], out[1], out[2]
 
 

@@ -25,7 +25,6 @@ import json
 import math
 import time
 
-import yaml
 from diagnostic_msgs.msg import DiagnosticStatus
 from geometry_msgs.msg import PointStamped
 from sensor_msgs.msg import JointState
@@ -49,7 +48,7 @@ from vs_common.qos import profile
 from vs_common.stamps import from_stamp
 from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
-from vs_model.modelfile import from_dict, to_dict
+from vs_model.modelfile import dumps, loads
 from vs_model.testbed import TESTBED
 
 from .excitation import ServoExcitation, servo_excitation
@@ -232,7 +231,7 @@ class ControllerNode(VsNode):
     # The design model: published, offered, replaced on request.
     def publish_design(self) -> None:
         """The model the law is designed on, as model-file YAML (latched)."""
-        self.pub_design.publish(String(data=yaml.safe_dump(to_dict(self.design), sort_keys=False)))
+        self.pub_design.publish(String(data=dumps(self.design)))
 
     def on_offer(self, msg: String) -> None:
         self.offer = msg.data
@@ -451,11 +450,7 @@ def excitation_of(
 
 def offered_model(text: str) -> LoopModel:
     """The model of an offer's YAML text (ModelError if it is not a model file)."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ModelError(f"the offered model is not YAML: {str(exc).splitlines()[0]}") from None
-    return from_dict(data, name="offered")
+    return loads(text, "offered")
 
 
 def main(args: list[str] | None = None) -> int:

@@ -84,6 +84,20 @@ def load(spec: str, frame_rate: float | None = None) -> LoopModel:
     return model.with_frame_rate(frame_rate) if frame_rate else model
 
 
+def dumps(model: LoopModel) -> str:
+    """The model as model-file YAML text."""
+    return yaml.safe_dump(to_dict(model), sort_keys=False)
+
+
+def loads(text: str, name: str) -> LoopModel:
+    """The model of model-file YAML text (ModelError if it is not one)."""
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ModelError(f"the {name} model is not YAML: {str(exc).splitlines()[0]}") from None
+    return from_dict(data, name=name)
+
+
 def save(model: LoopModel, path: str | Path) -> None:
     """Write the model as a YAML model file."""
-    Path(path).write_text(yaml.safe_dump(to_dict(model), sort_keys=False))
+    Path(path).write_text(dumps(model))

@@ -2,12 +2,9 @@
 
 from __future__ import annotations
 
-import yaml
-
 from vs_analysis.monitor import WindowVerdict
-from vs_model.errors import ModelError
 from vs_model.loop import LoopModel
-from vs_model.modelfile import from_dict, to_dict
+from vs_model.modelfile import dumps, loads
 
 
 def verdict_status(
@@ -46,13 +43,9 @@ def verdict_status(
 
 def model_yaml(model: LoopModel) -> str:
     """A model as model-file YAML (what `vs analyze diagnose --write-model` writes)."""
-    return yaml.safe_dump(to_dict(model), sort_keys=False)
+    return dumps(model)
 
 
 def model_of_yaml(text: str, name: str) -> LoopModel:
     """The model of model-file YAML text (ModelError if it is not one)."""
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        raise ModelError(f"the {name} model is not YAML: {str(exc).splitlines()[0]}") from None
-    return from_dict(data, name=name)
+    return loads(text, name)
