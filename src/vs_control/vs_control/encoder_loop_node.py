@@ -50,6 +50,7 @@ from vs_model.sine import phasor, ratio_db_deg
 from vs_model.testbed import TESTBED
 
 from .calibration import calibration_commands, estimate
+from .frame_record import FrameSeries, SampleRecord
 from .identification import Segment, SteppedSine, encoder_loop_gain, format_result
 from .multisine import Multisine, odd_multisine
 
@@ -84,7 +85,7 @@ class EncoderLoopNode(VsNode):
         centroid_qos = deep(v.qos("centroid"), CENTROID_QUEUE)
         self.create_subscription(PointStamped, T.CENTROID.name, self.on_centroid, centroid_qos)
         self.k = 0  # frames of the experiment answered
-        self.length = 1  # frames of the experiment, its last (a stop) included: set by the node
+        self.length = 1  # frames of the experiment, its last (a stop) included: plan_length
         self.unseen = 0  # frames held still before it, waiting for the first centroid
         self.lockstep = bool(self.get_parameter("use_sim_time").value)
         self.pending: JointState | None = None  # lockstep: a frame, until its centroid is in
@@ -96,14 +97,18 @@ class EncoderLoopNode(VsNode):
         # wall time: sim time stands still once the sim has ended the run
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self.create_timer(0.05, self.on_wall_timer, clock=steady)
-        self.stamps: list[float] = []
-        self.encoder: list[float] = []
-        self.centroids: dict[int, float] = {}
+        self.centroids = FrameSeries(1)  # sized by plan_length
         self.started = not v.flag("wait_for_start")
         self.pub_result = self.create_publisher(String, f"{name}/result", profile("latched"))
         self.create_service(Trigger, f"{name}/start", self.srv_start)
         if self.started:
             self.listen()
+
+    def plan_length(self, frames: int) -> None:
+        """The experiment lasts `frames` frames (its last, a stop, included): the record's
+        size, allocated now."""
+        self.length = frames
+        self.centroids = FrameSeries(frames)
 
     def listen(self) -> None:
         """Subscribe to the encoder: the experiment's frames."""
@@ -163,7 +168,7 @@ class EncoderLoopNode(VsNode):
             self.unseen += 1
             return True
         frame = self.frame_of(from_stamp(msg.header.stamp))
-        if frame in self.centroids or time.monotonic() - self.pending_since > CENTROID_WAIT_S:
+        if self.centroids.has(frame) or time.monotonic() - self.pending_since > CENTROID_WAIT_S:
             self.pending, self.pending_since = None, math.inf
             return False
         if self.pending is not None and self.pending.header.stamp != msg.header.stamp:
@@ -177,6 +182,7 @@ class EncoderLoopNode(VsNode):
     def announce_last_frame(self, msg: JointState) -> None:
         """Latch the stamp of the experiment's last frame on vs/last_frame, from its first."""
         stamp = from_stamp(msg.header.stamp)
+        self.centroids.start(self.frame_of(stamp))
         self.last_frame = self.frame_of(stamp) + self.length - 1
         self.pub_last.publish(to_stamp(stamp + (self.length - 1) / self.fs))
 
@@ -203,7 +209,8 @@ class EncoderLoopNode(VsNode):
         loop can run ahead of the tracker), or CENTROID_WAIT_S s after it."""
         if self.ended_at is None or self.last_frame is None or self.finished:
             return  # (the last frame is announced before the experiment can end)
-        reached = bool(self.centroids) and max(self.centroids) >= self.last_frame
+        latest = self.centroids.latest
+        reached = latest is not None and latest >= self.last_frame
         if reached or time.monotonic() - self.ended_at >= CENTROID_WAIT_S:
             self.done()
 
@@ -226,7 +233,7 @@ class EncoderLoopNode(VsNode):
 
     def on_centroid(self, msg: PointStamped) -> None:
         frame = self.frame_of(from_stamp(msg.header.stamp))
-        self.centroids[frame] = msg.point.x
+        self.centroids.add(frame, msg.point.x)
         if self.finished:
             return
         pending = self.pending
@@ -246,8 +253,9 @@ class EncoderLoopNode(VsNode):
         """A frame the lockstep sim sent again (its command was lost): answered again."""
         return self.answer.repeated(from_stamp(msg.header.stamp))
 
-    def centroid_series(self) -> np.ndarray:
-        return np.array([self.centroids.get(self.frame_of(t), math.nan) for t in self.stamps])
+    def centroid_series(self, stamps: np.ndarray) -> np.ndarray:
+        """The centroid of each stamp's frame, NaN where none came."""
+        return self.centroids.at(np.round(stamps * self.fs).astype(np.int64))
 
 
 IDENT = ENCODER_LOOP + ParameterSchema(
@@ -315,7 +323,8 @@ class IdentNode(EncoderLoopNode):
         self.pub_plan.publish(String(data=json.dumps(self.plan_metadata())))
         self.pub_ref = self.create_publisher(JointState, T.IDENT_REFERENCE.name, v.qos("reference"))
         self.seg = -1
-        self.length = self.reference.size + 1  # the plan, then a stop
+        self.plan_length(self.reference.size + 1)  # the plan, then a stop
+        self.record = SampleRecord(self.reference.size, 2)  # stamp s, encoder rad
         self.get_logger().info(
             f"identification: {len(self.segments)} segments, {self.reference.size / self.fs:.1f} s"
         )
@@ -357,8 +366,7 @@ class IdentNode(EncoderLoopNode):
             self.get_logger().info(
                 f"[{seg + 1}/{len(self.segments)}] {what}, amplitude {s.amplitude:g} rad"
             )
-        self.stamps.append(from_stamp(msg.header.stamp))
-        self.encoder.append(msg.position[0])
+        self.record.append(from_stamp(msg.header.stamp), msg.position[0])
         self.command(msg.header, self.kp * (r - msg.position[0]))
         ref = JointState()
         ref.header = msg.header
@@ -367,7 +375,7 @@ class IdentNode(EncoderLoopNode):
         self.pub_ref.publish(ref)
 
     def done(self) -> None:
-        cen, enc = self.centroid_series(), np.array(self.encoder)
+        cen, enc = self.centroid_series(self.record.column(0)), self.record.column(1)
         if self.multisine is not None:
             self.done_multisine(enc, cen, self.multisine)
             return
@@ -440,32 +448,40 @@ class CalibrateNode(EncoderLoopNode):
         v = self.values
         frames, amp = v.integer("frames"), v.number("amplitude")
         self.output = v.text("output")
-        self.by_frame: dict[int, tuple[float, float]] = {}
         try:
             self.plan = calibration_commands(frames, amp)
         except ModelError as exc:
             raise StartupError(str(exc)) from None
-        self.length = self.plan.size + 2  # the moves, then two frames still
+        self.plan_length(self.plan.size + 2)  # the moves, then two frames still
+        # aligned by stamp: a lost message is a gap
+        self.encoder_by_frame = FrameSeries(self.length)
+        self.command_by_frame = FrameSeries(self.length)
 
     def experiment_frame(self, msg: JointState) -> None:
         frame = self.frame_of(from_stamp(msg.header.stamp))
         u = float(self.plan[self.k]) if self.k < self.plan.size else 0.0
         self.command(msg.header, u)
-        self.by_frame[frame] = (msg.position[0], u)  # aligned by stamp: a lost message is a gap
+        if self.k == 0:
+            self.encoder_by_frame.start(frame)
+            self.command_by_frame.start(frame)
+        self.encoder_by_frame.add(frame, msg.position[0])
+        self.command_by_frame.add(frame, u)
 
     def done(self) -> None:
-        frames = range(min(self.by_frame), max(self.by_frame) + 1)
-        enc = np.array([self.by_frame.get(k, (np.nan, np.nan))[0] for k in frames])
-        u = np.array([self.by_frame.get(k, (np.nan, np.nan))[1] for k in frames])
-        cen = np.array([self.centroids.get(k, np.nan) for k in frames])
+        have = np.flatnonzero(np.isfinite(self.encoder_by_frame.values))
+        frames = slice(int(have[0]), int(have[-1]) + 1)
+        enc = self.encoder_by_frame.values[frames]
+        u = self.command_by_frame.values[frames]
+        cen = self.centroids.values[frames]
         try:
             cal = estimate(u, enc, cen, self.fs)
         except ModelError as exc:
             seen = int(np.count_nonzero(np.isfinite(cen)))
             span = float(np.nanmax(enc) - np.nanmin(enc)) if np.isfinite(enc).any() else 0.0
             self.get_logger().error(
-                f"calibration failed: {exc} ({len(frames)} frames, {seen} with a centroid of"
-                f" the {len(self.centroids)} received, encoder range {span:.4g} rad)"
+                f"calibration failed: {exc} ({frames.stop - frames.start} frames, {seen} with a"
+                f" centroid of the {self.centroids.received} received, encoder range"
+                f" {span:.4g} rad)"
             )
             self.publish_result({"ok": False, "error": str(exc)})
             self.finish(1)
