@@ -30,6 +30,18 @@ def test_stamps_at_the_configured_rate_pass_with_dropped_and_resent_frames():
     assert check.measured == pytest.approx(100.0)
 
 
+def test_a_loaded_host_dropping_most_frames_is_no_rate_mismatch():
+    """1000 frames/s where the tracker keeps one frame in two or three for a while (a host
+    that cannot keep up): most gaps are 2 or 3 periods, but a window that holds a gap of one
+    period is never a slower camera (the old median-only check latched a refusal here)."""
+    frames = [0, 1, 3, 5, 7, 9, 12, 14, 16, 17, 19, 21, 24, 26, 28, 30, 31, 33, 35, 37]
+    check = FrameRateCheck(1000.0)
+    assert not any(feed(check, [k / 1000.0 for k in frames]))
+    assert check.measured == pytest.approx(500.0)  # what it saw, for the status line
+    steady = FrameRateCheck(1000.0)  # every other frame, for good: as a 500 frames/s camera
+    assert feed(steady, [k / 500.0 for k in range(9)])[-1] is not None
+
+
 @pytest.mark.parametrize("camera", [500.0, 200.0, 50.0, 30.0])
 def test_a_camera_at_another_rate_is_refused_within_a_window_with_one_line(camera):
     """The integrator's case (a sim at 500 frames/s, controller and actuator at 100) and

@@ -39,8 +39,10 @@ class FrameRateCheck:
     `add(stamp)` returns None while the median of the last `window` gaps is within `tolerance`
     (relative) of 1/frame_rate, or while fewer gaps were seen; otherwise a one-line reason.
     The median keeps a few dropped frames (gaps of several periods) from counting as a
-    mismatch. Gaps over `max_gap_periods` periods are pauses (the watchdog's business), not a
-    rate; repeated or earlier stamps (a resent frame) and non-finite ones are not gaps, and
+    mismatch, and a window that holds a gap of one period (within `tolerance`) is never too
+    slow: a slower camera has no such gap, a loaded host dropping most frames does. Gaps over
+    `max_gap_periods` periods are pauses (the watchdog's business), not a rate; repeated or
+    earlier stamps (a resent frame) and non-finite ones are not gaps, and
     `window` stamps in a row more than `max_gap_periods` before the last restart the sequence
     (sim time restarted; a single far-future stamp cannot blind the check).
     """
@@ -78,6 +80,10 @@ class FrameRateCheck:
         self.measured = 1.0 / gap
         if abs(gap * self.frame_rate - 1.0) <= self.tolerance:
             return None
+        if gap * self.frame_rate > 1.0 and any(
+            abs(g * self.frame_rate - 1.0) <= self.tolerance for g in self.gaps
+        ):
+            return None  # frames dropped: the camera runs at frame_rate
         return (
             f"stamps arrive at {self.measured:.4g} frames/s but frame_rate is"
             f" {self.frame_rate:.4g}: give every node the camera's frame rate"
