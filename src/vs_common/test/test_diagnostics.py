@@ -14,6 +14,26 @@ def test_gaps_count_the_frames_missing_at_the_stream_period():
     assert g.missing == 4 and g.period == pytest.approx(0.002)
 
 
+def test_one_stamp_off_the_grid_does_not_become_the_period():
+    """Was: the smallest step was the period, so one stamp 0.1 periods after its frame made
+    every later step count 9 frames missing."""
+    g = StampGaps()
+    t = list(np.arange(40) * 0.002)
+    t.insert(20, t[19] + 0.0002)  # off the grid
+    n = [g.add(x) for x in t]
+    assert g.missing == 0 and sum(n) == 0
+    assert g.period == pytest.approx(0.002)
+    g.add(t[-1] + 0.006)  # two frames lost after it: still counted
+    assert g.missing == 2
+
+
+def test_a_known_period_counts_from_the_first_step():
+    g = StampGaps(period=0.001)
+    for x in (0.0, 0.003, 0.004):
+        g.add(x)
+    assert g.missing == 2 and g.period == 0.001
+
+
 def test_repeated_and_older_stamps_are_repeats_not_gaps():
     g = StampGaps()
     for x in (0.0, 0.01, 0.01, 0.005, 0.02):

@@ -4,6 +4,7 @@ latency percentiles over a recent window, and the /diagnostics message that carr
 from __future__ import annotations
 
 import math
+import statistics
 from collections import deque
 from collections.abc import Callable
 from typing import TYPE_CHECKING
@@ -19,17 +20,22 @@ if TYPE_CHECKING:  # ROS is imported where a message is made (this module is als
 class StampGaps:
     """Counts frames missing between consecutive stamps of a regular stream.
 
-    The period is the smallest positive step seen; a step of n periods (n >= 1.5 rounded) means
-    n - 1 frames are missing. Repeated or older stamps are counted apart (`repeats`); RESYNC of
+    The period is `period` (s) when the rate is known, else the median of the last WINDOW
+    positive steps (the smallest while fewer than 3 were seen): a stray stamp off the grid
+    is one short step, not the period. A step of n periods (n >= 1.5 rounded) means n - 1
+    frames are missing. Repeated or older stamps are counted apart (`repeats`); RESYNC of
     them in a row restart the sequence from the last (a stray far-future stamp, or a time base
     that restarted, would otherwise hide every gap after it).
     """
 
     RESYNC = 8
+    WINDOW = 15
 
-    def __init__(self) -> None:
+    def __init__(self, period: float | None = None) -> None:
         self.last = -math.inf
-        self.period = 0.0
+        self.known = period
+        self.period = period or 0.0
+        self.steps: deque[float] = deque(maxlen=self.WINDOW)
         self.missing = 0
         self.repeats = 0
         self.behind = 0  # older stamps in a row
@@ -50,9 +56,12 @@ class StampGaps:
                 self.jumped = 0
             return 0
         self.behind = 0
-        if self.period == 0.0 or dt < self.period:
-            self.period, self.jumped = dt, 0
-            return 0
+        if self.known is None:
+            self.steps.append(dt)
+            if abs(dt - self.period) > 1e-3 * self.period:  # a step of one period: unchanged
+                self.period = (
+                    statistics.median(self.steps) if len(self.steps) >= 3 else min(self.steps)
+                )
         n = round(dt / self.period) - 1 if dt > 1.5 * self.period else 0
         self.missing += n
         self.jumped = n
