@@ -17,6 +17,7 @@ import math
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -202,7 +203,8 @@ def bench_live_loop(
     import os
     import tempfile
 
-    from vs_bringup.launch import build_graph, launch
+    from vs_bringup.cli.launch import recording
+    from vs_bringup.launch import build_graph, frames_published, launch
     from vs_bringup.launch import compose as into_container
     from vs_experiments.servo_report import servo_report
 
@@ -216,6 +218,8 @@ def bench_live_loop(
     if not bag.exists():
         return {"frames": 0.0}
     rep = servo_report(str(bag))
+    kept = recording(str(bag), rep, int(seconds * fs), "", frames_published(logs))
+    made = kept.made()
     nan3 = (math.nan,) * 3
     shares = rep.command_shares()
     sim = next((v for k, v in rep.status.items() if k.endswith("sim")), {})
@@ -233,16 +237,42 @@ def bench_live_loop(
         "without_command_percent": shares.get("without_command_percent", math.nan),
         "without_on_time_command_percent": shares.get("without_on_time_command_percent", math.nan),
         "frames_dropped": float(sim.get("frames_dropped", "nan")),
+        # the frames the sim made that the bag holds, and the messages the recorder counted lost
+        "recorded_percent": 100.0 * kept.in_bag / made if made else math.nan,
+        "recorder_lost": float(sum(kept.lost.values())),
         "settling_s": [st.settling for st in rep.steps],
     }
 
 
+# consecutive runs per rate (issue 24: every one of ten at 500 frames/s, five at 1000)
+RUNS = {100.0: 3, 500.0: 10, 1000.0: 5}
+# the targets each run of a layout at real-time priority is held to, at 500 and 1000 frames/s
+TARGET_P99_VS_FLOOR = 1.5
+TARGET_WITHOUT_DRIVE_PERCENT = 0.1
+TARGET_RECORDED_PERCENT = 99.9
+
+
+def misses(run: dict, floor_p99_ms: float) -> list[str]:
+    """The targets `run` misses against a floor of `floor_p99_ms`, as short phrases."""
+    out = []
+    ratio = run.get("command_p99_ms", math.nan) / floor_p99_ms
+    if not ratio <= TARGET_P99_VS_FLOOR:
+        out.append(f"p99 x{ratio:.2f}")
+    without = run.get("without_command_percent", math.nan)
+    if not without <= TARGET_WITHOUT_DRIVE_PERCENT:
+        out.append(f"{without:.2f} % without a drive")
+    kept = run.get("recorded_percent", math.nan)
+    if not kept >= TARGET_RECORDED_PERCENT:
+        out.append(f"bag {kept:.2f} %")
+    return out
+
+
 def bench_live(
-    seconds: float, rounds: int, domain: int, rates: list[float] | None = None
+    seconds: float, rounds: int | None, domain: int, rates: list[float] | None = None
 ) -> dict[str, dict]:
     """The floor chain and the live servo loop in each process layout (LAYOUTS) at 100, 500
-    and 1000 frames/s, alternating, `rounds` times each; medians over the rounds and the
-    graph/floor p99 ratio, the floor at the layout's scheduling."""
+    and 1000 frames/s, alternating, `rounds` times each (None: RUNS); every run kept, the
+    medians over the rounds, and each run's p99 against the median floor at its scheduling."""
     from .floor import measure_floor
 
     def med(rows: list[dict], k: str) -> float:
@@ -254,7 +284,8 @@ def bench_live(
         priorities = sorted({v[1] for v in layouts.values()}, reverse=True)
         floors: dict[int, list[dict]] = {p: [] for p in priorities}
         loops: dict[str, list[dict]] = {k: [] for k in layouts}
-        for _ in range(rounds):
+        n = rounds or RUNS[fs]
+        for _ in range(n):
             for p in priorities:
                 domain += 1
                 floors[p].append(measure_floor(fs, seconds, domain, {RT_PRIORITY_ENV: str(p)}))
@@ -262,19 +293,23 @@ def bench_live(
                 domain += 1
                 run = bench_live_loop(fs, seconds, domain, compose=names, rt_priority=p)
                 loops[layout].append(run)
-        floor_of = {}
+        floor_of: dict[int, dict[str, Any]] = {}
         for p, rows in floors.items():
             floor_of[p] = {k: med(rows, k) for k in ("p50_ms", "p99_ms", "max_ms")}
             floor_of[p]["lost_percent"] = float(
                 np.median([100.0 * f["lost"] / max(f["sent"], 1) for f in rows])
             )
-        row: dict[str, object] = {"rounds": rounds}
+            floor_of[p]["runs"] = rows
+        row: dict[str, object] = {"rounds": n}
         for layout, runs in loops.items():
             p = layouts[layout][1]
             keys = [k for k in runs[0] if k != "settling_s"]
             medians = {k: med(runs, k) for k in keys}
+            for run in runs:
+                run["misses"] = misses(run, floor_of[p]["p99_ms"]) if run.get("frames") else []
             row[layout] = {
                 **medians,
+                "runs": runs,
                 "settling_s": [run.get("settling_s") for run in runs],
                 "rt_priority": p,
                 "floor": floor_of[p],
@@ -431,15 +466,29 @@ def print_qos(args: argparse.Namespace, results: dict[str, object]) -> None:
     results["graph"] = runs
 
 
+def _live_row(label: str, f: dict, lp: dict) -> str:
+    """One printed line of the live table: a run, or a layout's medians (`f`: its floor)."""
+    if not lp.get("frames"):
+        return f"  {label} | the loop did not run"
+    return (
+        f"  {label} | {f['p50_ms']:6.2f} {f['p99_ms']:5.2f} | {lp['command_p50_ms']:6.2f}"
+        f" {lp['command_p99_ms']:5.2f} {lp['command_p99_ms'] / f['p99_ms']:7.2f} |"
+        f" {lp['applied_p50_ms']:6.2f} {lp['applied_p99_ms']:5.2f} |"
+        f" {lp['without_command_percent']:7.2f} {lp['without_on_time_command_percent']:7.2f}"
+        f" {lp['frames_dropped']:7.0f} | {lp.get('recorded_percent', math.nan):7.2f}"
+    )
+
+
 def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
-    """The live loop against the floor at 100, 500 and 1000 frames/s."""
+    """The live loop against the floor at 100, 500 and 1000 frames/s, run by run."""
     print(
-        f"the live loop against the floor ({args.rounds} alternating rounds of"
-        f" {args.seconds:g} s, medians): the floor is a bare rclpy relay chain (image ->"
+        f"the live loop against the floor (alternating runs of {args.seconds:g} s: "
+        + ", ".join(f"{RUNS[fs]} at {fs:g}" for fs in LIVE_CASES)
+        + " frames/s unless --rounds): the floor is a bare rclpy relay chain (image ->"
         " moments -> JointState -> receiver); the loop's comparable hop is image -> the"
         " command at the actuator (sim, tracker, controller), as the actuator measured it;"
         " 'applied' is the recorder's receipt of the applied drive (the recorder runs below"
-        " the loop)"
+        " the loop); 'bag %' the sim's frames the bag holds"
     )
     results["live"] = live = bench_live(args.seconds, args.rounds, 170, args.fps)
     print(
@@ -451,35 +500,35 @@ def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
         " scheduling"
     )
     print(
-        "   fps layout    | floor p50   p99 lost% | loop cmd p50   p99 x floor | applied p50"
-        "   p99 | no cmd %  not on time %  dropped | settling s"
+        "   fps layout    run | floor p50  p99 | cmd p50   p99 x floor | appl p50  p99 |"
+        " no drv %  late %  dropped |   bag %"
     )
     for fs, row in live.items():
         for layout in LAYOUTS:
             if layout not in row:
                 continue
             lp = row[layout]
-            f = lp["floor"]
-            if not lp.get("frames"):
-                print(f"  {fs:>4} {layout:9} | the loop did not run")
-                continue
-            settle = "; ".join(
-                ",".join("-" if x is None else f"{x:.3f}" for x in runs or []) or "-"
-                for runs in lp["settling_s"]
-            )
+            floors = lp["floor"]["runs"]
+            for k, run in enumerate(lp["runs"]):
+                verdict = "ok" if not run.get("misses") else "MISS " + ", ".join(run["misses"])
+                label = f"{fs:>4} {layout:9} {k + 1:3d}"
+                print(_live_row(label, floors[k], run) + f"  {verdict}")
+            met = sum(1 for run in lp["runs"] if run.get("frames") and not run["misses"])
+            print(_live_row(f"{fs:>4} {layout:9} med", lp["floor"], lp))
+            if float(fs) in (500.0, 1000.0) and lp["rt_priority"]:
+                print(
+                    f"  {fs:>4} {layout:9}: {met} of {len(lp['runs'])} runs meet the targets"
+                    f" (p99 at most {TARGET_P99_VS_FLOOR:g} x the median floor, at most"
+                    f" {TARGET_WITHOUT_DRIVE_PERCENT:g} % of the instants without a drive,"
+                    f" the bag at least {TARGET_RECORDED_PERCENT:g} %)"
+                )
             print(
-                f"  {fs:>4} {layout:9} | {f['p50_ms']:9.2f} {f['p99_ms']:5.2f}"
-                f" {f['lost_percent']:5.2f} | {lp['command_p50_ms']:12.2f}"
-                f" {lp['command_p99_ms']:5.2f} {lp['p99_vs_floor']:7.2f} |"
-                f" {lp['applied_p50_ms']:11.2f} {lp['applied_p99_ms']:5.2f} |"
-                f" {lp['without_command_percent']:8.2f}"
-                f" {lp['without_on_time_command_percent']:14.2f} {lp['frames_dropped']:8.0f}"
-                f" | {settle}"
+                f"  {fs:>4} {layout:9}: settling s "
+                + "; ".join(
+                    ",".join("-" if x is None else f"{x:.3f}" for x in runs or []) or "-"
+                    for runs in lp["settling_s"]
+                )
             )
-    print(
-        "  targets at 500 frames/s: loop p99 at most 2x the floor's, at most 0.1 % of"
-        " frames without a command"
-    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -489,7 +538,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--json", help="write the figures to this file")
     ap.add_argument("--no-graph", action="store_true", help="skip the ROS graph runs")
     ap.add_argument("--minutes", type=float, default=30.0, help="length of the analysed bag")
-    ap.add_argument("--rounds", type=int, default=3, help="alternating runs of the live loop")
+    ap.add_argument(
+        "--rounds", type=int, help="alternating runs of the live loop per rate (default RUNS)"
+    )
     ap.add_argument("--only-live", action="store_true", help="only the live loop and floor")
     ap.add_argument(
         "--fps",

@@ -135,6 +135,37 @@ class ControllerNode(VsNode):
     def __init__(self) -> None:
         super().__init__("controller")
         v = PARAMETERS.declare(self)
+        self.design_law(v)
+        self.wire(v)
+        self.started = time.monotonic()
+        # the actuator's state: the law is held while it is stopped or inactive
+        self.actuator_state = "unknown"
+        self.actuator_since = ""  # the actuator's last activation (a restart changes it)
+        self.actuator_heard = -math.inf  # steady s: its last state (a heartbeat)
+        self.counts = dict.fromkeys(
+            (
+                "commands",
+                "held",
+                "lost",
+                "at_limit",
+                "centroids_refused",
+                "references_refused",
+                "redesigns",
+            ),
+            0,
+        )
+        self.latency = LatencyWindow()  # image stamp to the command published, s
+        self.status = StatusPublisher(self, self.diagnostics)
+        self.publish_design()
+        self.offer: str | None = None  # the last model offered (YAML)
+        if self.excitation is not None:
+            self.get_logger().info(
+                f"exciting the reference: {self.excitation.rms():.3g} px rms on"
+                f" {len(self.excitation.plan.lines)} lines of {self.excitation.plan.f0:.3g} Hz"
+            )
+
+    def design_law(self, v: ParameterValues) -> None:
+        """The settings from the parameters, the design model, the law and its servo."""
         s = ServoSettings(
             kind=v.text("kind"),
             model=v.text("model"),
@@ -149,11 +180,10 @@ class ControllerNode(VsNode):
             actuation_delay=v.number("actuation_delay"),
         )
         ref = v.number("reference")
-        limit = v.number("command_limit")
+        self.limit = limit = v.number("command_limit")
         self.steps = v.sequence("reference_steps")
         asked = s.kind
-        s = resolve_kind(s)
-        self.settings = s
+        self.settings = s = resolve_kind(s)
         try:
             self.design = design_model(s)
             self.controller = build_controller(s, self.design)
@@ -177,56 +207,25 @@ class ControllerNode(VsNode):
             + f"{s.kind} for an actuation delay of {s.actuation_delay * 1e3:.3g} ms:"
             f" {self.controller.difference_equation()}"
         )
+
+    def wire(self, v: ParameterValues) -> None:
+        """The node's publishers, subscriptions and service."""
         self.pub = self.create_publisher(JointState, T.COMMAND.name, v.qos("command"))
         self.answer = CommandAnswer(self.pub)
         self.pub_ref = self.create_publisher(
-            PointStamped,
-            T.REFERENCE_ACTIVE.name,
-            v.qos("reference_active"),
+            PointStamped, T.REFERENCE_ACTIVE.name, v.qos("reference_active")
         )
-        self.create_subscription(
-            PointStamped,
-            T.CENTROID.name,
-            self.on_centroid,
-            v.qos("centroid"),
-        )
+        self.create_subscription(PointStamped, T.CENTROID.name, self.on_centroid, v.qos("centroid"))
         self.reference_sub = self.create_subscription(
-            PointStamped,
-            T.REFERENCE.name,
-            self.on_reference,
-            v.qos("reference"),
+            PointStamped, T.REFERENCE.name, self.on_reference, v.qos("reference")
         )
-        self.started = time.monotonic()
-        # the actuator's state: the law is held while it is stopped or inactive
-        self.actuator_state = "unknown"
-        self.actuator_since = ""  # the actuator's last activation (a restart changes it)
-        self.actuator_heard = -math.inf  # steady s: its last state (a heartbeat)
-        self.counts = {
-            "commands": 0,
-            "held": 0,
-            "lost": 0,
-            "at_limit": 0,
-            "centroids_refused": 0,
-            "references_refused": 0,
-            "redesigns": 0,
-        }
-        self.limit = limit
-        self.latency = LatencyWindow()  # image stamp to the command published, s
-        self.status = StatusPublisher(self, self.diagnostics)
         self.create_subscription(
             DiagnosticStatus, T.ACTUATOR_STATE.name, self.on_actuator_state, profile("latched")
         )
         self.pub_excitation = self.create_publisher(String, T.EXCITATION.name, profile("latched"))
         self.pub_design = self.create_publisher(String, T.DESIGN_MODEL.name, profile("latched"))
-        self.publish_design()
-        self.offer: str | None = None  # the last model offered (YAML)
         self.create_subscription(String, T.MODEL_OFFER.name, self.on_offer, profile("latched"))
         self.create_service(Trigger, T.LOAD_OFFERED_MODEL, self.on_load_offered_model)
-        if self.excitation is not None:
-            self.get_logger().info(
-                f"exciting the reference: {self.excitation.rms():.3g} px rms on"
-                f" {len(self.excitation.plan.lines)} lines of {self.excitation.plan.f0:.3g} Hz"
-            )
 
     # The design model: published, offered, replaced on request.
     def publish_design(self) -> None:

@@ -12,33 +12,58 @@ from ..verdict import Recording, verdict
 from .common import UsageError, positive, write_json
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from vs_experiments.servo_report import ServoReport
+
+    from ..launch import NodeSpec
 
 
 def cmd_launch(args: argparse.Namespace) -> int:
-    from vs_experiments.servo_report import servo_report
+    import tempfile
 
-    from ..launch import (
-        CONTAINER,
-        build_graph,
-        closing_lines,
-        compose,
-        frames_published,
-        keep_stops,
-        launch,
-        launch_composed,
-        node_errors,
-    )
+    from ..launch import closing_lines, compose, keep_stops, launch, launch_composed, node_errors
 
     record = args.record
+    if args.report_latency and not record:
+        record = str(Path(tempfile.mkdtemp(prefix="vs-latency-")) / "bag")
+    nodes = _graph(args, record)
+    logs = Path(args.logs) if args.logs else Path(tempfile.mkdtemp(prefix="vs-launch-"))
+    composed = [x for x in (args.compose or "").split(",") if x]
+    keep_stops(nodes, logs)  # composed or not, the actuator's latched stop in the run's logs
+
+    def run() -> int:
+        if args.composed:
+            return launch_composed(nodes, args.duration, logs)
+        return launch(compose(nodes, composed, logs), args.duration, logs)
+
+    if args.graph in ("ident", "calibrate"):  # started and read through its interface
+        code = _experiment(args, run, nodes[0].namespace, logs, args.graph in composed)
+    else:
+        code = run()
+    names = [n.name for n in nodes]
+    if not record and args.graph in ("servo", "sense"):
+        for line in closing_lines(logs, names):
+            print(f"  {line}")
+    errors = node_errors(logs, names)
+    for line in errors:
+        print(f"vs launch: error from {line}")
+    if errors and code == 0:
+        code = 1
+    if record and Path(record).exists() and args.graph == "servo":
+        failed = _judge_recording(args, record, logs)
+        code = code or failed
+    return code
+
+
+def _graph(args: argparse.Namespace, record: str | None) -> list[NodeSpec]:
+    """The graph's nodes from the command line, announced in one line."""
+    from ..launch import build_graph
+
     if args.signal:
         if args.graph != "ident":
             raise UsageError("--signal is the identification's: vs launch ident --signal ...")
         args.set = [*args.set, f"ident.signal={args.signal}"]
-    if args.report_latency and not record:
-        import tempfile
-
-        record = str(Path(tempfile.mkdtemp(prefix="vs-latency-")) / "bag")
     nodes = build_graph(
         args.graph,
         args.sim,
@@ -54,72 +79,62 @@ def cmd_launch(args: argparse.Namespace) -> int:
         args.monitor,
         args.excite,
     )
+    until = (
+        f", {args.duration:g} s"
+        if args.duration
+        else ", until the experiment ends"
+        if args.graph in ("ident", "calibrate")
+        else ", until Ctrl-C"
+    )
     print(
         f"vs launch {args.graph}: "
         + ", ".join(n.name for n in nodes)
-        + f" at {args.fs:g} frames/s, {args.clock} clock"
-        + (
-            f", {args.duration:g} s"
-            if args.duration
-            else (
-                ", until the experiment ends"
-                if args.graph in ("ident", "calibrate")
-                else ", until Ctrl-C"
-            )
-        )
+        + f" at {args.fs:g} frames/s, {args.clock} clock{until}"
     )
-    import tempfile
+    return nodes
 
-    logs = Path(args.logs) if args.logs else Path(tempfile.mkdtemp(prefix="vs-launch-"))
-    composed = [x for x in (args.compose or "").split(",") if x]
-    keep_stops(nodes, logs)  # composed or not, the actuator's latched stop in the run's logs
 
-    def run() -> int:
-        if args.composed:
-            return launch_composed(nodes, args.duration, logs)
-        return launch(compose(nodes, composed, logs), args.duration, logs)
+def _experiment(
+    args: argparse.Namespace, run: Callable[[], int], namespace: str, logs: Path, inside: bool
+) -> int:
+    """Run an ident or calibrate graph, start it through its service and print its result
+    (from its log when none was published); the exit status."""
+    from vs_control.identification import format_result
 
-    if args.graph in ("ident", "calibrate"):  # started and read through its interface
-        from vs_control.identification import format_result
+    from ..experiment import launch_experiment
+    from ..launch import CONTAINER
 
-        from ..experiment import launch_experiment
+    code, result, started = launch_experiment(args.graph, run, namespace)
+    if result is not None:
+        print(format_result(args.graph, result))
+        return code
+    inside = inside or args.composed
+    log = logs / (f"{CONTAINER}.log" if inside else f"{args.graph}.log")
+    print(
+        f"vs launch: no result on {args.graph}/result (start: {started or 'never called'});"
+        " from the log:"
+    )
+    _print_result(log)
+    return code or 1
 
-        code, result, started = launch_experiment(args.graph, run, nodes[0].namespace)
-        if result is not None:
-            print(format_result(args.graph, result))
-        else:
-            inside = args.composed or args.graph in composed
-            log = logs / (f"{CONTAINER}.log" if inside else f"{args.graph}.log")
-            print(
-                f"vs launch: no result on {args.graph}/result"
-                f" (start: {started or 'never called'}); from the log:"
-            )
-            _print_result(log)
-            code = code or 1
-    else:
-        code = run()
-    names = [n.name for n in nodes]
-    if not record and args.graph in ("servo", "sense"):
-        for line in closing_lines(logs, names):
-            print(f"  {line}")
-    errors = node_errors(logs, names)
-    for line in errors:
-        print(f"vs launch: error from {line}")
-    if errors and code == 0:
-        code = 1
-    if record and Path(record).exists() and args.graph == "servo":
-        report = servo_report(record)
-        print(report.text())
-        write_json(report.to_json(), args.json)
-        expected = int(args.duration * args.fs) if args.duration else 0
-        failed, lines = verdict(
-            recording(record, report, expected, args.namespace, frames_published(logs))
-        )
-        for line in lines:
-            print(f"vs launch: {line}; see the logs in {logs}")
-        if code == 0:
-            code = failed
-    return code
+
+def _judge_recording(args: argparse.Namespace, record: str, logs: Path) -> int:
+    """A recorded servo run: its report printed (and written as JSON), then the verdict on
+    whether the loop ran and the bag kept it; 1 if it did not."""
+    from vs_experiments.servo_report import servo_report
+
+    from ..launch import frames_published
+
+    report = servo_report(record)
+    print(report.text())
+    write_json(report.to_json(), args.json)
+    expected = int(args.duration * args.fs) if args.duration else 0
+    failed, lines = verdict(
+        recording(record, report, expected, args.namespace, frames_published(logs))
+    )
+    for line in lines:
+        print(f"vs launch: {line}; see the logs in {logs}")
+    return failed
 
 
 def recording(
