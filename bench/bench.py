@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -27,6 +28,8 @@ from vs_model.modelfile import builtin
 from vs_sim.render import Sensor, SensorConfig
 from vs_sim.rig import SimRig
 from vs_tracker.centroid import CentroidTracker
+
+from .cpu import CpuSampler
 
 
 def _per_call(fn: Callable[[], object], n: int) -> float:
@@ -69,6 +72,23 @@ def bench_tracker() -> dict[str, float]:
     }
 
 
+def bench_law() -> dict[str, float]:
+    """The controller's per-frame law (RST N = 10 with an integrator at 1000 frames/s,
+    VisualServo.update) against a bare Python call of the same arguments."""
+    from vs_control.servo import ServoSettings, VisualServo, build_controller
+
+    s = ServoSettings(kind="rst", frame_rate=1000.0, integrator=True)
+    servo = VisualServo(build_controller(s), s.threshold, limit=100.0)
+    servo.set_reference(10.0)
+    law = _per_call(lambda: servo.update(0.5), 5000)
+    bare = _per_call(lambda: max(0.5, 0.0), 5000)
+    return {
+        "law_us": law * 1e6,
+        "bare_call_us": bare * 1e6,
+        "law_fraction_of_1ms_frame": law / 1e-3,
+    }
+
+
 def bench_sim() -> dict[str, float]:
     out = {}
     for fs in (500.0, 1000.0):
@@ -104,7 +124,6 @@ def bench_graph(
     seconds: float, executor: str, image_qos: str, tracker_qos: str, domain: int
 ) -> dict[str, float]:
     """One realtime run at 500 frames/s; counts come from the stamps."""
-    import os
 
     import rclpy
     from geometry_msgs.msg import PointStamped
@@ -187,6 +206,13 @@ LAYOUTS: dict[str, tuple[list[str], int, tuple[float, ...]]] = {
 }
 
 
+def per_frame(cpu: CpuSampler, frames: float) -> dict[str, float]:
+    """{process: its CPU time (user + system) per frame, us}; empty without frames."""
+    if not frames:
+        return {}
+    return {name: 1e6 * (u + s) / frames for name, (u, s) in cpu.per_process().items()}
+
+
 def bench_live_loop(
     fs: float,
     seconds: float,
@@ -200,7 +226,6 @@ def bench_live_loop(
     processes like the floor's chain; the recorder's receipt of the command and of the applied
     drive), frames without a command and without an on-time one (the simulated board's
     counts), frames dropped, settling of the two steps."""
-    import os
     import tempfile
 
     from vs_bringup.cli.launch import recording
@@ -214,7 +239,8 @@ def bench_live_loop(
         "servo", True, "realtime", fs, seconds, str(bag), LIVE_CASES[fs], rt_priority=rt_priority
     )
     logs = bag.parent / "logs"
-    launch(into_container(nodes, compose or [], logs), seconds, logs, quiet=True)
+    with CpuSampler() as cpu:
+        launch(into_container(nodes, compose or [], logs), seconds, logs, quiet=True)
     if not bag.exists():
         return {"frames": 0.0}
     rep = servo_report(str(bag))
@@ -241,6 +267,7 @@ def bench_live_loop(
         "recorded_percent": 100.0 * kept.in_bag / made if made else math.nan,
         "recorder_lost": float(sum(kept.lost.values())),
         "settling_s": [st.settling for st in rep.steps],
+        "cpu_us_per_frame": per_frame(cpu, made),  # per frame the sim made
     }
 
 
@@ -288,7 +315,10 @@ def bench_live(
         for _ in range(n):
             for p in priorities:
                 domain += 1
-                floors[p].append(measure_floor(fs, seconds, domain, {RT_PRIORITY_ENV: str(p)}))
+                with CpuSampler() as cpu:
+                    floor = measure_floor(fs, seconds, domain, {RT_PRIORITY_ENV: str(p)})
+                floor["cpu_us_per_frame"] = per_frame(cpu, floor.get("sent", 0))
+                floors[p].append(floor)
             for layout, (names, p, _fs) in layouts.items():
                 domain += 1
                 run = bench_live_loop(fs, seconds, domain, compose=names, rt_priority=p)
@@ -303,7 +333,7 @@ def bench_live(
         row: dict[str, object] = {"rounds": n}
         for layout, runs in loops.items():
             p = layouts[layout][1]
-            keys = [k for k in runs[0] if k != "settling_s"]
+            keys = [k for k in runs[0] if isinstance(runs[0][k], float)]
             medians = {k: med(runs, k) for k in keys}
             for run in runs:
                 run["misses"] = misses(run, floor_of[p]["p99_ms"]) if run.get("frames") else []
@@ -417,6 +447,13 @@ def print_components(args: argparse.Namespace, results: dict[str, object]) -> No
         f"(ratio {t['aoi_vs_baseline']:.3f}); {100 * t['aoi_fraction_of_1ms_frame']:.1f} % "
         "of a 1 ms frame"
     )
+    print("control law (RST with an integrator, VisualServo.update):")
+    results["law"] = w = bench_law()
+    print(
+        f"  {w['law_us']:.1f} us an update against a bare call's {w['bare_call_us']:.2f} us;"
+        f" {100 * w['law_fraction_of_1ms_frame']:.1f} % of a 1 ms frame (np.roll in its"
+        " histories cost 32 us)"
+    )
     print("simulated rig:")
     results["sim"] = s = bench_sim()
     print(
@@ -479,6 +516,23 @@ def _live_row(label: str, f: dict, lp: dict) -> str:
     )
 
 
+def _cpu_line(runs: list[dict], fs: float) -> str:
+    """Each process's CPU per frame (median over `runs`, us) and their sum against what the
+    host's cores give a frame."""
+    names = sorted({n for run in runs for n in run.get("cpu_us_per_frame", {})})
+    if not names:
+        return "no CPU figures"
+    ran = [r["cpu_us_per_frame"] for r in runs if r.get("frames", r.get("sent"))]
+    med = {n: float(np.median([r.get(n, 0.0) for r in ran])) for n in names}
+    budget = 1e6 / fs * (os.cpu_count() or 1)
+    total = sum(med.values())
+    return (
+        ", ".join(f"{n} {v:.0f}" for n, v in med.items())
+        + f"; total {total:.0f} us of the {budget:.0f} us {os.cpu_count()} cores give a frame"
+        f" ({100 * total / budget:.0f} %)"
+    )
+
+
 def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
     """The live loop against the floor at 100, 500 and 1000 frames/s, run by run."""
     print(
@@ -504,6 +558,8 @@ def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
         " no drv %  late %  dropped |   bag %"
     )
     for fs, row in live.items():
+        floor_runs = next(lp["floor"]["runs"] for k, lp in row.items() if k in LAYOUTS)
+        print(f"  {fs:>4} floor    : CPU per frame, us: {_cpu_line(floor_runs, float(fs))}")
         for layout in LAYOUTS:
             if layout not in row:
                 continue
@@ -522,6 +578,7 @@ def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
                     f" {TARGET_WITHOUT_DRIVE_PERCENT:g} % of the instants without a drive,"
                     f" the bag at least {TARGET_RECORDED_PERCENT:g} %)"
                 )
+            print(f"  {fs:>4} {layout:9}: CPU per frame, us: {_cpu_line(lp['runs'], float(fs))}")
             print(
                 f"  {fs:>4} {layout:9}: settling s "
                 + "; ".join(
@@ -550,7 +607,6 @@ def main(argv: list[str] | None = None) -> int:
         help="the live loop at this frame rate only (repeatable; default all)",
     )
     args = ap.parse_args(argv)
-    import os
 
     from vs_common.transport import default_transport
 

@@ -4,7 +4,8 @@
    simulation (DIR/camera_bode.png, DIR/step_responses.png).
 2. The node graph: sim, tracker, controller, actuator and recorder as separate processes, in
    lockstep, recorded to MCAP bags and measured from them: deadbeat with and without the camera
-   model at 100 frames/s (Fig. 10 and 11), RST with an integrator at 500 frames/s (Fig. 12)
+   model at 100 frames/s (Fig. 10 and 11), RST with an integrator at 500 frames/s (Fig. 12),
+   then the 100 and 500 frames/s loops and the RST at 1000 frames/s on the live clock
    (DIR/servo_steps.png). The demo runs on its own DDS domain (VS_DEMO_DOMAIN, default 87),
    localhost only, so it never talks to a robot on the network or on the default domain.
 3. The discrepancy workflow: `vs launch ident` with a transport delay hidden in the sim, recorded,
@@ -279,6 +280,12 @@ SERVO_RUNS = [  # (label, frame rate, clock, --set)
     (
         "RST N=10 with integrator, 500 Hz, LIVE clock (6 ms actuation delay)",
         500.0,
+        "realtime",
+        ["controller.kind=rst", "controller.integrator=true"],
+    ),
+    (  # the paper's camera ran at 955 frames/s
+        "RST N=10 with integrator, 1000 Hz, LIVE clock (6 ms actuation delay)",
+        1000.0,
         "realtime",
         ["controller.kind=rst", "controller.integrator=true"],
     ),

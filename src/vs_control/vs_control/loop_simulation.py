@@ -24,6 +24,13 @@ from vs_model.transfer import DiscreteTransfer, padd, pmul, trim
 from .synthesis import Controller
 
 
+def shift_in(history: np.ndarray, value: float) -> None:
+    """`history` (newest first) one sample older, `value` its newest: in place (np.roll
+    allocates, and cost the live loop 8 us a call)."""
+    history[1:] = history[:-1]
+    history[0] = value
+
+
 class _Fir:
     """Sum of coefficients times the latest inputs (newest first)."""
 
@@ -32,8 +39,7 @@ class _Fir:
         self.x = np.zeros(self.c.size)
 
     def push(self, value: float) -> float:
-        self.x = np.roll(self.x, 1)
-        self.x[0] = value
+        shift_in(self.x, value)
         return float(self.c @ self.x)
 
     def reset(self) -> None:
@@ -120,15 +126,13 @@ class ControlLaw:
             sr = self._s_rest
             q = self._qt.push(reference) - self._qr.push(measurement)
             v = q - float(sr[1:] @ self._v_hist[: sr.size - 1])
-            self._v_hist = np.roll(self._v_hist, 1)
-            self._v_hist[0] = v
+            shift_in(self._v_hist, v)
             u = self._x + v
         if abs(u) > self.limit:
             u = math.copysign(self.limit, u)
             if self.threshold > 0.0:  # back-calculation: the integrator holds what u allows
                 self._x = u - v
-        self._u_hist = np.roll(self._u_hist, 1)
-        self._u_hist[0] = u
+        shift_in(self._u_hist, u)
         return u
 
     def replay(self, reference: np.ndarray, measurement: np.ndarray, applied: np.ndarray) -> None:

@@ -31,7 +31,7 @@ from vs_model.modelfile import load
 from vs_model.testbed import TESTBED
 
 from .design import DesignRequest, design
-from .loop_simulation import ControlLaw
+from .loop_simulation import ControlLaw, shift_in
 from .synthesis import Controller, proportional
 
 
@@ -146,10 +146,8 @@ class VisualServo:
         self._u = np.zeros(max(self._b.size, 1))  # past commands, newest first
 
     def _remember(self, y: float, u: float) -> None:
-        self._y = np.roll(self._y, 1)
-        self._y[0] = y
-        self._u = np.roll(self._u, 1)
-        self._u[0] = u
+        shift_in(self._y, y)
+        shift_in(self._u, u)
         self._history.append((self.reference, y, u))
 
     def switch(self, controller: Controller) -> None:
