@@ -249,6 +249,7 @@ def bench_live_loop(
     nan3 = (math.nan,) * 3
     shares = rep.command_shares()
     sim = next((v for k, v in rep.status.items() if k.endswith("sim")), {})
+    tracker = next((v for k, v in rep.status.items() if k.endswith("tracker")), {})
     received = rep.node_hops_ms().get("command received (actuator)", nan3)
     return {
         "frames": float(rep.frames),
@@ -263,6 +264,11 @@ def bench_live_loop(
         "without_command_percent": shares.get("without_command_percent", math.nan),
         "without_on_time_command_percent": shares.get("without_on_time_command_percent", math.nan),
         "frames_dropped": float(sim.get("frames_dropped", "nan")),
+        # images the tracker never saw that the sim did publish: skipped (newest wins)
+        "images_skipped": max(
+            float(tracker.get("images_missing", "nan")) - float(sim.get("frames_dropped", "nan")),
+            0.0,
+        ),
         # the frames the sim made that the bag holds, and the messages the recorder counted lost
         "recorded_percent": 100.0 * kept.in_bag / made if made else math.nan,
         "recorder_lost": float(sum(kept.lost.values())),
@@ -512,7 +518,8 @@ def _live_row(label: str, f: dict, lp: dict) -> str:
         f" {lp['command_p99_ms']:5.2f} {lp['command_p99_ms'] / f['p99_ms']:7.2f} |"
         f" {lp['applied_p50_ms']:6.2f} {lp['applied_p99_ms']:5.2f} |"
         f" {lp['without_command_percent']:7.2f} {lp['without_on_time_command_percent']:7.2f}"
-        f" {lp['frames_dropped']:7.0f} | {lp.get('recorded_percent', math.nan):7.2f}"
+        f" {lp['frames_dropped']:7.0f} {lp.get('images_skipped', math.nan):7.0f} |"
+        f" {lp.get('recorded_percent', math.nan):7.2f}"
     )
 
 
@@ -542,7 +549,8 @@ def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
         " moments -> JointState -> receiver); the loop's comparable hop is image -> the"
         " command at the actuator (sim, tracker, controller), as the actuator measured it;"
         " 'applied' is the recorder's receipt of the applied drive (the recorder runs below"
-        " the loop); 'bag %' the sim's frames the bag holds"
+        " the loop); 'dropped': frames the sim missed the instant of; 'skipped': images it"
+        " published that the tracker never saw; 'bag %': the sim's frames the bag holds"
     )
     results["live"] = live = bench_live(args.seconds, args.rounds, 170, args.fps)
     print(
@@ -555,7 +563,7 @@ def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
     )
     print(
         "   fps layout    run | floor p50  p99 | cmd p50   p99 x floor | appl p50  p99 |"
-        " no drv %  late %  dropped |   bag %"
+        " no drv %  late %  dropped skipped |   bag %"
     )
     for fs, row in live.items():
         floor_runs = next(lp["floor"]["runs"] for k, lp in row.items() if k in LAYOUTS)
