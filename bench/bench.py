@@ -12,6 +12,7 @@
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import math
 import os
@@ -206,11 +207,9 @@ LAYOUTS: dict[str, tuple[list[str], int, tuple[float, ...]]] = {
 }
 
 
-def per_frame(cpu: CpuSampler, frames: float) -> dict[str, float]:
-    """{process: its CPU time (user + system) per frame, us}; empty without frames."""
-    if not frames:
-        return {}
-    return {name: 1e6 * (u + s) / frames for name, (u, s) in cpu.per_process().items()}
+def per_frame(cpu: CpuSampler, fs: float) -> dict[str, float]:
+    """{process: its steady CPU time (user + system) per frame at `fs` frames/s, us}."""
+    return {name: 1e6 * rate / fs for name, rate in cpu.steady_rates().items()}
 
 
 def bench_live_loop(
@@ -273,10 +272,13 @@ def bench_live_loop(
         "recorded_percent": 100.0 * kept.in_bag / made if made else math.nan,
         "recorder_lost": float(sum(kept.lost.values())),
         "settling_s": [st.settling for st in rep.steps],
-        "cpu_us_per_frame": per_frame(cpu, made),  # per frame the sim made
+        "cpu_us_per_frame": per_frame(cpu, fs),
     }
 
 
+# domain ids the live runs cycle through from their first (Fast DDS takes 0 to 232 on Linux: the
+# ports of a higher one do not exist, and its nodes never start)
+DOMAINS = 60
 # consecutive runs per rate (issue 24: every one of ten at 500 frames/s, five at 1000)
 RUNS = {100.0: 3, 500.0: 10, 1000.0: 5}
 # the targets each run of a layout at real-time priority is held to, at 500 and 1000 frames/s
@@ -311,6 +313,7 @@ def bench_live(
     def med(rows: list[dict], k: str) -> float:
         return float(np.nanmedian([row.get(k, math.nan) for row in rows]))
 
+    domains = itertools.cycle(range(domain, domain + DOMAINS))  # a fresh one for each run
     out: dict[str, dict] = {}
     for fs in rates or list(LIVE_CASES):
         layouts = {k: v for k, v in LAYOUTS.items() if fs in v[2]}
@@ -320,14 +323,13 @@ def bench_live(
         n = rounds or RUNS[fs]
         for _ in range(n):
             for p in priorities:
-                domain += 1
                 with CpuSampler() as cpu:
-                    floor = measure_floor(fs, seconds, domain, {RT_PRIORITY_ENV: str(p)})
-                floor["cpu_us_per_frame"] = per_frame(cpu, floor.get("sent", 0))
+                    env = {RT_PRIORITY_ENV: str(p)}
+                    floor = measure_floor(fs, seconds, next(domains), env)
+                floor["cpu_us_per_frame"] = per_frame(cpu, fs)
                 floors[p].append(floor)
             for layout, (names, p, _fs) in layouts.items():
-                domain += 1
-                run = bench_live_loop(fs, seconds, domain, compose=names, rt_priority=p)
+                run = bench_live_loop(fs, seconds, next(domains), compose=names, rt_priority=p)
                 loops[layout].append(run)
         floor_of: dict[int, dict[str, Any]] = {}
         for p, rows in floors.items():
@@ -342,7 +344,9 @@ def bench_live(
             keys = [k for k in runs[0] if isinstance(runs[0][k], float)]
             medians = {k: med(runs, k) for k in keys}
             for run in runs:
-                run["misses"] = misses(run, floor_of[p]["p99_ms"]) if run.get("frames") else []
+                run["misses"] = (
+                    misses(run, floor_of[p]["p99_ms"]) if run.get("frames") else ["did not run"]
+                )
             row[layout] = {
                 **medians,
                 "runs": runs,

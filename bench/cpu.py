@@ -1,18 +1,21 @@
 """Where a frame's CPU goes: each child process's user and system time over a run.
 
 `CpuSampler` (a context manager) reads /proc/PID/stat of this process's children every
-SAMPLE_S and keeps each one's last cumulative user and system time, so a process that has
-ended keeps its figure. A process is named by its console script (`sim_node`, `container_node`)
-or by the floor's role (`python -m bench.floor source`).
+SAMPLE_S; `steady_rates` gives each one's CPU use while it runs steadily. A process is named
+by its console script (`sim_node`, `container_node`) or by the floor's role (`python -m
+bench.floor source`).
 """
 
 from __future__ import annotations
 
 import os
 import threading
+import time
 from pathlib import Path
 
-SAMPLE_S = 0.25
+import numpy as np
+
+SAMPLE_S = 0.5
 TICK_S = 1.0 / os.sysconf("SC_CLK_TCK")
 
 
@@ -49,17 +52,20 @@ def child_cpu(parent: int) -> dict[int, tuple[str, float, float]]:
 
 
 class CpuSampler:
-    """CPU seconds (user, system) per named child process, sampled while the block runs."""
+    """Each named child process's CPU use while the block runs: its cumulative user and system
+    time every SAMPLE_S (about 5 ms of this process's CPU a scan of /proc)."""
 
     def __init__(self, parent: int | None = None) -> None:
         self.parent = os.getpid() if parent is None else parent
-        self.last: dict[int, tuple[str, float, float]] = {}
+        self.series: dict[int, tuple[str, list[tuple[float, float]]]] = {}
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self) -> None:
         while not self._stop.wait(SAMPLE_S):
-            self.last.update(child_cpu(self.parent))
+            now = time.monotonic()
+            for pid, (name, user, system) in child_cpu(self.parent).items():
+                self.series.setdefault(pid, (name, []))[1].append((now, user + system))
 
     def __enter__(self) -> CpuSampler:
         self._thread.start()
@@ -69,10 +75,15 @@ class CpuSampler:
         self._stop.set()
         self._thread.join()
 
-    def per_process(self) -> dict[str, tuple[float, float]]:
-        """{name: (user s, system s)}, processes of the same name summed."""
-        out: dict[str, tuple[float, float]] = {}
-        for name, user, system in self.last.values():
-            u, s = out.get(name, (0.0, 0.0))
-            out[name] = (u + user, s + system)
+    def steady_rates(self) -> dict[str, float]:
+        """{name: CPU s per wall s}, each process's median over its sample intervals (its
+        start-up, an interpreter importing, and its shutdown fall outside the median), the
+        processes of one name summed."""
+        out: dict[str, float] = {}
+        for name, rows in self.series.values():
+            if len(rows) < 3:
+                continue
+            t, cpu = np.array(rows).T
+            rate = float(np.median(np.diff(cpu) / np.diff(t)))
+            out[name] = out.get(name, 0.0) + rate
         return out

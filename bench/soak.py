@@ -94,6 +94,35 @@ def memory_growth(samples: list[tuple[float, float]], warm_up: float) -> tuple[f
     return warm, 100.0 * (last - warm) / warm
 
 
+def node_latency_minutes(
+    bag: Path, start: float, end: float, node: str = "/actuator"
+) -> list[float]:
+    """The loop's latency at a node, minute by minute from `start` to `end` (wall s): the
+    median of the latency_p99_ms its /diagnostics status carried in each minute (its recent
+    window, ms; at the actuator, the image stamp to the command's receipt: no recorder lag in
+    it). The last entry is the last full minute's."""
+    from rosbags.highlevel import AnyReader
+
+    rows: list[tuple[float, float]] = []
+    with AnyReader([bag]) as reader:
+        conns = [c for c in reader.connections if c.topic == "/diagnostics"]
+        for conn, logtime, raw in reader.messages(connections=conns):
+            msg: Any = reader.deserialize(raw, conn.msgtype)
+            for status in msg.status:
+                if status.name != node:
+                    continue
+                values = {kv.key: kv.value for kv in status.values}
+                t = logtime * 1e-9
+                if "latency_p99_ms" in values and start <= t < end:
+                    rows.append((t, float(values["latency_p99_ms"])))
+    if not rows:
+        return []
+    t, v = np.array(rows).T
+    minute = ((t - start) // 60.0).astype(int)
+    full = int((end - start) // 60.0)
+    return [float(np.median(v[minute == m])) for m in range(full) if (minute == m).any()]
+
+
 def bag_figures(bag: Path) -> dict[str, float]:
     """The recorded command's latency p99 in the first and last minute (ms), the encoder
     frames without an applied drive of their stamp (%), the recorder's counted losses."""
@@ -124,6 +153,8 @@ def bag_figures(bag: Path) -> dict[str, float]:
         else float("nan"),
         "last_minute_p99_ms": float(np.percentile(last, 99) * 1e3) if last.size else float("nan"),
         "frames": float(enc.size),
+        "first_stamp": float(t[0]) if t.size else float("nan"),
+        "last_stamp": float(t[-1]) if t.size else float("nan"),
         "without_drive_percent": 100.0 * without,
         "recorder_lost": float(sum(losses.values())) if losses else 0.0,
     }
@@ -148,10 +179,22 @@ def soak(name: str, argv: list[str], seconds: float, domain: int) -> dict[str, o
         if (logs / "sim.log").is_file()
         else None
     )
+    minutes = (
+        node_latency_minutes(bag, figures["first_stamp"], figures["last_stamp"])
+        if figures
+        else []
+    )
+    if len(minutes) > 1:
+        print(
+            "  loop latency p99 at the actuator, per minute (ms): "
+            + " ".join(f"{x:.2f}" for x in minutes)
+            + f"; the last x{minutes[-1] / minutes[0]:.2f} the first (target at most 1.2)"
+        )
     if figures:
         ratio = figures["last_minute_p99_ms"] / figures["first_minute_p99_ms"]
         print(
-            f"  command latency p99: first minute {figures['first_minute_p99_ms']:.2f} ms, last"
+            "  recorded command latency p99 (the recorder's receipt): first minute"
+            f" {figures['first_minute_p99_ms']:.2f} ms, last"
             f" {figures['last_minute_p99_ms']:.2f} ms (x{ratio:.2f}, target at most 1.2)"
         )
         sent = int(published[1]) if published else -1
