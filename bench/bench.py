@@ -307,7 +307,8 @@ def bench_live(
 ) -> dict[str, dict]:
     """The floor chain and the live servo loop in each process layout (LAYOUTS) at 100, 500
     and 1000 frames/s, alternating, `rounds` times each (None: RUNS); every run kept, the
-    medians over the rounds, and each run's p99 against the median floor at its scheduling."""
+    medians over the rounds, and each run's p99 against the floor of its round at its
+    scheduling."""
     from .floor import measure_floor
 
     def med(rows: list[dict], k: str) -> float:
@@ -343,9 +344,9 @@ def bench_live(
             p = layouts[layout][1]
             keys = [k for k in runs[0] if isinstance(runs[0][k], float)]
             medians = {k: med(runs, k) for k in keys}
-            for run in runs:
+            for run, floor in zip(runs, floors[p]):  # each run against its round's floor
                 run["misses"] = (
-                    misses(run, floor_of[p]["p99_ms"]) if run.get("frames") else ["did not run"]
+                    misses(run, floor["p99_ms"]) if run.get("frames") else ["did not run"]
                 )
             row[layout] = {
                 **medians,
@@ -586,7 +587,7 @@ def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
             if float(fs) in (500.0, 1000.0) and lp["rt_priority"]:
                 print(
                     f"  {fs:>4} {layout:9}: {met} of {len(lp['runs'])} runs meet the targets"
-                    f" (p99 at most {TARGET_P99_VS_FLOOR:g} x the median floor, at most"
+                    f" (p99 at most {TARGET_P99_VS_FLOOR:g} x its round's floor, at most"
                     f" {TARGET_WITHOUT_DRIVE_PERCENT:g} % of the instants without a drive,"
                     f" the bag at least {TARGET_RECORDED_PERCENT:g} %)"
                 )
