@@ -279,6 +279,7 @@ def bench_live_loop(
 # domain ids the live runs cycle through from their first (Fast DDS takes 0 to 232 on Linux: the
 # ports of a higher one do not exist, and its nodes never start)
 DOMAINS = 60
+LIVE_DOMAIN = 170  # the first
 # consecutive runs per rate (issue 24: every one of ten at 500 frames/s, five at 1000)
 RUNS = {100.0: 3, 500.0: 10, 1000.0: 5}
 # the targets each run of a layout at real-time priority is held to, at 500 and 1000 frames/s
@@ -557,7 +558,7 @@ def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
         " the loop); 'dropped': frames the sim missed the instant of; 'skipped': images it"
         " published that the tracker never saw; 'bag %': the sim's frames the bag holds"
     )
-    results["live"] = live = bench_live(args.seconds, args.rounds, 170, args.fps)
+    results["live"] = live = bench_live(args.seconds, args.rounds, LIVE_DOMAIN, args.fps)
     print(
         "  layouts: 'processes' runs a process per node; 'container' runs "
         + ", ".join(LOOP_CONTAINER)

@@ -19,7 +19,7 @@ SAMPLE_S = 0.5
 TICK_S = 1.0 / os.sysconf("SC_CLK_TCK")
 
 
-def _name(cmd: list[str]) -> str | None:
+def process_name(cmd: list[str]) -> str | None:
     """The process's name in the tables, None for a process of no interest."""
     names = [Path(c).name for c in cmd[:2]]
     node = next((n for n in names if n.endswith("_node")), None)
@@ -45,7 +45,7 @@ def child_cpu(parent: int) -> dict[int, tuple[str, float, float]]:
         fields = stat.rsplit(")", 1)[1].split()
         if int(fields[1]) != parent:
             continue
-        name = _name(cmd)
+        name = process_name(cmd)
         if name is not None:
             out[int(entry.name)] = (name, int(fields[11]) * TICK_S, int(fields[12]) * TICK_S)
     return out

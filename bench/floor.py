@@ -283,6 +283,16 @@ def summarize(sent: int, ks: list[int], latency_s: list[float]) -> dict[str, flo
     }
 
 
+def minute_p99(ks: list[int], latency_s: list[float], rate_hz: float) -> list[float]:
+    """The latency p99 (ms) of each full minute of frames (frame k at k / rate_hz s)."""
+    if not ks:
+        return []
+    minute = np.asarray(ks) // int(60 * rate_hz)
+    lat = np.asarray(latency_s, dtype=float) * 1e3
+    full = int(max(ks) // int(60 * rate_hz))
+    return [float(np.percentile(lat[minute == m], 99)) for m in range(full) if (minute == m).any()]
+
+
 def measure_floor(
     rate_hz: float, duration_s: float, domain: int, env_extra: dict | None = None
 ) -> dict:
@@ -321,7 +331,8 @@ def measure_floor(
         sent = _read_json(src_out, {"sent": 0})
         rcv = _read_json(rcv_out, {"k": [], "latency_s": []})
         shutil.rmtree(tmp, ignore_errors=True)
-    res: dict[str, float] = summarize(int(sent["sent"]), rcv["k"], rcv["latency_s"])
+    res: dict[str, Any] = summarize(int(sent["sent"]), rcv["k"], rcv["latency_s"])
+    res["minute_p99_ms"] = minute_p99(rcv["k"], rcv["latency_s"], rate_hz)
     res["source_late_p99_ms"] = float(sent.get("late_p99_ms", math.nan))
     res["source_late_max_ms"] = float(sent.get("late_max_ms", math.nan))
     return res

@@ -1,13 +1,15 @@
-"""`make soak` (python -m bench.soak): the live loop for minutes, with recording, then a long
-multisine identification, each judged on what a long run breaks.
+"""`make soak` (python -m bench.soak): the live loop for minutes, with recording, the floor
+chain as long (the host's own minute-to-minute scatter), then a long multisine
+identification, each judged on what a long run breaks.
 
 Per run: each node process's resident memory (VmRSS, every few seconds; growth from the end
-of the warm-up to the end), the recorded command's latency (its receipt at the recorder minus
-the image stamp) p99 in the first and the last minute, the frame instants without a drive
-(encoder frames with no applied drive of their stamp), and whether the bag holds every frame
-the sim published (the recorder's own loss count and the sim's closing line). Targets (issue
-22): memory growth under 5 %, the last minute's p99 within 20 % of the first's, the bag
-complete. The figures are printed; nothing here is a unit test.
+of the warm-up to the end), the loop's latency p99 minute by minute at the actuator (its
+/diagnostics) and the recorded command's latency (its receipt at the recorder minus the image
+stamp) p99 in the first and the last minute, the frame instants without a drive (encoder
+frames with no applied drive of their stamp), and whether the bag holds every frame the sim
+published (the recorder's own loss count and the sim's closing line). Targets (issue 22):
+memory growth under 5 %, the last minute's p99 within 20 % of the first's, the bag complete.
+The figures are printed; nothing here is a unit test.
 """
 
 from __future__ import annotations
@@ -207,14 +209,53 @@ def soak(name: str, argv: list[str], seconds: float, domain: int) -> dict[str, o
     return {"samples": samples, **figures}
 
 
+def soak_floor(seconds: float, fs: float, domain: int) -> list[float]:
+    """The floor chain for as long: its own minute-to-minute scatter of the latency p99 on
+    this host, the baseline for the loop's."""
+    from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
+
+    from .floor import measure_floor
+
+    print(f"\nfloor: the bare relay chain at {fs:g} Hz for {seconds:g} s", flush=True)
+    res = measure_floor(fs, seconds, domain, {RT_PRIORITY_ENV: str(LOOP_RT_PRIORITY)})
+    minutes: list[float] = res["minute_p99_ms"]
+    if len(minutes) > 1:
+        print(
+            "  latency p99 at the receiver, per minute (ms): "
+            + " ".join(f"{x:.2f}" for x in minutes)
+            + f"; the last x{minutes[-1] / minutes[0]:.2f} the first, the largest"
+            f" x{max(minutes) / min(minutes):.2f} the smallest"
+        )
+    print(f"  {res['lost']:.0f} of {res['sent']:.0f} frames lost", flush=True)
+    return minutes
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.soak", description=__doc__)
     p.add_argument("--minutes", type=float, default=10.0, help="each run's length")
     p.add_argument("--fs", type=float, default=500.0, help="frame rate, Hz")
     p.add_argument("--domain", type=int, default=int(os.environ.get("ROS_DOMAIN_ID", "77")))
+    p.add_argument(
+        "--only", choices=RUNS, action="append", help="this run only (repeatable; default all)"
+    )
     args = p.parse_args(argv)
     seconds = 60.0 * args.minutes
     fs = f"{args.fs:g}"
+    runs = args.only or list(RUNS)
+    if "servo" in runs:
+        soak_servo(fs, seconds, args.domain)
+    if "floor" in runs:
+        soak_floor(seconds, args.fs, args.domain + 2)
+    if "ident" in runs:
+        soak_ident(fs, seconds, args.domain + 1)
+    return 0
+
+
+RUNS = ("servo", "floor", "ident")
+
+
+def soak_servo(fs: str, seconds: float, domain: int) -> None:
+    """The live servo loop, recorded."""
     soak(
         "servo",
         [
@@ -231,9 +272,13 @@ def main(argv: list[str] | None = None) -> int:
             "controller.integrator=true",
         ],
         seconds,
-        args.domain,
+        domain,
     )
-    period_s = 100 / args.fs  # the multisine's period: f_min 0.01 fs
+
+
+def soak_ident(fs: str, seconds: float, domain: int) -> None:
+    """A multisine identification as long, recorded."""
+    period_s = 100 / float(fs)  # the multisine's period: f_min 0.01 fs
     realisations = max(1, int(seconds / (period_s * 102)))
     soak(
         "ident",
@@ -251,9 +296,8 @@ def main(argv: list[str] | None = None) -> int:
             f"ident.realisations={realisations}",
         ],
         seconds,
-        args.domain + 1,
+        domain,
     )
-    return 0
 
 
 if __name__ == "__main__":
