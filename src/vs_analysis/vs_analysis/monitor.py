@@ -131,6 +131,8 @@ class WindowVerdict:
     params: dict[str, float] | None = None
     diagnosis: DiagnosisResult | None = field(default=None, compare=False, repr=False)
     note: str = ""  # why a window that does not fit names no effect
+    # the named parameters' 1-sd uncertainty from the diagnosis' fit (None: not identifiable)
+    uncertainty: dict[str, float | None] | None = None
 
     def to_json(self) -> dict[str, object]:
         """{"start_s", "end_s", "fits", "noise_ratio", "effect", "params"}."""
@@ -278,6 +280,7 @@ class WindowJudge:
         """The verdict on measurement `m` of frames [first, first + frames) at m.fs."""
         fits, ratio, threshold = judge(m, self.model)
         effect, params, note = None, None, ""
+        uncertainty: dict[str, float | None] | None = None
         if fits:
             self.fitted, self.change_by = True, None
         elif self.fitted and first < self._change_by(first + frames):
@@ -290,6 +293,7 @@ class WindowJudge:
             if self.last.candidates:
                 best = self.last.candidates[0]
                 effect, params = best.effect, dict(best.params)
+                uncertainty = dict(best.uncertainty)
             else:
                 note = "no effect of the catalogue explains it"
         return WindowVerdict(
@@ -302,6 +306,7 @@ class WindowJudge:
             params,
             self.last if effect is not None else None,
             note,
+            uncertainty,
         )
 
 

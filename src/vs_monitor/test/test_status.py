@@ -25,6 +25,16 @@ def test_a_window_that_does_not_fit_names_the_effect_and_its_parameters():
     assert level == "warn" and message == "the design model no longer fits: exposure fraction=0.551"
     assert values["fits"] == "false" and values["effect"] == "exposure"
     assert values["param.fraction"] == "0.5506"
+    assert "sd.fraction" not in values  # no uncertainty given: none said
+
+
+def test_the_named_parameters_carry_their_uncertainty_where_the_fit_gives_one():
+    v = WindowVerdict(
+        6.0, 9.0, False, 25.2, 1.77, "delay", {"seconds": 0.0013, "x": 1.0},
+        uncertainty={"seconds": 2.5e-5, "x": None},
+    )
+    values = verdict_status(v, 3.0, "")[2]
+    assert values["sd.seconds"] == "2.5e-05" and "sd.x" not in values
 
 
 def test_an_offer_round_trips_and_bad_yaml_gets_one_line():

@@ -13,7 +13,8 @@ def verdict_status(
     """(level, message, values) of the last verdict: `fits` ('true'/'false'), `noise_ratio`
     (chi2 per dof in the units of what noise gives), its `threshold`, `window_s` and the
     window's start and end (s from the excitation's first frame); once the model no longer
-    fits, `effect` and each of its parameters as `param.<name>`. Before a verdict: ok and
+    fits, `effect` and each of its parameters as `param.<name>` (its 1-sd uncertainty
+    `sd.<name>` where the fit gives one). Before a verdict: ok and
     `waiting` as the message."""
     if verdict is None:
         return "ok", waiting, {"window_s": f"{window_s:.6g}"}
@@ -36,6 +37,8 @@ def verdict_status(
     params = verdict.params or {}
     values["effect"] = verdict.effect
     values.update({f"param.{k}": f"{v:.6g}" for k, v in params.items()})
+    sds = verdict.uncertainty or {}
+    values.update({f"sd.{k}": f"{v:.3g}" for k, v in sds.items() if v is not None})
     named = ", ".join(f"{k}={v:.3g}" for k, v in params.items())
     message = f"the design model no longer fits: {verdict.effect} {named}".rstrip()
     return "warn", message, values
