@@ -26,37 +26,16 @@ from typing import Any
 
 import numpy as np
 
+from .cpu import child_cpu
 from .floor import child_env
 
-NODE_EXES = (
-    "sim_node",
-    "tracker_node",
-    "controller_node",
-    "actuator_node",
-    "recorder_node",
-    "ident_node",
-)
 SAMPLE_S = 5.0
 WARM_UP_S = 60.0
 
 
 def children(pid: int) -> dict[str, int]:
-    """The node processes started by the launcher `pid`: console-script name -> pid."""
-    out = {}
-    for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            stat = (entry / "stat").read_text()
-            cmd = (entry / "cmdline").read_bytes().split(b"\0")
-        except OSError:
-            continue
-        ppid = int(stat.rsplit(")", 1)[1].split()[1])
-        names = [Path(c.decode(errors="replace")).name for c in cmd[:2]]
-        exe = next((n for n in names if n in NODE_EXES), None)
-        if ppid == pid and exe is not None:
-            out[exe.removesuffix("_node")] = int(entry.name)
-    return out
+    """The node processes started by the launcher `pid`: node name -> pid."""
+    return {name: child for child, (name, _, _) in child_cpu(pid).items()}
 
 
 def rss_kib(pid: int) -> float:
@@ -103,20 +82,13 @@ def node_latency_minutes(
     median of the latency_p99_ms its /diagnostics status carried in each minute (its recent
     window, ms; at the actuator, the image stamp to the command's receipt: no recorder lag in
     it). The last entry is the last full minute's."""
-    from rosbags.highlevel import AnyReader
+    from vs_experiments.servo_report import statuses
 
-    rows: list[tuple[float, float]] = []
-    with AnyReader([bag]) as reader:
-        conns = [c for c in reader.connections if c.topic == "/diagnostics"]
-        for conn, logtime, raw in reader.messages(connections=conns):
-            msg: Any = reader.deserialize(raw, conn.msgtype)
-            for status in msg.status:
-                if status.name != node:
-                    continue
-                values = {kv.key: kv.value for kv in status.values}
-                t = logtime * 1e-9
-                if "latency_p99_ms" in values and start <= t < end:
-                    rows.append((t, float(values["latency_p99_ms"])))
+    rows = [
+        (t, float(values["latency_p99_ms"]))
+        for t, name, values in statuses(str(bag))
+        if name == node and "latency_p99_ms" in values and start <= t < end
+    ]
     if not rows:
         return []
     t, v = np.array(rows).T

@@ -190,24 +190,29 @@ TIMING_KEYS = (
 )
 
 
-def last_status(bag: str) -> dict[str, dict[str, str]]:
-    """The last /diagnostics status of each node in the bag ({} without the topic)."""
+def statuses(bag: str) -> list[tuple[float, str, dict[str, str]]]:
+    """Every /diagnostics status in the bag, in order: (receipt time s, node name, values)."""
     from rosbags.rosbag2 import Reader
 
     from vs_bags.typestore import typestore
 
     store = typestore()
-    out: dict[str, dict[str, str]] = {}
+    out: list[tuple[float, str, dict[str, str]]] = []
     try:
         with Reader(bag) as reader:
             conns = [c for c in reader.connections if c.topic == T.DIAGNOSTICS]
-            for conn, _, raw in reader.messages(connections=conns) if conns else ():
+            for conn, logtime, raw in reader.messages(connections=conns) if conns else ():
                 msg: Any = store.deserialize_cdr(raw, conn.msgtype)  # rosbags': fields untyped
                 for st in msg.status:
-                    out[st.name] = {kv.key: kv.value for kv in st.values}
+                    out.append((logtime * 1e-9, st.name, {kv.key: kv.value for kv in st.values}))
     except Exception as exc:  # rosbags raises several types for broken bags
         raise BagError(f"cannot read /diagnostics of {bag}: {str(exc).splitlines()[0]}") from None
     return out
+
+
+def last_status(bag: str) -> dict[str, dict[str, str]]:
+    """The last /diagnostics status of each node in the bag ({} without the topic)."""
+    return {name: values for _, name, values in statuses(bag)}
 
 
 def _hop(stamps: np.ndarray, received: np.ndarray, frames: np.ndarray) -> tuple | None:
