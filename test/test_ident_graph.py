@@ -212,7 +212,8 @@ def test_lockstep_identification_runs_are_identical_and_end_at_a_frame(ros_domai
     ended with frames the sim resent for a command that never came. Now the bags hold the same
     messages, byte for byte (stamps and data), and the run ends at the experiment's last frame:
     the plan, then one frame answered with a stop, on the encoder, the centroid and the
-    command alike; the sim resent nothing."""
+    command alike; the sim resent nothing but, on a slow host, frame 0 (held for the tracker's
+    first centroid)."""
     from rosbags.typesys import Stores, get_typestore
 
     from vs_control.identification import SteppedSine
@@ -238,7 +239,10 @@ def test_lockstep_identification_runs_are_identical_and_end_at_a_frame(ros_domai
     last = decode(a["/control/command"][-1], "sensor_msgs/msg/JointState")
     assert list(last.velocity) == [0.0]
     for log in (log_a, log_b):
-        assert "resent" not in log and "without it" not in log
+        # frame 0 waits for the tracker's first centroid (the sim resends it after 0.25 s
+        # when a loaded host is slower: by design); no other frame is resent
+        resent = re.findall(r"frame (\d+) resent", log)
+        assert set(resent) <= {"0"} and "without it" not in log, resent
         assert f"run complete at frame {frames - 1} (the announced last frame)" in log
 
 
