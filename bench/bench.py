@@ -203,8 +203,12 @@ LOOP_CONTAINER = ["tracker", "controller", "actuator"]  # `vs launch --compose` 
 LAYOUTS: dict[str, tuple[list[str], int, tuple[float, ...]]] = {
     "processes": ([], LOOP_RT_PRIORITY, (100.0, 500.0, 1000.0)),
     "container": (LOOP_CONTAINER, LOOP_RT_PRIORITY, (100.0, 500.0, 1000.0)),
+    # the frame source in the container: its nodes deliver within it (vs_common.intra_process)
+    "grabber": (["sim", "tracker"], LOOP_RT_PRIORITY, (100.0, 500.0, 1000.0)),
+    "loop": (["loop"], LOOP_RT_PRIORITY, (100.0, 500.0, 1000.0)),
     "normal": ([], 0, (500.0,)),  # a process per node, normal scheduling: what FIFO buys
 }
+DEFAULT_LAYOUTS = ("processes", "container", "grabber", "normal")  # `--layout loop` adds it
 
 
 def per_frame(cpu: CpuSampler, fs: float) -> dict[str, float]:
@@ -228,7 +232,7 @@ def bench_live_loop(
     import tempfile
 
     from vs_bringup.cli.launch import recording
-    from vs_bringup.launch import build_graph, frames_published, launch
+    from vs_bringup.launch import build_graph, composed_names, frames_published, launch
     from vs_bringup.launch import compose as into_container
     from vs_experiments.servo_report import servo_report
 
@@ -239,7 +243,8 @@ def bench_live_loop(
     )
     logs = bag.parent / "logs"
     with CpuSampler() as cpu:
-        launch(into_container(nodes, compose or [], logs), seconds, logs, quiet=True)
+        names = composed_names(nodes, ",".join(compose or []))
+        launch(into_container(nodes, names, logs), seconds, logs, quiet=True)
     if not bag.exists():
         return {"frames": 0.0}
     rep = servo_report(str(bag))
@@ -304,7 +309,11 @@ def misses(run: dict, floor_p99_ms: float) -> list[str]:
 
 
 def bench_live(
-    seconds: float, rounds: int | None, domain: int, rates: list[float] | None = None
+    seconds: float,
+    rounds: int | None,
+    domain: int,
+    rates: list[float] | None = None,
+    only: list[str] | None = None,
 ) -> dict[str, dict]:
     """The floor chain and the live servo loop in each process layout (LAYOUTS) at 100, 500
     and 1000 frames/s, alternating, `rounds` times each (None: RUNS); every run kept, the
@@ -318,7 +327,8 @@ def bench_live(
     domains = itertools.cycle(range(domain, domain + DOMAINS))  # a fresh one for each run
     out: dict[str, dict] = {}
     for fs in rates or list(LIVE_CASES):
-        layouts = {k: v for k, v in LAYOUTS.items() if fs in v[2]}
+        chosen = only or DEFAULT_LAYOUTS
+        layouts = {k: v for k, v in LAYOUTS.items() if fs in v[2] and k in chosen}
         priorities = sorted({v[1] for v in layouts.values()}, reverse=True)
         floors: dict[int, list[dict]] = {p: [] for p in priorities}
         loops: dict[str, list[dict]] = {k: [] for k in layouts}
@@ -558,12 +568,16 @@ def print_live(args: argparse.Namespace, results: dict[str, object]) -> None:
         " the loop); 'dropped': frames the sim missed the instant of; 'skipped': images it"
         " published that the tracker never saw; 'bag %': the sim's frames the bag holds"
     )
-    results["live"] = live = bench_live(args.seconds, args.rounds, LIVE_DOMAIN, args.fps)
+    results["live"] = live = bench_live(
+        args.seconds, args.rounds, LIVE_DOMAIN, args.fps, args.layout
+    )
     print(
         "  layouts: 'processes' runs a process per node; 'container' runs "
         + ", ".join(LOOP_CONTAINER)
         + " in one process (vs launch --compose), the sim and the recorder in their own;"
-        f" both at real-time priority {LOOP_RT_PRIORITY} (SCHED_FIFO, the recorder normal);"
+        " 'grabber' runs the sim and the tracker in one process, 'loop' the sim, tracker,"
+        " controller and actuator (--compose loop), both delivering within the process;"
+        f" all at real-time priority {LOOP_RT_PRIORITY} (SCHED_FIFO, the recorder normal);"
         " 'normal' is a process per node under normal scheduling; each row's floor ran at its"
         " scheduling"
     )
@@ -613,6 +627,12 @@ def main(argv: list[str] | None = None) -> int:
         "--rounds", type=int, help="alternating runs of the live loop per rate (default RUNS)"
     )
     ap.add_argument("--only-live", action="store_true", help="only the live loop and floor")
+    ap.add_argument(
+        "--layout",
+        action="append",
+        choices=list(LAYOUTS),
+        help="the live loop in this layout only (repeatable; default all but 'loop')",
+    )
     ap.add_argument(
         "--fps",
         type=float,

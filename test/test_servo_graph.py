@@ -285,6 +285,7 @@ def test_bad_launch_input(ros_domain, tmp_path):
     [
         (["--composed"], "composed.log"),  # every node in one process
         (["--compose", "tracker,controller,actuator"], "container.log"),  # the loop in one
+        (["--compose", "loop"], "container.log"),  # with the sim: delivered in the process
     ],
 )
 def test_composed_graph_with_a_parameter_file(ros_domain, tmp_path, layout, log):
@@ -311,6 +312,10 @@ def test_composed_graph_with_a_parameter_file(ros_domain, tmp_path, layout, log)
     assert p.returncode == 0, p.stdout + p.stderr
     log = (tmp_path / "logs" / log).read_text()
     assert "rst for an actuation delay of 0 ms: u[k]" in log
+    if layout != ["--compose", "tracker,controller,actuator"]:  # the frame source inside
+        (line,) = [x for x in log.splitlines() if "intra-process delivery on" in x]
+        for topic in ("/camera/image_raw", "/tracker/centroid", "/control/command", "/sim/drive"):
+            assert topic in line
     rep = servo_report(str(tmp_path / "bag"))
     assert all(s.settling is not None and 0.08 < s.settling < 0.15 for s in rep.steps)  # Fig. 12
 

@@ -35,6 +35,7 @@ from vs_common import topics as T
 from vs_common.callbacks import GuardedCallbacks
 from vs_common.diagnostics import StatusPublisher, diagnostic_array
 from vs_common.graph import service_clients
+from vs_common.intra_process import IntraProcessNode
 from vs_common.loop_timing import ACTUATOR_HEARTBEAT
 from vs_common.node import run
 from vs_common.parameters import StartupError, reject_choices
@@ -66,7 +67,7 @@ def velocity(stamp: float, name: str, drive: float) -> JointState:
     return msg
 
 
-class ActuatorNode(GuardedCallbacks, LifecycleNode):
+class ActuatorNode(GuardedCallbacks, IntraProcessNode, LifecycleNode):
     """The hardware boundary: limits, watchdog and emergency stop in front of a driver."""
 
     finished = False

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from vs_bringup.launch import CONTAINER, build_graph, compose
+from vs_bringup.launch import CONTAINER, build_graph, compose, composed_names
 from vs_bringup.processes import node_environment
 from vs_common.scheduling import LOOP_RT_PRIORITY, RT_PRIORITY_ENV
 from vs_common.transport import PROFILES_ENV, UDP_LOOPBACK_PROFILE
@@ -85,7 +85,21 @@ def test_a_container_takes_the_place_of_its_last_node_and_carries_their_paramete
     # with the frame source inside, the container ends the run, and stays last
     out = compose(nodes, ["tracker", "sim"], tmp_path / "logs2")
     assert [n.name for n in out] == ["recorder", "controller", "actuator", CONTAINER]
-    assert json.loads((tmp_path / "logs2" / "container.json").read_text())["ends_with"] == ["sim"]
+    spec = json.loads((tmp_path / "logs2" / "container.json").read_text())
+    assert spec["ends_with"] == ["sim"]
+    # the frame source inside: its nodes deliver within the process; outside, they do not
+    # (the sim would count readers that are not on DDS)
+    assert spec["intra_process"] is True
+    assert json.loads((tmp_path / "logs" / "container.json").read_text())["intra_process"] is False
+
+
+def test_compose_loop_names_the_loops_nodes_the_graph_runs():
+    servo = build_graph("servo", True, "realtime", 500.0, 1.0, "bag", [])
+    assert composed_names(servo, "loop") == ["tracker", "controller", "actuator", "sim"]
+    ident = build_graph("ident", True, "realtime", 500.0, 0.0, None, [])
+    assert set(composed_names(ident, "loop")) == {"ident", "tracker", "actuator", "sim"}
+    assert composed_names(servo, "tracker,sim") == ["tracker", "sim"]
+    assert composed_names(servo, None) == []
 
 
 def test_compose_refuses_a_node_the_graph_does_not_run(tmp_path):

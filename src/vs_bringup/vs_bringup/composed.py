@@ -6,6 +6,7 @@ parameters; each node's parameters are passed as node-scoped ROS arguments (-p N
 
 from __future__ import annotations
 
+import gc
 import importlib
 import json
 import os
@@ -17,8 +18,9 @@ import yaml
 
 from vs_bringup.launch import namespace_args
 from vs_bringup.nodes import CLASSES, NODE_NAMES
+from vs_common import intra_process
 from vs_common import topics as T
-from vs_common.node import init_ros, spin_until_stopped
+from vs_common.node import GIL_SWITCH_INTERVAL, init_ros, spin_until_stopped
 from vs_common.parameters import StartupError, warn_unknown_parameters
 from vs_common.scheduling import RT_PRIORITY_ENV, realtime_priority
 
@@ -65,11 +67,13 @@ def main(argv: list[str] | None = None) -> int:
         path = Path(argv[0]).with_suffix(".params.yaml")
         path.write_text(yaml.safe_dump(own, sort_keys=False))
         ros_args += ["--params-file", str(path)]
+    sys.setswitchinterval(GIL_SWITCH_INTERVAL)  # as a node's own process (vs_common.node)
     sched = realtime_priority(os.environ.get(RT_PRIORITY_ENV))
     stop = init_ros(["composed", *ros_args])
     print(f"composed: {sched}", flush=True)
     from rclpy.experimental import EventsExecutor
 
+    bus = intra_process.enable() if spec.get("intra_process") else None
     nodes = []
     code = 0
     try:
@@ -78,7 +82,12 @@ def main(argv: list[str] | None = None) -> int:
             n = getattr(importlib.import_module(mod), cls)()
             warn_unknown_parameters(n)
             nodes.append(n)
+        gc.collect()
+        gc.freeze()
         executor = EventsExecutor()
+        if bus is not None:
+            bus.attach(executor)
+            print(f"composed: intra-process delivery on {bus.describe()}", flush=True)
         for n in nodes:
             executor.add_node(n)
         ends = [n for n in nodes if n.get_name() in spec["ends_with"]]
@@ -100,6 +109,13 @@ def main(argv: list[str] | None = None) -> int:
         # the actuator first, while the sim and the recorder still receive its final zero
         for n in sorted(reversed(nodes), key=lambda n: n.get_name() != "actuator"):
             n.destroy_node()
+        if bus is not None:
+            print(
+                f"composed: intra-process: {bus.delivered} messages delivered,"
+                f" {bus.dropped} dropped unread for a newer one",
+                flush=True,
+            )
+            intra_process.disable()
         rclpy.try_shutdown()
     return code
 

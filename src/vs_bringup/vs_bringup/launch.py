@@ -397,6 +397,20 @@ def _terminate(signum: int, frame: object) -> None:
 
 
 CONTAINER = "container"  # the name of the process that runs the composed nodes
+FRAME_SOURCES = ("sim", "camera")
+
+
+LOOP = "loop"  # --compose loop: the loop's nodes, as a frame grabber's process runs them
+LOOP_NODES = (*FRAME_SOURCES, "tracker", "controller", "actuator", "ident", "calibrate")
+
+
+def composed_names(nodes: list[NodeSpec], option: str | None) -> list[str]:
+    """The node names `--compose OPTION` puts in one process (`loop`: those of LOOP_NODES
+    the graph runs)."""
+    names = [x for x in (option or "").split(",") if x]
+    if names == [LOOP]:
+        return [n.name for n in nodes if n.name in LOOP_NODES]
+    return names
 
 
 def compose(nodes: list[NodeSpec], names: list[str], log_dir: Path) -> list[NodeSpec]:
@@ -443,12 +457,15 @@ def compose(nodes: list[NodeSpec], names: list[str], log_dir: Path) -> list[Node
 
 def container_spec(nodes: list[NodeSpec], ends: list[str]) -> dict[str, object]:
     """What vs_bringup.composed runs: the nodes with their parameters, the parameter files
-    in order (each once), the nodes whose end ends the run and the namespace."""
+    in order (each once), the nodes whose end ends the run, the namespace, and whether its
+    nodes deliver to one another within the process (when the frame source is one of them:
+    vs_common.intra_process; then every node that counts a topic's readers is inside)."""
     return {
         "nodes": [{"exe": n.exe, "params": n.params} for n in nodes],
         "params_files": list(dict.fromkeys(f for n in nodes for f in n.params_files)),
         "ends_with": ends,
         "namespace": nodes[0].namespace if nodes else "",
+        "intra_process": any(n.name in FRAME_SOURCES for n in nodes),
     }
 
 

@@ -15,12 +15,14 @@ import rclpy
 from rclpy.node import Node
 
 from .callbacks import GuardedCallbacks
+from .intra_process import IntraProcessNode
 from .parameters import StartupError, warn_unknown_parameters
 from .scheduling import RT_PRIORITY_ENV, realtime_priority
 
 
-class VsNode(GuardedCallbacks, Node):
-    """A node that can end its own run: call `finish(code)` from any callback."""
+class VsNode(GuardedCallbacks, IntraProcessNode, Node):
+    """A node that can end its own run (call `finish(code)` from any callback) and, composed
+    in a process that turned it on, delivers within the process (vs_common.intra_process)."""
 
     finished: bool = False
     exit_code: int = 0

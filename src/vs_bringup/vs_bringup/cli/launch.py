@@ -22,14 +22,22 @@ if TYPE_CHECKING:
 def cmd_launch(args: argparse.Namespace) -> int:
     import tempfile
 
-    from ..launch import closing_lines, compose, keep_stops, launch, launch_composed, node_errors
+    from ..launch import (
+        closing_lines,
+        compose,
+        composed_names,
+        keep_stops,
+        launch,
+        launch_composed,
+        node_errors,
+    )
 
     record = args.record
     if args.report_latency and not record:
         record = str(Path(tempfile.mkdtemp(prefix="vs-latency-")) / "bag")
     nodes = _graph(args, record)
     logs = Path(args.logs) if args.logs else Path(tempfile.mkdtemp(prefix="vs-launch-"))
-    composed = [x for x in (args.compose or "").split(",") if x]
+    composed = composed_names(nodes, args.compose)
     keep_stops(nodes, logs)  # composed or not, the actuator's latched stop in the run's logs
 
     def run() -> int:
@@ -237,7 +245,8 @@ def add(sub: argparse._SubParsersAction) -> None:
         "--compose",
         metavar="NODE,NODE",
         help="run these nodes in one process (a container), the others in their own; e.g."
-        " tracker,controller,actuator",
+        " tracker,controller,actuator; 'loop': the frame source, tracker, controller and"
+        " actuator (and the experiment), which then deliver to one another in the process",
     )
     la.add_argument(
         "--report-latency",
