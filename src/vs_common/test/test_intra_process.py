@@ -191,13 +191,14 @@ def test_an_inactive_lifecycle_publisher_delivers_nothing(context):
     ctx, bus = context
     act, sim = Managed("actuator", context=ctx), _node("sim", ctx)
     got = []
-    sim.create_subscription(PointStamped, "sim/drive", got.append, 1)
+    sim.create_subscription(PointStamped, "sim/drive", got.append, 5)
     pub = act.create_lifecycle_publisher(PointStamped, "sim/drive", 1)
+    executor = _executor(ctx, bus, act, sim)
     pub.publish(PointStamped())
-    assert got == []
+    executor.spin_once(timeout_sec=0.2)
+    assert got == [] and bus.queued == 0
     act.trigger_configure()
     act.trigger_activate()
-    executor = _executor(ctx, bus, act, sim)
     pub.publish(PointStamped())
     executor.spin_once(timeout_sec=1.0)
     assert len(got) == 1
@@ -267,3 +268,86 @@ def test_an_endless_chain_leaves_the_executor_to_its_timers(context):
         executor.spin_once(timeout_sec=0.1)
     assert ticks and ticks[0] > CHAIN_HOPS  # the timer ran while the chain went on
     executor.shutdown()
+
+
+@pytest.mark.parametrize("events", [True, False])
+def test_a_thread_publishing_while_the_executor_drains_loses_nothing_uncounted(context, events):
+    """Every message is delivered in order or counted as dropped for a newer one."""
+    from rclpy.experimental import EventsExecutor
+
+    ctx, bus = context
+    a, b = _node("a", ctx), _node("b", ctx)
+    pub = a.create_publisher(PointStamped, "camera/x", 1)
+    got = []
+    b.create_subscription(PointStamped, "camera/x", lambda m: got.append(m.point.x), 5)
+    if events:
+        executor = EventsExecutor(context=ctx)
+        bus.attach(executor)
+        executor.add_node(a)
+        executor.add_node(b)
+    else:
+        executor = _executor(ctx, bus, a, b)
+    sent = 3000
+
+    def produce():
+        for k in range(sent):
+            msg = PointStamped()
+            msg.point.x = float(k)
+            pub.publish(msg)
+
+    thread = threading.Thread(target=produce)
+    thread.start()
+    deadline = time.monotonic() + 20.0
+    while (thread.is_alive() or bus.queue) and time.monotonic() < deadline:
+        executor.spin_once(timeout_sec=0.01)
+    thread.join()
+    assert got == sorted(got) and got[-1] == sent - 1
+    assert len(got) + bus.dropped == sent
+    executor.shutdown()
+
+
+def test_each_reader_keeps_its_own_history(context):
+    """Depth 1 and depth 3 on one topic: a held executor finds the newest one for the first
+    and the newest three for the second (DDS keeps a history per reader)."""
+    ctx, bus = context
+    a, b, c = _node("a", ctx), _node("b", ctx), _node("c", ctx)
+    pub = a.create_publisher(PointStamped, "actuator/encoder", 1)
+    one, three = [], []
+    b.create_subscription(PointStamped, "actuator/encoder", lambda m: one.append(m.point.x), 1)
+    c.create_subscription(PointStamped, "actuator/encoder", lambda m: three.append(m.point.x), 3)
+    for k in range(5):  # before the executor runs
+        msg = PointStamped()
+        msg.point.x = float(k)
+        pub.publish(msg)
+    executor = _executor(ctx, bus, a, b, c)
+    executor.spin_once(timeout_sec=1.0)
+    assert one == [4.0] and three == [2.0, 3.0, 4.0] and bus.dropped == 4 + 2
+    executor.shutdown()
+
+
+def test_a_late_latched_reader_gets_the_last_message_once_and_a_volatile_one_not(context):
+    ctx, bus = context
+    act, ctl, mon, plain = (_node(n, ctx) for n in ("actuator", "controller", "monitor", "p"))
+    pub = act.create_publisher(String, "actuator/state", profile("latched"))
+    early = []
+    ctl.create_subscription(String, "actuator/state", early.append, profile("latched"))
+    pub.publish(String(data="active"))  # queued for the controller
+    late, volatile = [], []
+    mon.create_subscription(String, "actuator/state", late.append, profile("latched"))
+    plain.create_subscription(String, "actuator/state", volatile.append, 1)
+    executor = _executor(ctx, bus, act, ctl, mon, plain)
+    for _ in range(3):
+        executor.spin_once(timeout_sec=0.1)
+    assert [m.data for m in early] == ["active"] and [m.data for m in late] == ["active"]
+    assert volatile == []
+    executor.shutdown()
+
+
+def test_a_topic_whose_last_publisher_here_goes_is_heard_through_dds_again(context):
+    ctx, bus = context
+    a, b = _node("a", ctx), _node("b", ctx)
+    pub = a.create_publisher(PointStamped, "control/command", 1)
+    sub = b.create_subscription(PointStamped, "control/command", lambda m: None, 1)
+    assert sub.local
+    a.destroy_publisher(pub)
+    assert not sub.local and sub.dds is not None

@@ -3,18 +3,20 @@ communication, for rclpy, which has none).
 
 When a container turns it on (`enable`), a message published on a topic that a node of the
 same process subscribes to is handed to that subscription's callback as the very object
-published: no serialisation, no DDS, no executor wake-up per hop. Such a subscription has no
-DDS reader (DDS would deliver the message a second time), so it counts in this process's
+published: no serialisation, no DDS, no executor wake-up per hop. While a publisher of its
+topic is in the process, such a subscription has no DDS reader (DDS would deliver the message
+a second time; rclpy 7.1 tells no sender to filter by), so it counts in this process's
 `count_subscribers` and `get_subscription_count` but is not seen from other processes, and it
-does not hear publishers in other processes. Readers in other processes (the recorder) get
-the message through DDS as before; a volatile topic with none matched sends nothing.
+does not hear publishers of the topic in other processes (the actuator still counts them as
+`command_publishers`). Readers in other processes (the recorder) get the message through DDS
+as before; a volatile topic with none matched sends nothing.
 
 As with DDS, `publish` returns before any callback runs, and the callbacks run in the
-executor's thread: messages are queued (keep-last, to the subscriptions' history depth) and
+executor's thread: messages are queued for each reader (keep-last, to its history depth) and
 handed to the executor as a task, which runs them in order with what its callbacks publish,
 a few hops deep (a chain of nodes runs in one task, with no wake-up between). A latched topic's
-last message reaches a subscription made after it, when the executor runs. Raw subscriptions,
-the parameter events and /rosout always go through DDS.
+last message reaches a latched subscription made after it, when the executor runs. Raw
+subscriptions, the parameter events and /rosout always go through DDS.
 """
 
 from __future__ import annotations
@@ -40,15 +42,26 @@ ALWAYS_DDS = ("/parameter_events", "/rosout")
 
 class LocalSubscription:
     """A subscription of a composed node: its callback, and its DDS reader while no
-    publisher of its topic is in this process (then it is destroyed)."""
+    publisher of its topic is in this process (then it is destroyed, and made again when the
+    last such publisher goes)."""
 
     def __init__(
-        self, node: Node, topic: str, callback: Callable[[Any], object], depth: int = 1
+        self,
+        node: Node,
+        topic: str,
+        callback: Callable[[Any], object],
+        make_dds: Callable[[], Subscription],
+        qos: QoSProfile | int = 1,
     ) -> None:
         self.node = node
         self.topic_name = topic
         self.callback = callback
-        self.depth = depth  # its QoS history: how many queued messages it keeps
+        self.make_dds = make_dds
+        self.depth = history_depth(qos)  # how many queued messages it keeps
+        self.latched = (
+            isinstance(qos, QoSProfile) and qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        )
+        self.alive = True  # not destroyed
         self.dds: Subscription | None = None
 
     @property
@@ -63,6 +76,10 @@ class LocalSubscription:
         if self.dds is not None:
             self.node.destroy_subscription(self.dds)
             self.dds = None
+
+    def restore_dds(self) -> None:
+        if self.dds is None and self.alive:
+            self.dds = self.make_dds()
 
 
 class LocalPublisher:
@@ -101,12 +118,12 @@ class IntraProcess:
     def __init__(self) -> None:
         self.publishers: dict[str, list[LocalPublisher]] = {}
         self.subscriptions: dict[str, list[LocalSubscription]] = {}
-        self.queue: deque[tuple[str, Any, int]] = deque()  # topic, message, hops
+        self.queue: deque[tuple[LocalSubscription, Any, int]] = deque()  # reader, message, hops
+        self.lock = threading.Lock()  # the queue and `pending`
         self.draining: int | None = None  # the thread of the drain running
         self.hop = 0  # the hops of the message whose callbacks run
         self.executor: Executor | None = None
         self.pending = False  # a drain is asked of the executor
-        self.late: list[tuple[LocalSubscription, Any]] = []  # latched, for new subscriptions
         self.delivered = 0  # messages handed to a local callback
         self.queued = 0  # messages queued for one
         self.dropped = 0  # queued, then dropped unread for a newer one (history depth)
@@ -127,30 +144,44 @@ class IntraProcess:
         make_dds: Callable[[], Subscription],
         qos: QoSProfile | int = 1,
     ) -> LocalSubscription:
-        sub = LocalSubscription(node, topic, callback, history_depth(qos))
+        sub = LocalSubscription(node, topic, callback, make_dds, qos)
         if not self.publishers.get(topic):
             sub.dds = make_dds()
         self.subscriptions.setdefault(topic, []).append(sub)
-        for pub in self.publishers.get(topic, []):  # what a latched topic keeps for late
-            if pub.last is not None:  # readers, handed over when the executor runs
-                self.late.append((sub, pub.last))
-        if self.late and self.executor is not None:
-            self.executor.create_task(self.hand_late)
+        if sub.latched:  # what a latched topic keeps for a late reader, when the executor runs
+            for pub in self.publishers.get(topic, []):
+                if pub.last is not None:
+                    self._queue(sub, pub.last, 0)
         return sub
 
     def remove(self, entity: LocalPublisher | LocalSubscription) -> None:
-        table: dict[str, Any] = (
-            self.publishers if isinstance(entity, LocalPublisher) else self.subscriptions
-        )
-        if entity in table.get(entity.topic_name, []):
-            table[entity.topic_name].remove(entity)
+        if isinstance(entity, LocalSubscription):
+            entity.alive = False
+            if entity in self.subscriptions.get(entity.topic_name, []):
+                self.subscriptions[entity.topic_name].remove(entity)
+            return
+        pubs = self.publishers.get(entity.topic_name, [])
+        if entity in pubs:
+            pubs.remove(entity)
+        self._restore(entity.topic_name)
 
     def forget(self, node: Node) -> None:
-        """A node is being destroyed: nothing is delivered to it any more."""
-        for topic, subs in self.subscriptions.items():
-            self.subscriptions[topic] = [s for s in subs if s.node is not node]
+        """A node is being destroyed: nothing is delivered to it any more, and a topic it
+        was this process's only publisher of goes back to DDS for the others."""
+        for subs in self.subscriptions.values():
+            for sub in subs:
+                sub.alive = sub.alive and sub.node is not node
+            subs[:] = [s for s in subs if s.alive]
+        mine = set(map(id, node.publishers))
         for topic, pubs in self.publishers.items():
-            self.publishers[topic] = [p for p in pubs if p.dds not in node.publishers]
+            if any(id(p.dds) in mine for p in pubs):
+                pubs[:] = [p for p in pubs if id(p.dds) not in mine]
+                self._restore(topic)
+
+    def _restore(self, topic: str) -> None:
+        if not self.publishers.get(topic):
+            for sub in self.subscriptions.get(topic, []):
+                sub.restore_dds()
 
     def local_count(self, topic: str) -> int:
         """This process's subscriptions of `topic` delivered here only."""
@@ -164,64 +195,72 @@ class IntraProcess:
     # Delivery.
     def attach(self, executor: Executor) -> None:
         """Deliver through `executor` (rclpy 7.1's EventsExecutor supports no guard
-        condition: each batch is handed to it as a task)."""
+        condition: the queue is handed to it as a task)."""
         self.executor = executor
-        if self.late:
-            executor.create_task(self.hand_late)
-        if self.queue:
-            self.pending = True
+        with self.lock:
+            ask = bool(self.queue) and not self.pending
+            self.pending = self.pending or ask
+        if ask:
             executor.create_task(self.drain)
 
-    def hand_late(self) -> None:
-        """The executor's thread: latched messages to the subscriptions made after them."""
-        late, self.late = self.late, []
-        for sub, msg in late:
-            if sub.local and sub in self.subscriptions.get(sub.topic_name, []):
-                self.delivered += 1
-                sub.callback(msg)
-
     def deliver(self, topic: str, msg: Any) -> None:
-        """Queue `msg` for this process's subscriptions of `topic`: as with DDS, `publish`
-        returns before any callback runs, and the callbacks run in the executor's thread."""
+        """Queue `msg` for each of this process's subscriptions of `topic`: as with DDS,
+        `publish` returns before any callback runs, and the callbacks run in the executor's
+        thread."""
         subs = [s for s in self.subscriptions.get(topic, ()) if s.local]
-        if not subs:
-            return
-        self.queued += 1
         inside = self.draining == threading.get_ident()  # published by a callback of a drain
-        self.queue.append((topic, msg, self.hop + 1 if inside else 0))
-        self._bound(topic, max(s.depth for s in subs))
-        if not self.pending and self.executor is not None:
-            self.pending = True
-            self.executor.create_task(self.drain)
+        for sub in subs:
+            self._queue(sub, msg, self.hop + 1 if inside else 0, inside)
 
-    def _bound(self, topic: str, depth: int) -> None:
-        """At most `depth` messages of `topic` wait (keep-last, as DDS's history keeps them):
-        a held executor catches up on the newest frame, not on every stale one."""
-        waiting = [i for i, (t, _, _) in enumerate(self.queue) if t == topic]
-        for i in reversed(waiting[:-depth]):
+    def _queue(self, sub: LocalSubscription, msg: Any, hop: int, inside: bool = False) -> None:
+        with self.lock:  # the frame clock's thread and the executor's both queue
+            self.queued += 1
+            self.queue.append((sub, msg, hop))
+            self._bound(sub)
+            # a drain running here takes what its callbacks queue, or asks for the rest
+            ask = not inside and not self.pending and self.executor is not None
+            self.pending = self.pending or ask
+        if ask:
+            cast(Executor, self.executor).create_task(self.drain)
+
+    def _bound(self, sub: LocalSubscription) -> None:
+        """At most `sub.depth` messages wait for `sub` (keep-last, as a DDS reader's history
+        keeps them): a held executor catches up on the newest frame, not on every stale one."""
+        waiting = [i for i, (s, _, _) in enumerate(self.queue) if s is sub]
+        for i in reversed(waiting[: -sub.depth]):
             del self.queue[i]
             self.dropped += 1
 
     def drain(self) -> None:
-        """The executor's thread: deliver the queue in order, with what the callbacks publish
+        """The executor's thread: deliver the queue in order, with what the callbacks queue
         meanwhile up to CHAIN_HOPS hops from what was queued outside (a loop's image ->
         centroid -> command -> drive runs in one task); beyond, the rest goes to the next
         task, so the executor's timers and events run (a lockstep loop would never leave)."""
-        self.pending = False  # from here a message queued elsewhere asks for another task
+        with self.lock:
+            self.pending = False  # from here a message queued elsewhere asks for a task
         self.draining = threading.get_ident()
         try:
-            while self.queue and self.queue[0][2] <= CHAIN_HOPS:
-                topic, msg, self.hop = self.queue.popleft()
-                for sub in [s for s in self.subscriptions.get(topic, ()) if s.local]:
+            while (item := self._next()) is not None:
+                sub, msg, self.hop = item
+                if sub.alive and sub.local:
                     self.delivered += 1
                     sub.callback(msg)
         finally:
             self.draining, self.hop = None, 0
-        if self.queue and not self.pending and self.executor is not None:
-            for i, (topic, msg, _) in enumerate(self.queue):  # afresh in the next task
-                self.queue[i] = (topic, msg, 0)
-            self.pending = True
-            self.executor.create_task(self.drain)
+        with self.lock:
+            ask = bool(self.queue) and not self.pending and self.executor is not None
+            if ask:  # the rest afresh in the next task
+                self.queue = deque((s, m, 0) for s, m, _ in self.queue)
+                self.pending = True
+        if ask:
+            cast(Executor, self.executor).create_task(self.drain)
+
+    def _next(self) -> tuple[LocalSubscription, Any, int] | None:
+        """The queue's head, taken, if this drain follows it (at most CHAIN_HOPS hops)."""
+        with self.lock:
+            if self.queue and self.queue[0][2] <= CHAIN_HOPS:
+                return self.queue.popleft()
+            return None
 
 
 KEEP_ALL_DEPTH = 1000  # a keep-all subscription's bound here
@@ -291,6 +330,13 @@ class IntraProcessNode(_NodeMixin):
             subscription.drop_dds()
             return True
         return super().destroy_subscription(subscription)
+
+    def destroy_lifecycle_publisher(self, publisher: Publisher) -> bool:
+        if isinstance(publisher, LocalPublisher):
+            if BUS is not None:
+                BUS.remove(publisher)
+            publisher = publisher.dds
+        return super().destroy_lifecycle_publisher(publisher)  # type: ignore[misc]
 
     def destroy_publisher(self, publisher: Publisher) -> bool:
         if isinstance(publisher, LocalPublisher):
