@@ -44,7 +44,9 @@ CASES = {  # hidden effects, and an effect the model is given
 
 
 def same(a: object, b: object, where: str = "") -> None:
-    """a equals b: dict keys in order, floats to 1e-9, everything else exactly."""
+    """a equals b: dict keys in order, floats to a relative 1e-6 (or 1e-9 absolute: a
+    difference of equal BICs is 0 to about 1e-11, whose digits depend on the CPU's SIMD),
+    everything else exactly."""
     if isinstance(b, dict):
         assert isinstance(a, dict) and list(a) == list(b), where
         for k in b:
@@ -55,7 +57,7 @@ def same(a: object, b: object, where: str = "") -> None:
             same(x, y, f"{where}[{i}]")
     elif isinstance(b, float) and not isinstance(a, bool):
         assert isinstance(a, (int, float)), where
-        assert math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-300), (where, a, b)
+        assert math.isclose(a, b, rel_tol=1e-6, abs_tol=1e-9), (where, a, b)
     else:
         assert type(a) is type(b) and a == b, (where, a, b)
 

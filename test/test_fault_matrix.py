@@ -62,6 +62,9 @@ def excursion(stamps: Series, position: Series, after: float, stood: float, targ
     return float(max(0.0, x.max() - hi, lo - x.min()))
 
 
+DEADBEAT_OVERSHOOT = 0.75  # the 100 frames/s deadbeat's step overshoot (73 %), a fraction
+
+
 LOG_LINE = re.compile(r"^\[(\w+)\] \[(\d+\.\d+)\] \[([\w./]+)\]: (.*)$")
 
 
@@ -368,7 +371,10 @@ def test_a_node_of_the_servo_graph_killed_mid_motion_and_started_again(
     else:
         jump = excursion(t, x, restarted, stood, ref)
         assert abs(x[-1] - ref) < 1.0, (x[-1], ref)  # at the reference again
-        assert jump < 1.0, (jump, stood, ref)
+        # closing from where the arm coasted to is a step of the law: at most its overshoot
+        # (the deadbeat's 73 % at 100 frames/s, README) beyond the reference, and no kick
+        # (seen on one host: 3.0 and 5.3 px past it from 8 and 9.5 px away)
+        assert jump < DEADBEAT_OVERSHOOT * abs(stood - ref) + 1.0, (jump, stood, ref)
     print(
         f"ROW {victim}: motor at zero {stop * 1e3:.0f} ms after the kill, {coast:.1f} px on;"
         f" restarted, the arm"

@@ -8,6 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 BIN = Path(sys.executable).parent
 
 VERDICTS = {
@@ -140,7 +142,11 @@ def second_reading(claims: dict[str, dict]) -> None:
     assert "no noise: 0.0 reversals/s, the command creeping to -0.500" in lc
     assert "noise of 0.021 px sd" in lc and "1.6 reversals/s (mean of 5 seeds)" in lc
     rst = claims["rst_limit_cycle"]["project"]
-    assert "noise-free 0.0, 0.0, 0.0 reversals/s" in rst and "sd 16.1, 1.4, 0.0" in rst
+    assert "noise-free 0.0, 0.0, 0.0 reversals/s" in rst
+    # reversal rates with noise, means of 5 seeds: 16.1 on one CPU, 15.9 on another
+    rates = re.search(r"sd ([\d.]+), ([\d.]+), ([\d.]+) \(mean of 5 seeds\)", rst)
+    assert rates is not None, rst
+    assert [float(r) for r in rates.groups()] == pytest.approx([16.0, 1.4, 0.0], abs=0.5)
     # 4. the third reading of the natural period
     third = claims["rst_period_2pi"]["project"]
     assert "= 0.628" in third and "in 10 samples (20 ms" in third

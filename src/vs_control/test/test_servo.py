@@ -193,7 +193,8 @@ def test_a_switch_to_a_redesigned_law_at_rest_commands_nothing():
     for _ in range(20):
         servo.update(127.5)
     servo.switch(build_controller(replace(s, natural_period=4.0)))
-    assert np.allclose([servo.update(127.5).command for _ in range(10)], 0.0, atol=1e-12)
+    # zero to the rounding of the redesign's coefficients (2e-12 on one CPU, 0 on another)
+    assert np.allclose([servo.update(127.5).command for _ in range(10)], 0.0, atol=1e-9)
 
 
 def test_a_thresholded_law_switches_without_a_kick():
