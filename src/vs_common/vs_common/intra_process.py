@@ -136,17 +136,11 @@ class IntraProcess:
             sub.drop_dds()  # a publisher here: DDS would deliver twice
         return pub
 
-    def add_subscription(
-        self,
-        node: Node,
-        topic: str,
-        callback: Callable[[Any], object],
-        make_dds: Callable[[], Subscription],
-        qos: QoSProfile | int = 1,
-    ) -> LocalSubscription:
-        sub = LocalSubscription(node, topic, callback, make_dds, qos)
+    def add_subscription(self, sub: LocalSubscription) -> LocalSubscription:
+        """`sub` on the bus, with a DDS reader while no publisher of its topic is here."""
+        topic = sub.topic_name
         if not self.publishers.get(topic):
-            sub.dds = make_dds()
+            sub.restore_dds()
         self.subscriptions.setdefault(topic, []).append(sub)
         if sub.latched:  # what a latched topic keeps for a late reader, when the executor runs
             for pub in self.publishers.get(topic, []):
@@ -208,6 +202,8 @@ class IntraProcess:
         `publish` returns before any callback runs, and the callbacks run in the executor's
         thread."""
         subs = [s for s in self.subscriptions.get(topic, ()) if s.local]
+        if not subs:
+            return
         inside = self.draining == threading.get_ident()  # published by a callback of a drain
         for sub in subs:
             self._queue(sub, msg, self.hop + 1 if inside else 0, inside)
@@ -310,7 +306,7 @@ class IntraProcessNode(_NodeMixin):
     def create_subscription(
         self, msg_type: Any, topic: str, callback: Callable[..., Any], *args: Any, **kw: Any
     ) -> Subscription:
-        name = self.resolve_topic_name(topic)
+        name = self.resolve_topic_name(topic) if BUS is not None else topic
         bus = bus_for(name)
         if bus is None or kw.get("raw"):
             return super().create_subscription(msg_type, topic, callback, *args, **kw)
@@ -321,7 +317,8 @@ class IntraProcessNode(_NodeMixin):
             )
 
         qos = args[0] if args else kw.get("qos_profile", 1)
-        return cast(Subscription, bus.add_subscription(self, name, callback, make, qos))
+        sub = LocalSubscription(self, name, callback, make, qos)
+        return cast(Subscription, bus.add_subscription(sub))
 
     def destroy_subscription(self, subscription: Subscription) -> bool:
         if isinstance(subscription, LocalSubscription):
