@@ -326,8 +326,8 @@ def bench_live(
 
     domains = itertools.cycle(range(domain, domain + DOMAINS))  # a fresh one for each run
     out: dict[str, dict] = {}
+    chosen = only or DEFAULT_LAYOUTS
     for fs in rates or list(LIVE_CASES):
-        chosen = only or DEFAULT_LAYOUTS
         layouts = {k: v for k, v in LAYOUTS.items() if fs in v[2] and k in chosen}
         priorities = sorted({v[1] for v in layouts.values()}, reverse=True)
         floors: dict[int, list[dict]] = {p: [] for p in priorities}
